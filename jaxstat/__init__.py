@@ -1,0 +1,45 @@
+"""jaxstat: differentiable statics and dynamics of tethered aerostats, in JAX.
+
+Importing jaxstat turns on float64 (``jax_enable_x64``): a trim angle or an
+eigenvalue computed in float32 is not trustworthy.
+"""
+
+import jax
+
+jax.config.update("jax_enable_x64", True)
+
+from . import atmosphere, geometry, apparent_mass, aero, statics  # noqa: E402
+from .atmosphere import (  # noqa: E402
+    Atmosphere,
+    isa_temperature,
+    isa_pressure,
+    isa_density,
+    air_density,
+    helium_density,
+    line_of_sight_radius,
+    envelope_volume_for_payload,
+)
+from .vehicle import Aerostat, load_vehicle, vehicle_names  # noqa: E402
+from .errors import InputError  # noqa: E402
+
+__version__ = "0.1.0"
+
+__all__ = [
+    "Aerostat",
+    "Atmosphere",
+    "InputError",
+    "aero",
+    "air_density",
+    "apparent_mass",
+    "atmosphere",
+    "envelope_volume_for_payload",
+    "geometry",
+    "helium_density",
+    "isa_density",
+    "isa_pressure",
+    "isa_temperature",
+    "line_of_sight_radius",
+    "load_vehicle",
+    "statics",
+    "vehicle_names",
+]

@@ -1,0 +1,29 @@
+"""Aerodynamic models: one interface, four sources (thesis §2.4, Tables 2.4-2.6, 3.2, 4.2).
+
+Every static model is an ``AbstractAero`` returning (CL, CD, Cmn) at an angle of attack in
+radians; Cmn is about the nose, nose-up positive, reference area Vh^(2/3) and reference
+length the hull length. ``AeroModel`` adds the whole-curve scale factors (the thesis's
+±10% studies) and the dynamic and lateral derivatives.
+"""
+
+from .base import AbstractAero, AeroModel, coefficient_slopes
+from .fits import PolynomialAero
+from .tables import TableAero, load_table, table_aero
+from .semi_empirical import SemiEmpiricalAero, semi_empirical_parameters, fin_lift_curve_slope
+from .tail import DynamicDerivatives, TailGeometry, tail_derivatives
+
+__all__ = [
+    "AbstractAero",
+    "AeroModel",
+    "DynamicDerivatives",
+    "PolynomialAero",
+    "SemiEmpiricalAero",
+    "TableAero",
+    "TailGeometry",
+    "coefficient_slopes",
+    "fin_lift_curve_slope",
+    "load_table",
+    "semi_empirical_parameters",
+    "table_aero",
+    "tail_derivatives",
+]

@@ -1,0 +1,43 @@
+"""The aerodynamic interface shared by the statics, linear and nonlinear models."""
+
+from __future__ import annotations
+
+import abc
+
+import equinox as eqx
+import jax
+import jax.numpy as jnp
+
+from .tail import DynamicDerivatives
+
+
+class AbstractAero(eqx.Module):
+    """A static aerodynamic model: ``coefficients(alpha) -> (CL, CD, Cmn)``, alpha in rad."""
+
+    @abc.abstractmethod
+    def coefficients(self, alpha):
+        """(CL, CD, Cmn about the nose) at angle of attack alpha (rad)."""
+
+
+def coefficient_slopes(aero, alpha):
+    """(CL, CD, Cmn) and their exact alpha-derivatives (per rad), by forward-mode autodiff."""
+    alpha = jnp.asarray(alpha, dtype=float)
+    values, slopes = jax.jvp(aero.coefficients, (alpha,), (jnp.ones_like(alpha),))
+    return values, slopes
+
+
+class AeroModel(eqx.Module):
+    """The aerodynamics of one vehicle: a static source, curve scales and derivatives.
+
+    CL_scale, CD_scale, Cmn_scale multiply whole coefficient curves (``--scale CL=1.1``).
+    """
+
+    static: AbstractAero
+    derivatives: DynamicDerivatives
+    CL_scale: jnp.ndarray = eqx.field(converter=jnp.asarray, default=1.0)
+    CD_scale: jnp.ndarray = eqx.field(converter=jnp.asarray, default=1.0)
+    Cmn_scale: jnp.ndarray = eqx.field(converter=jnp.asarray, default=1.0)
+
+    def coefficients(self, alpha):
+        CL, CD, Cmn = self.static.coefficients(alpha)
+        return self.CL_scale * CL, self.CD_scale * CD, self.Cmn_scale * Cmn

@@ -1,0 +1,493 @@
+"""The aerostat as an ``eqx.Module`` pytree, and its TOML vehicle files.
+
+Every physical number is an array leaf (differentiable, vmappable); only choices (which
+aerodynamic source, which hull shape) are static. Derived quantities are computed from
+the stated ones and never stored: reference area S = Vh^(2/3), buoyancy, gas weight and
+gross lift from the gas volume, air density and helium purity, and the combined centre
+of mass from the structure (XS, ZS) and the gas weight at the centre of buoyancy (XB, ZB).
+
+Axes: X aft from the nose, Z down from the hull axis (thesis Fig 3.1).
+"""
+
+from __future__ import annotations
+
+import copy
+import difflib
+import math
+import tomllib
+from importlib import resources
+from pathlib import Path
+
+import equinox as eqx
+import jax.numpy as jnp
+import numpy as np
+
+from . import aero as aero_mod
+from . import geometry
+from .atmosphere import Atmosphere, air_density, helium_density, purity_from_gross_lift
+from .constants import G
+from .errors import InputError
+
+_asarray = lambda x: jnp.asarray(x, dtype=float)  # noqa: E731
+
+
+class Envelope(eqx.Module):
+    """Hull shape and volumes. hull_volume (Vh, m^3) sets the reference area S = Vh^(2/3);
+    gas_volume (Vg, m^3) is hull plus gas-filled fins; reference_length (c, m);
+    fin_start (lh, m from the nose) bounds the semi-empirical integrals."""
+
+    hull: geometry.AbstractHull
+    hull_volume: jnp.ndarray = eqx.field(converter=_asarray)
+    gas_volume: jnp.ndarray = eqx.field(converter=_asarray)
+    reference_length: jnp.ndarray = eqx.field(converter=_asarray)
+    fin_start: jnp.ndarray = eqx.field(converter=_asarray)
+
+    @property
+    def reference_area(self):
+        return self.hull_volume ** (2.0 / 3.0)
+
+
+class MassProperties(eqx.Module):
+    """Structural weight WS (N) at (XS, ZS) (m from the nose), centre of buoyancy (XB, ZB),
+    body-axis inertia (Ixx, Iyy, Izz, Ixz) about the CM (kg m^2, structure + gas + apparent,
+    as Table 4.1), and the body-axis apparent masses (mx, my, mz) (kg)."""
+
+    structural_weight: jnp.ndarray = eqx.field(converter=_asarray)
+    XS: jnp.ndarray = eqx.field(converter=_asarray)
+    ZS: jnp.ndarray = eqx.field(converter=_asarray)
+    XB: jnp.ndarray = eqx.field(converter=_asarray)
+    ZB: jnp.ndarray = eqx.field(converter=_asarray)
+    inertia: jnp.ndarray = eqx.field(converter=_asarray)
+    apparent_mass: jnp.ndarray = eqx.field(converter=_asarray)
+    apparent_pitch_inertia: jnp.ndarray = eqx.field(converter=_asarray)
+
+
+class Tether(eqx.Module):
+    """Tether diameter dc (m), mass per length (kg/m), length l (m), normal drag
+    coefficient CDc, axial stiffness EA (N) and axial damping per unit length c*l (N s)."""
+
+    diameter: jnp.ndarray = eqx.field(converter=_asarray)
+    unit_mass: jnp.ndarray = eqx.field(converter=_asarray)
+    length: jnp.ndarray = eqx.field(converter=_asarray)
+    drag_coefficient: jnp.ndarray = eqx.field(converter=_asarray)
+    axial_stiffness: jnp.ndarray = eqx.field(converter=_asarray)
+    axial_damping: jnp.ndarray = eqx.field(converter=_asarray)
+
+    @property
+    def unit_weight(self):
+        """wc, N/m."""
+        return self.unit_mass * G
+
+
+class Aerostat(eqx.Module):
+    """One tethered aerostat. ``operating`` is the condition the vehicle file describes
+    (pressure height of the confluence point, ISA offset)."""
+
+    envelope: Envelope
+    mass: MassProperties
+    purity: jnp.ndarray = eqx.field(converter=_asarray)
+    XC: jnp.ndarray = eqx.field(converter=_asarray)
+    ZC: jnp.ndarray = eqx.field(converter=_asarray)
+    aero: aero_mod.AeroModel
+    tether: Tether
+    operating: Atmosphere
+    name: str = eqx.field(static=True, default="aerostat")
+
+    # --- derived quantities at air density rho (kg/m^3) -------------------------------
+    def buoyancy(self, rho):
+        """B = Vg rho g (N), eq 1.2."""
+        return self.envelope.gas_volume * rho * G
+
+    def gas_weight(self, rho):
+        """WG = Vg rho_g g (N)."""
+        return self.envelope.gas_volume * helium_density(rho, self.purity) * G
+
+    def gross_lift(self, rho):
+        """Bg = B - WG (N), eq 1.3."""
+        return self.buoyancy(rho) - self.gas_weight(rho)
+
+    def total_weight(self, rho):
+        """WB = WS + WG (N)."""
+        return self.mass.structural_weight + self.gas_weight(rho)
+
+    def total_mass(self, rho):
+        """mb = WB / g (kg): structure and gas."""
+        return self.total_weight(rho) / G
+
+    def centre_of_mass(self, rho):
+        """(XG, ZG) (m from the nose): structure at (XS, ZS), gas weight at (XB, ZB)."""
+        WS, WG = self.mass.structural_weight, self.gas_weight(rho)
+        m = self.mass
+        XG = (WS * m.XS + WG * m.XB) / (WS + WG)
+        ZG = (WS * m.ZS + WG * m.ZB) / (WS + WG)
+        return XG, ZG
+
+    def air_density(self, delta_T=None, height_m=None):
+        h = self.operating.height_m if height_m is None else height_m
+        dT = self.operating.delta_T if delta_T is None else delta_T
+        return air_density(h, dT)
+
+
+# ----------------------------------------------------------------------------------------
+# Vehicle files
+# ----------------------------------------------------------------------------------------
+
+_POS = "a positive number"
+_ANY = "a number"
+
+# section -> key -> (kind, constraint, default or REQUIRED); kind: "num", "vec", "str", "bool"
+REQUIRED = object()
+SCHEMA = {
+    "": {"name": ("str", None, REQUIRED), "description": ("str", None, "")},
+    "envelope": {
+        "hull": ("str", ("thesis", "table"), "thesis"),
+        "max_diameter_m": ("num", _POS, REQUIRED),
+        "hull_stations_m": ("vec", None, None),
+        "hull_radii_m": ("vec", None, None),
+        "hull_volume_m3": ("num", _POS, None),
+        "gas_volume_m3": ("num", _POS, REQUIRED),
+        "reference_length_m": ("num", _POS, None),
+        "fin_start_from_nose_m": ("num", _POS, None),
+    },
+    "gas": {
+        "purity": ("num", "purity", None),
+        "gross_lift_N": ("num", _POS, None),
+    },
+    "mass": {
+        "structural_weight_N": ("num", _POS, REQUIRED),
+        "XS_m": ("num", _ANY, REQUIRED),
+        "ZS_m": ("num", _ANY, REQUIRED),
+        "XB_m": ("num", _ANY, REQUIRED),
+        "ZB_m": ("num", _ANY, REQUIRED),
+        "Ixx_kgm2": ("num", _POS, 0.0),
+        "Iyy_kgm2": ("num", _POS, 0.0),
+        "Izz_kgm2": ("num", _POS, 0.0),
+        "Ixz_kgm2": ("num", _ANY, 0.0),
+        "apparent_mass_kg": ("vec", None, None),
+        "apparent_mass_method": ("str", ("lamb", "table"), "lamb"),
+        "apparent_pitch_inertia_kgm2": ("num", _POS, None),
+    },
+    "confluence": {"XC_m": ("num", _ANY, REQUIRED), "ZC_m": ("num", _ANY, REQUIRED)},
+    "aero": {
+        "source": ("str", ("fit", "cfd", "wind-tunnel", "semi-empirical"), "fit"),
+        "CL": ("vec", None, REQUIRED),
+        "CD": ("vec", None, REQUIRED),
+        "Cmn": ("vec", None, REQUIRED),
+    },
+    "aero.derivatives": {k: ("num", _ANY, 0.0) for k in aero_mod.DynamicDerivatives.names()},
+    "aero.semi_empirical": {
+        **{
+            k: ("num", _ANY, None)
+            for k in ("I1_hat", "I3_hat", "J1_hat", "J2_hat", "Sf_hat", "Sh_hat", "k3_minus_k1", "eta_k",
+                      "Cn_alpha_f", "eta_f", "lf1_hat", "lf2_hat", "Cdh0", "Cdf0", "Cdc_h", "Cdc_f", "Ct_f",
+                      "axial_sin2")
+        },
+    },
+    "tether": {
+        "diameter_m": ("num", _POS, REQUIRED),
+        "unit_mass_kgm": ("num", _POS, REQUIRED),
+        "length_m": ("num", _POS, REQUIRED),
+        "drag_coefficient": ("num", _POS, REQUIRED),
+        "axial_stiffness_N": ("num", _POS, 1.0e6),
+        "axial_damping_Ns": ("num", _POS, 0.0),
+    },
+    "operating": {"height_m": ("num", _ANY, REQUIRED), "delta_T_K": ("num", _ANY, 15.0)},
+}
+
+SYMBOLS = {
+    "XC": "confluence.XC_m",
+    "ZC": "confluence.ZC_m",
+    "XB": "mass.XB_m",
+    "ZB": "mass.ZB_m",
+    "XS": "mass.XS_m",
+    "ZS": "mass.ZS_m",
+    "WS": "mass.structural_weight_N",
+    "Bg": "gas.gross_lift_N",
+    "dc": "tether.diameter_m",
+}
+"""Thesis symbols accepted by --set/--scale, mapped to their TOML keys (XG, ZG and the
+coefficient scales CL, CD, Cmn are handled apart)."""
+
+COMBINED_CG = ("XG", "ZG")
+CURVE_SCALES = ("CL", "CD", "Cmn")
+
+
+def vehicle_names():
+    """Names of the built-in vehicles."""
+    files = resources.files("jaxstat").joinpath("vehicles")
+    return sorted(p.name[:-5] for p in files.iterdir() if p.name.endswith(".toml"))
+
+
+def _all_keys():
+    keys = []
+    for section, fields in SCHEMA.items():
+        keys += [f"{section}.{k}" if section else k for k in fields]
+    return keys
+
+
+def _nearest(key, options):
+    match = difflib.get_close_matches(key, options, n=1, cutoff=0.0)
+    return match[0] if match else None
+
+
+def read_vehicle_file(name_or_path):
+    """Parse a vehicle (built-in name or TOML path) into a plain nested dict."""
+    text = None
+    if name_or_path in vehicle_names():
+        text = resources.files("jaxstat").joinpath("vehicles", f"{name_or_path}.toml").read_text()
+        source = name_or_path
+    else:
+        p = Path(name_or_path)
+        if not p.is_file():
+            raise InputError(
+                f"vehicle: '{name_or_path}' is neither a built-in vehicle ({', '.join(vehicle_names())}) "
+                "nor a readable TOML file"
+            )
+        text = p.read_text()
+        source = str(p)
+    try:
+        data = tomllib.loads(text)
+    except tomllib.TOMLDecodeError as e:
+        raise InputError(f"vehicle file {source}: not valid TOML ({e})") from None
+    return data
+
+
+def _flatten(data):
+    flat = {}
+    for key, value in data.items():
+        if isinstance(value, dict):
+            for k2, v2 in value.items():
+                if isinstance(v2, dict):
+                    for k3, v3 in v2.items():
+                        flat[f"{key}.{k2}.{k3}"] = v3
+                else:
+                    flat[f"{key}.{k2}"] = v2
+        else:
+            flat[key] = value
+    return flat
+
+
+def _check_value(key, value, kind, constraint):
+    if kind == "num":
+        if isinstance(value, bool) or not isinstance(value, (int, float)):
+            raise InputError(f"{key} = {value!r}: must be a number")
+        if not math.isfinite(value):
+            raise InputError(f"{key} = {value!r}: must be a finite number")
+        if constraint == _POS and value <= 0:
+            raise InputError(f"{key} = {value!r}: must be a positive number")
+        if constraint == "purity" and not (0.0 < value <= 1.0):
+            raise InputError(f"{key} = {value!r}: helium purity must be in (0, 1]")
+    elif kind == "vec":
+        if not isinstance(value, list) or not value or any(
+            isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v) for v in value
+        ):
+            raise InputError(f"{key} = {value!r}: must be a non-empty list of finite numbers")
+    elif kind == "str":
+        if not isinstance(value, str):
+            raise InputError(f"{key} = {value!r}: must be a string")
+        if constraint and value not in constraint:
+            raise InputError(f"{key} = {value!r}: must be one of {', '.join(constraint)}")
+
+
+def validate(data):
+    """Check a parsed vehicle dict against SCHEMA; returns the flat dict with defaults.
+
+    Raises InputError naming the field, the value and what is allowed.
+    """
+    flat = _flatten(data)
+    valid = _all_keys()
+    for key in flat:
+        if key not in valid:
+            raise InputError(f"vehicle: unknown key '{key}'; did you mean '{_nearest(key, valid)}'?")
+    out = {}
+    for section, fields in SCHEMA.items():
+        for k, (kind, constraint, default) in fields.items():
+            key = f"{section}.{k}" if section else k
+            if key in flat:
+                _check_value(key, flat[key], kind, constraint)
+                out[key] = flat[key]
+            elif default is REQUIRED:
+                raise InputError(f"vehicle: missing required key '{key}'")
+            else:
+                out[key] = default
+    if out["gas.purity"] is None and out["gas.gross_lift_N"] is None:
+        raise InputError("vehicle: give either gas.purity or gas.gross_lift_N")
+    if out["gas.purity"] is not None and out["gas.gross_lift_N"] is not None:
+        raise InputError("vehicle: give gas.purity or gas.gross_lift_N, not both (one is derived from the other)")
+    if out["envelope.hull"] == "table" and (out["envelope.hull_stations_m"] is None or out["envelope.hull_radii_m"] is None):
+        raise InputError("vehicle: envelope.hull = 'table' needs envelope.hull_stations_m and envelope.hull_radii_m")
+    return out
+
+
+def _set_flat(data, dotted, value):
+    parts = dotted.split(".")
+    d = data
+    for p in parts[:-1]:
+        d = d.setdefault(p, {})
+    d[parts[-1]] = value
+
+
+def _get_flat(data, dotted):
+    d = data
+    for p in dotted.split("."):
+        if not isinstance(d, dict) or p not in d:
+            return None
+        d = d[p]
+    return d
+
+
+def _resolve_key(key):
+    if key in SYMBOLS:
+        return SYMBOLS[key]
+    if key in COMBINED_CG or key in CURVE_SCALES:
+        return key
+    valid = _all_keys()
+    if key not in valid:
+        options = valid + list(SYMBOLS) + list(COMBINED_CG) + list(CURVE_SCALES)
+        raise InputError(f"--set/--scale: unknown key '{key}'; did you mean '{_nearest(key, options)}'?")
+    return key
+
+
+def load_vehicle(name_or_path="test-aerostat", *, set=None, scale=None) -> Aerostat:
+    """Load a vehicle, apply ``set`` {key: value} then ``scale`` {key: factor}.
+
+    Keys are TOML keys ("mass.XS_m") or thesis symbols (XC ZC XB ZB XS ZS WS Bg dc); XG
+    and ZG move the structural CM so that the combined CM lands there at the operating
+    condition; CL, CD, Cmn scale whole coefficient curves.
+    """
+    data = copy.deepcopy(read_vehicle_file(name_or_path))
+    set = dict(set or {})
+    scale = dict(scale or {})
+    late_set, late_scale, curve = {}, {}, {}
+    for key, value in set.items():
+        k = _resolve_key(key)
+        if k in COMBINED_CG:
+            late_set[k] = float(value)
+        elif k in CURVE_SCALES:
+            curve[k] = float(value)
+        else:
+            _set_flat(data, k, value)
+    flat0 = validate(data)
+    for key, factor in scale.items():
+        k = _resolve_key(key)
+        if k in COMBINED_CG:
+            late_scale[k] = float(factor)
+        elif k in CURVE_SCALES:
+            curve[k] = curve.get(k, 1.0) * float(factor)
+        else:
+            value = flat0[k]
+            if isinstance(value, list):
+                _set_flat(data, k, [float(factor) * v for v in value])
+            elif isinstance(value, (int, float)) and value is not None:
+                _set_flat(data, k, float(factor) * value)
+            else:
+                raise InputError(f"--scale {key}: that field has no numeric value to scale")
+    flat = validate(data)
+    vehicle = build_vehicle(flat, curve_scales=curve)
+    if late_set or late_scale:
+        rho = vehicle.air_density()
+        XG, ZG = (float(v) for v in vehicle.centre_of_mass(rho))
+        target = {"XG": late_set.get("XG", XG), "ZG": late_set.get("ZG", ZG)}
+        target = {k: v * late_scale.get(k, 1.0) for k, v in target.items()}
+        vehicle = with_combined_cg(vehicle, target["XG"], target["ZG"])
+    return vehicle
+
+
+def with_combined_cg(vehicle: Aerostat, XG, ZG, rho=None) -> Aerostat:
+    """Move the structural CM so that the combined CM is (XG, ZG) at air density rho
+    (default: the operating condition). Differentiable in XG, ZG."""
+    rho = vehicle.air_density() if rho is None else rho
+    WS, WG = vehicle.mass.structural_weight, vehicle.gas_weight(rho)
+    XS = (XG * (WS + WG) - WG * vehicle.mass.XB) / WS
+    ZS = (ZG * (WS + WG) - WG * vehicle.mass.ZB) / WS
+    return eqx.tree_at(lambda v: (v.mass.XS, v.mass.ZS), vehicle, (jnp.asarray(XS, float), jnp.asarray(ZS, float)))
+
+
+def _build_aero(flat, curve_scales):
+    deriv = aero_mod.DynamicDerivatives(**{k: flat[f"aero.derivatives.{k}"] for k in aero_mod.DynamicDerivatives.names()})
+    source = flat["aero.source"]
+    if source == "fit":
+        static = aero_mod.PolynomialAero(CL=flat["aero.CL"], CD=flat["aero.CD"], Cmn=flat["aero.Cmn"])
+    elif source in ("cfd", "wind-tunnel"):
+        static = aero_mod.table_aero(source)
+    else:
+        params = {k: flat[f"aero.semi_empirical.{k}"] for k in SCHEMA["aero.semi_empirical"]}
+        missing = [k for k, v in params.items() if v is None and k not in ("Ct_f", "axial_sin2")]
+        if missing:
+            raise InputError(f"vehicle: aero.source = 'semi-empirical' needs aero.semi_empirical.{missing[0]}")
+        params = {k: (0.0 if v is None else v) for k, v in params.items()}
+        static = aero_mod.SemiEmpiricalAero(**params)
+    return aero_mod.AeroModel(
+        static=static,
+        derivatives=deriv,
+        CL_scale=curve_scales.get("CL", 1.0),
+        CD_scale=curve_scales.get("CD", 1.0),
+        Cmn_scale=curve_scales.get("Cmn", 1.0),
+    )
+
+
+def build_vehicle(flat, curve_scales=None) -> Aerostat:
+    """Build an Aerostat from a validated flat dict (see ``validate``)."""
+    from . import apparent_mass
+
+    curve_scales = curve_scales or {}
+    if flat["envelope.hull"] == "thesis":
+        hull = geometry.ThesisHull(flat["envelope.max_diameter_m"])
+    else:
+        st, rad = np.asarray(flat["envelope.hull_stations_m"]), np.asarray(flat["envelope.hull_radii_m"])
+        if st.shape != rad.shape or np.any(np.diff(st) <= 0) or np.any(rad < 0):
+            raise InputError("envelope.hull_stations_m must increase and match envelope.hull_radii_m (radii >= 0)")
+        hull = geometry.TabulatedHull(st, rad)
+    Vh = flat["envelope.hull_volume_m3"]
+    Vh = float(geometry.volume(hull)) if Vh is None else Vh
+    cbar = flat["envelope.reference_length_m"]
+    cbar = float(hull.length) if cbar is None else cbar
+    lh = flat["envelope.fin_start_from_nose_m"]
+    lh = 0.75 * float(hull.length) if lh is None else lh
+    envelope = Envelope(hull=hull, hull_volume=Vh, gas_volume=flat["envelope.gas_volume_m3"],
+                        reference_length=cbar, fin_start=lh)
+
+    operating = Atmosphere(height_m=float(flat["operating.height_m"]), delta_T=float(flat["operating.delta_T_K"]))
+    rho = float(air_density(operating.height_m, operating.delta_T))
+    if flat["gas.purity"] is not None:
+        purity = flat["gas.purity"]
+    else:
+        purity = float(purity_from_gross_lift(flat["gas.gross_lift_N"], envelope.gas_volume, rho))
+        if not (0.0 < purity <= 1.0):
+            raise InputError(
+                f"gas.gross_lift_N = {flat['gas.gross_lift_N']}: implies helium purity {purity:.3f}, outside (0, 1]; "
+                "check the gas volume and the operating height"
+            )
+    WS = flat["mass.structural_weight_N"]
+    Bg = float(envelope.gas_volume * (rho - helium_density(rho, purity)) * G)
+    if Bg <= WS:
+        raise InputError(
+            f"mass.structural_weight_N = {WS}: at or above the gross lift {Bg:.1f} N at the operating condition; "
+            "the aerostat cannot fly (lower the weight or raise the gas volume or purity)"
+        )
+    mb = (WS + float(envelope.gas_volume * helium_density(rho, purity) * G)) / G
+    WG = mb * G - WS
+    XG = (WS * flat["mass.XS_m"] + WG * flat["mass.XB_m"]) / (WS + WG)
+    masses = flat["mass.apparent_mass_kg"]
+    method = flat["mass.apparent_mass_method"]
+    computed_m, computed_I = apparent_mass.apparent_mass_matrices(hull, rho, Vh, XG, method=method)
+    if masses is None:
+        masses = computed_m
+    elif len(masses) != 3 or any(m < 0 for m in masses):
+        raise InputError(f"mass.apparent_mass_kg = {masses}: must be three non-negative masses (mx, my, mz)")
+    Iat = flat["mass.apparent_pitch_inertia_kgm2"]
+    Iat = computed_I[1] if Iat is None else Iat
+    mass = MassProperties(
+        structural_weight=WS, XS=flat["mass.XS_m"], ZS=flat["mass.ZS_m"], XB=flat["mass.XB_m"], ZB=flat["mass.ZB_m"],
+        inertia=[flat["mass.Ixx_kgm2"], flat["mass.Iyy_kgm2"], flat["mass.Izz_kgm2"], flat["mass.Ixz_kgm2"]],
+        apparent_mass=masses, apparent_pitch_inertia=Iat,
+    )
+    tether = Tether(
+        diameter=flat["tether.diameter_m"], unit_mass=flat["tether.unit_mass_kgm"], length=flat["tether.length_m"],
+        drag_coefficient=flat["tether.drag_coefficient"], axial_stiffness=flat["tether.axial_stiffness_N"],
+        axial_damping=flat["tether.axial_damping_Ns"],
+    )
+    return Aerostat(
+        envelope=envelope, mass=mass, purity=purity, XC=flat["confluence.XC_m"], ZC=flat["confluence.ZC_m"],
+        aero=_build_aero(flat, curve_scales), tether=tether, operating=operating, name=flat["name"],
+    )
