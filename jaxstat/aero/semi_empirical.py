@@ -17,7 +17,9 @@ class SemiEmpiricalAero(AbstractAero):
     ``axial_sin2`` is an extra axial term axial_sin2 * sin^2(alpha) that eq 2.40 does not
     contain (0 = the printed equation); Table 2.4 implies a value near -0.935 (see
     docs/validation.md). ``cos_half_alpha`` keeps the cos(alpha/2) factors of eqs 2.27-2.29
-    that eqs 2.39-2.41 drop.
+    that eqs 2.39-2.41 drop. ``hull_axial_term`` keeps eq 2.40's
+    -(k3-k1) eta_k I1 sin(2a) sin(a/2) term; the reading that reproduces Table 2.4 drops it
+    and uses axial_sin2 = -0.935 instead.
     """
 
     I1_hat: jnp.ndarray = eqx.field(converter=jnp.asarray)
@@ -39,6 +41,7 @@ class SemiEmpiricalAero(AbstractAero):
     Ct_f: jnp.ndarray = eqx.field(converter=jnp.asarray, default=0.0)
     axial_sin2: jnp.ndarray = eqx.field(converter=jnp.asarray, default=0.0)
     cos_half_alpha: bool = eqx.field(static=True, default=False)
+    hull_axial_term: bool = eqx.field(static=True, default=True)
 
     def normal_axial_moment(self, alpha):
         """(Cn, Ca, Cmn) of eqs 2.39-2.41."""
@@ -52,7 +55,7 @@ class SemiEmpiricalAero(AbstractAero):
         ) * cross
         Ca = (
             (self.Cdh0 * self.Sh_hat + self.Cdf0 * self.Sf_hat) * jnp.cos(a) ** 2
-            - hull_potential * self.I1_hat * s2a * jnp.sin(0.5 * a)
+            - (hull_potential * self.I1_hat * s2a * jnp.sin(0.5 * a) if self.hull_axial_term else 0.0)
             - self.Ct_f * self.Sf_hat
             + self.axial_sin2 * jnp.sin(a) ** 2
         )
