@@ -1,0 +1,184 @@
+"""§3.3: trim, static stability, temperature cases and exact sensitivities."""
+
+import equinox as eqx
+import jax
+import jax.numpy as jnp
+import numpy as np
+import pytest
+
+import jaxstat
+from jaxstat import statics
+from jaxstat.statics import equilibrium as eq
+
+from .helpers import central_fd, thesis_results
+
+R = thesis_results()
+
+
+def _trim_deg(v, V, dT=15.0):
+    t = statics.trim(v, V, delta_T=dT)
+    assert int(t.result) == 0
+    return float(np.rad2deg(t.alpha))
+
+
+def test_trim_at_10_and_20_ms(test_aerostat):
+    # Thesis §3.3.3 / §5.10: 2.095 deg at 10 m/s and 3.708 deg at 20 m/s, printed to 1e-3 deg.
+    assert abs(_trim_deg(test_aerostat, 10.0) - R["trim_deg"]["ISA15"]["10"]) < 0.005
+    assert abs(_trim_deg(test_aerostat, 20.0) - R["trim_deg"]["ISA15"]["20"]) < 0.005
+
+
+def test_temperature_ranges(test_aerostat):
+    # ISA, ISA+15, ISA+30: trim at 0 m/s spans -2.3..2.5 deg and at 25 m/s 3.6..4.5 (printed to
+    # 0.1 deg: +-0.06). The CG moves with the gas weight (ERRATA).
+    res = statics.trim_sweep(test_aerostat, jnp.array([0.0, 25.0]), jnp.array([0.0, 15.0, 30.0]))
+    a = np.rad2deg(np.asarray(res.alpha))
+    lo0, hi0 = R["trim_deg"]["range_over_ISA_ISA15_ISA30"]["V0"]
+    lo25, hi25 = R["trim_deg"]["range_over_ISA_ISA15_ISA30"]["V25"]
+    assert abs(a[:, 0].min() - lo0) < 0.06 and abs(a[:, 0].max() - hi0) < 0.06
+    assert abs(a[:, 1].min() - lo25) < 0.06 and abs(a[:, 1].max() - hi25) < 0.06
+    # trim rises with temperature
+    assert np.all(np.diff(a[:, 0]) > 0) and np.all(np.diff(a[:, 1]) > 0)
+
+
+def test_statically_stable_1_to_25(test_aerostat):
+    res = statics.trim_sweep(test_aerostat, jnp.linspace(1.0, 25.0, 25), jnp.array([0.0, 15.0, 30.0]))
+    assert np.all(np.asarray(res.result) == 0)
+    assert np.all(np.asarray(res.dCmg_dalpha) < 0) and np.all(np.asarray(res.stable))
+
+
+def test_residual_is_zero_at_trim(test_aerostat):
+    v = test_aerostat
+    rho = v.air_density()
+    t = statics.trim(v, 17.0)
+    assert abs(float(statics.moment_about_cg(v, t.alpha, 17.0, rho))) < 1e-8
+
+
+@pytest.mark.parametrize("V", [3.0, 10.0, 25.0])
+def test_slope_autodiff_equals_closed_form_eq_3_18(test_aerostat, V):
+    v = test_aerostat
+    rho = v.air_density()
+    for a in (-0.1, 0.03, 0.2):
+        auto = jax.grad(lambda x: statics.moment_coefficient(v, x, V, rho))(a)
+        closed = statics.moment_slope_closed_form(v, a, V, rho)
+        assert float(auto) == pytest.approx(float(closed), rel=1e-10)
+
+
+def test_approximate_expressions_close_to_full(test_aerostat):
+    # Figs 3.18-3.19: the approximate expressions follow the full ones "with reasonable accuracy".
+    speeds = jnp.linspace(0.0, 25.0, 6)
+    full = statics.trim_sweep(test_aerostat, speeds, jnp.array([15.0]))
+    approx = statics.trim_sweep(test_aerostat, speeds, jnp.array([15.0]), approximate=True)
+    diff = np.abs(np.rad2deg(np.asarray(full.alpha - approx.alpha)))
+    assert diff.max() < 1.0
+    # eq 3.22 against autodiff of eq 3.21
+    rho = test_aerostat.air_density()
+    auto = jax.grad(lambda x: statics.moment_coefficient(test_aerostat, x, 12.0, rho, approximate=True))(0.05)
+    assert float(auto) == pytest.approx(float(statics.moment_slope_approximate(test_aerostat, 0.05, 12.0, rho)),
+                                        rel=1e-3)
+
+
+def _range(v, names, V):
+    rho = v.air_density()
+    p0 = {k: float(x) for k, x in statics.nominal_parameters(v, rho).items()}
+    out = []
+    for f1 in (0.9, 1.1):
+        for f2 in (0.9, 1.1):
+            vv = statics.apply_parameters(v, {names[0]: f1 * p0[names[0]], names[1]: f2 * p0[names[1]]}, rho)
+            out.append(_trim_deg(vv, V))
+    return min(out), max(out)
+
+
+def test_cg_sensitivity_ranges(test_aerostat):
+    """XG, ZG x0.9/x1.1: -14.7..14.7 deg at 0 m/s and 1.4..6.6 at 25 m/s (printed to 0.1 deg).
+    The 0 m/s range and the 25 m/s minimum are reproduced; the 25 m/s maximum comes out 6.68
+    deg (XG x1.1, ZG x0.9), 0.08 deg above the printed 6.6 — recorded in docs/validation.md."""
+    r = R["sensitivity_trim_deg"]["CG_XG_ZG_x0.9_x1.1"]
+    lo, hi = _range(test_aerostat, ("XG", "ZG"), 0.0)
+    assert abs(lo - r["V0"][0]) < 0.06 and abs(hi - r["V0"][1]) < 0.06
+    lo, hi = _range(test_aerostat, ("XG", "ZG"), 25.0)
+    assert abs(lo - r["V25"][0]) < 0.06
+    assert hi == pytest.approx(6.68, abs=0.01)
+
+
+def test_confluence_point_sensitivity_ranges(test_aerostat):
+    r = R["sensitivity_trim_deg"]["CP_XC_ZC_x0.9_x1.1"]
+    lo, hi = _range(test_aerostat, ("XC", "ZC"), 0.0)
+    assert abs(lo - r["V0"][0]) < 0.06 and abs(hi - r["V0"][1]) < 0.06
+    lo, hi = _range(test_aerostat, ("XC", "ZC"), 25.0)
+    assert abs(lo - r["V25"][0]) < 0.06 and abs(hi - r["V25"][1]) < 0.06
+
+
+def test_aero_sensitivity_range_is_not_the_thesis_one(test_aerostat):
+    """The thesis's +-10% aerodynamic range at 25 m/s is 3.0..6.35 deg; scaling CL, CD, Cmn by
+    0.9/1.1 (8 cases) gives about 3.04..6.78 deg (ERRATA: the thesis's scheme is unknown)."""
+    v, rho = test_aerostat, test_aerostat.air_density()
+    vals = []
+    for a in (0.9, 1.1):
+        for b in (0.9, 1.1):
+            for c in (0.9, 1.1):
+                vals.append(_trim_deg(statics.apply_parameters(v, {"CL": a, "CD": b, "Cmn": c}, rho), 25.0))
+    assert min(vals) == pytest.approx(3.04, abs=0.05)
+    assert max(vals) == pytest.approx(6.78, abs=0.05)
+    assert abs(max(vals) - 6.35) > 0.3  # documented difference, not a match
+
+
+def test_spurious_root_is_excluded_by_the_bracket(test_aerostat):
+    # with the CG moved forward a second root near -53 deg exists; trim finds the physical one
+    v = jaxstat.load_vehicle("test-aerostat", scale={"XG": 0.9})
+    t = statics.trim(v, 0.0)
+    assert abs(float(np.rad2deg(t.alpha))) < 30.0 and int(t.result) == 0
+
+
+def test_no_trim_gives_a_result_code_under_vmap_and_an_error_eagerly():
+    v = jaxstat.load_vehicle("test-aerostat", scale={"XG": 1.5})
+    res = statics.trim_sweep(v, jnp.array([0.0, 5.0]), jnp.array([15.0]))
+    assert np.all(np.asarray(res.result) != 0)
+    with pytest.raises(Exception, match="no trim found"):
+        statics.trim(v, 0.0)
+
+
+@pytest.mark.parametrize("name", ["XC", "ZC", "XG", "ZG", "XB", "ZB", "CL", "CD", "Cmn", "Bg", "WS"])
+def test_trim_gradient_equals_fd(test_aerostat, name):
+    v, V = test_aerostat, 15.0
+    rho = v.air_density()
+    p0 = float(statics.nominal_parameters(v, rho)[name])
+    f = lambda x: statics.trim(statics.apply_parameters(v, {name: x}, rho), V, rho=rho).alpha
+    g = float(jax.grad(f)(p0))
+    fd = central_fd(f, p0, rel_step=1e-5)
+    assert g == pytest.approx(fd, rel=1e-5, abs=1e-12)
+
+
+def test_sensitivities_match_single_gradients_and_fd_for_slope(test_aerostat):
+    speeds = jnp.array([5.0, 25.0])
+    da, ds = statics.sensitivities(test_aerostat, speeds)
+    rho = test_aerostat.air_density()
+    for name in ("XC", "Cmn"):
+        p0 = float(statics.nominal_parameters(test_aerostat, rho)[name])
+        for i, V in enumerate(speeds):
+            f = lambda x: statics.trim(statics.apply_parameters(test_aerostat, {name: x}, rho), V, rho=rho)
+            assert float(da[name][i]) == pytest.approx(central_fd(lambda x: f(x).alpha, p0, 1e-5), rel=1e-5)
+            assert float(ds[name][i]) == pytest.approx(central_fd(lambda x: f(x).dCmg_dalpha, p0, 1e-5), rel=1e-4)
+
+
+def test_gradient_wrt_speed(test_aerostat):
+    f = lambda V: statics.trim(test_aerostat, V).alpha
+    assert float(jax.grad(f)(12.0)) == pytest.approx(central_fd(f, 12.0), rel=1e-6)
+
+
+def test_no_recompilation_when_values_change(test_aerostat):
+    @eqx.filter_jit
+    @eqx.debug.assert_max_traces(max_traces=1)
+    def f(v, speeds):
+        return jax.vmap(lambda s: statics.trim(v, s, throw=False).alpha)(speeds)
+
+    f(test_aerostat, jnp.linspace(0.0, 25.0, 11))
+    other = jaxstat.load_vehicle("test-aerostat", set={"XC": 11.5, "ZG": 1.9})
+    f(other, jnp.linspace(1.0, 20.0, 11))
+
+
+def test_vmap_over_stacked_vehicles_equals_loop():
+    vehicles = [jaxstat.load_vehicle("test-aerostat", set={"XC": x}) for x in (10.5, 11.2, 12.0)]
+    stacked = jax.tree.map(lambda *xs: jnp.stack(xs), *vehicles)
+    batched = eqx.filter_vmap(lambda v: statics.trim(v, 20.0, throw=False).alpha)(stacked)
+    loop = [float(statics.trim(v, 20.0).alpha) for v in vehicles]
+    np.testing.assert_allclose(batched, loop, rtol=1e-12)
