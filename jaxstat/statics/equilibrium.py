@@ -1,7 +1,7 @@
 """Trim and static longitudinal stability (thesis §3.3, eqs 3.12-3.22).
 
 The pitching-moment balance about the combined CM (eq 3.14) is solved for the trim angle
-by bisection on a bracket (|alpha| < 30 deg by default: with the CG moved a spurious root
+by bisection then Newton on a bracket (|alpha| < 30 deg by default: with the CG moved a spurious root
 near -53 deg exists), with implicit differentiation (optimistix ``ImplicitAdjoint``), so
 the derivative of alpha_t with respect to any vehicle parameter is exact.
 
@@ -129,24 +129,34 @@ def _residual(alpha, args):
     return moment_about_cg(vehicle, alpha, speed, rho, approximate=approximate) / scale
 
 
+def _bracketing_start(args, lo, hi, steps=12):
+    """A few bisection steps (no gradient) to start Newton inside the stable root's basin."""
+
+    def body(_, bounds):
+        a, b = bounds
+        mid = 0.5 * (a + b)
+        go_right = _residual(mid, args) > 0.0  # Mg > 0 below the stable root
+        return jnp.where(go_right, mid, a), jnp.where(go_right, b, mid)
+
+    a, b = jax.lax.fori_loop(0, steps, body, (lo, hi))
+    return jax.lax.stop_gradient(0.5 * (a + b))
+
+
 def trim_alpha(vehicle: Aerostat, speed, rho, *, approximate=False, bracket=TRIM_BRACKET):
-    """Trim angle (rad) and a result code; differentiable (implicit function theorem)."""
+    """Trim angle (rad) and a result code; differentiable (implicit function theorem).
+
+    Twelve bisection steps on [-bracket, bracket] locate the stable root (Mg changing from +
+    to -) to 0.03 deg; Newton's method (optimistix, implicit adjoint) then converges it.
+    """
     lo, hi = -bracket, bracket
     args = (vehicle, speed, rho, approximate)
     f_lo, f_hi = _residual(lo, args), _residual(hi, args)
     bracketed = (f_lo > 0.0) & (f_hi < 0.0)
-    solver = optx.Bisection(rtol=1e-14, atol=1e-14, flip=True)
-    sol = optx.root_find(
-        _residual,
-        solver,
-        jnp.asarray(0.0),
-        args=args,
-        options=dict(lower=lo, upper=hi),
-        throw=False,
-        max_steps=200,
-        adjoint=optx.ImplicitAdjoint(),
-    )
-    converged = sol.result == optx.RESULTS.successful
+    y0 = _bracketing_start(args, jnp.asarray(lo, float), jnp.asarray(hi, float))
+    solver = optx.Newton(rtol=1e-13, atol=1e-13)
+    sol = optx.root_find(_residual, solver, y0, args=args, throw=False, max_steps=32,
+                         adjoint=optx.ImplicitAdjoint())
+    converged = (sol.result == optx.RESULTS.successful) & (jnp.abs(sol.value) <= bracket)
     result = jnp.where(bracketed, jnp.where(converged, RESULT_OK, RESULT_NOT_CONVERGED), RESULT_NO_TRIM)
     return sol.value, result
 
