@@ -33,9 +33,14 @@ _EXTENSIONS = ("jaxstat.tether.command", "jaxstat.linear.command", "jaxstat.dyna
 def _atmosphere(args):
     from . import atmosphere as atm
 
-    h = parse_float(args.height, "height", minimum=-500.0, maximum=11000.0)
-    dT = parse_float(args.delta_t, "delta-t", minimum=-100.0, maximum=100.0)
-    k = parse_float(args.purity, "purity")
+    vehicle = vehicle_from_args(args)
+    h = float(vehicle.operating.height_m) if args.height is None else parse_float(args.height, "height")
+    if not (-500.0 <= h <= 11000.0):
+        raise InputError(f"--height {h:g}: the ISA troposphere model covers -500 m to 11000 m")
+    dT = float(vehicle.operating.delta_T) if args.delta_t is None else parse_float(args.delta_t, "delta-t")
+    if not (-100.0 <= dT <= 100.0):
+        raise InputError(f"--delta-t {dT:g}: must be within +-100 K of ISA")
+    k = float(vehicle.purity) if args.purity is None else parse_float(args.purity, "purity")
     if not (0.0 < k <= 1.0):
         raise InputError(f"--purity {k}: helium purity must be in (0, 1]")
     rho = atm.air_density(h, dT)
@@ -53,7 +58,12 @@ def _atmosphere(args):
 def _hull(args):
     from . import geometry
 
-    D = parse_float(args.diameter, "diameter")
+    if args.diameter is None:
+        D = float(getattr(vehicle_from_args(args).envelope.hull, "diameter", float("nan")))
+        if D != D:
+            raise InputError(f"--vehicle {args.vehicle}: its hull is tabulated; give --diameter for the thesis profile")
+    else:
+        D = parse_float(args.diameter, "diameter")
     if D <= 0:
         raise InputError(f"--diameter {D}: the maximum hull diameter must be positive (m)")
     hull = geometry.ThesisHull(D)
@@ -209,14 +219,16 @@ def build_parser():
     sub = parser.add_subparsers(dest="command", required=True, parser_class=Parser)
 
     p = sub.add_parser("atmosphere", help="ISA / off-standard air and helium at a height")
-    p.add_argument("--height", default="1000", help="pressure height, m")
-    p.add_argument("--delta-t", default="15", help="ISA temperature offset, K")
-    p.add_argument("--purity", default="0.979", help="helium purity in (0, 1]")
+    p.add_argument("--height", default=None, help="pressure height, m (default: the vehicle's operating height)")
+    p.add_argument("--delta-t", default=None, help="ISA temperature offset, K (default: the vehicle's)")
+    p.add_argument("--purity", default=None, help="helium purity in (0, 1] (default: the vehicle's)")
+    add_vehicle_options(p)
     add_output_options(p, plot=False)
     p.set_defaults(func=_atmosphere)
 
     p = sub.add_parser("hull", help="hull geometry integrals of the thesis profile")
-    p.add_argument("--diameter", default="11.1", help="maximum hull diameter Dh, m")
+    p.add_argument("--diameter", default=None, help="maximum hull diameter Dh, m (default: the vehicle's)")
+    add_vehicle_options(p)
     add_output_options(p, plot=False)
     p.set_defaults(func=_hull)
 

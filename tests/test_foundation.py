@@ -243,6 +243,21 @@ def test_fits_of_table_3_2_fit_the_wind_tunnel_data():
     assert np.max(np.abs(Cmn - t["Cmn"][m])) == pytest.approx(0.0402, abs=0.001)
 
 
+def test_fin_lift_curve_slope_from_table_2_2():
+    """Eq 2.42 with Table 2.2 (A = span^2/Sf = 3.770, Sexp/Sf = 0.6528, beta = 1, eta = 0.95)
+    gives 2.400 per rad unswept; Table 2.3's 2.2062 needs a sweep of the maximum-thickness line
+    of 30.2 deg, which the thesis does not list (recorded in docs/validation.md)."""
+    fin = thesis_tables()["table_2_2_fin"]
+    A = fin["span_m"] ** 2 / fin["Sf_m2"]
+    ratio = (fin["Sf_m2"] - fin["Sfh_m2"]) / fin["Sf_m2"]
+    unswept = float(aero.fin_lift_curve_slope(A, ratio, fin["beta_t"], fin["eta_t"], 0.0))
+    assert unswept == pytest.approx(2.3998, abs=1e-4)
+    swept = float(aero.fin_lift_curve_slope(A, ratio, fin["beta_t"], fin["eta_t"], np.tan(np.deg2rad(30.22))))
+    assert swept == pytest.approx(thesis_tables()["table_2_3_semi_empirical"]["Cn_alpha_star_f"], abs=1e-3)
+    g = jax.grad(lambda a: aero.fin_lift_curve_slope(a, ratio))(A)
+    assert float(g) == pytest.approx(central_fd(lambda a: aero.fin_lift_curve_slope(a, ratio), A), rel=1e-6)
+
+
 def test_fin_lift_curve_slope_formula():
     # Eq 2.42 in the unswept, infinite-aspect-ratio-free limit: A -> 0 gives pi A/2 per (Sexp/Sf)
     small = float(aero.fin_lift_curve_slope(1e-3, 1.0))

@@ -175,3 +175,12 @@ def test_plot_written_whole_or_not_at_all(tmp_path):
     assert rc == 2 and not (tmp_path / "missing-dir").exists()
     rc, _, _ = run_cli("aero", "--method", "cfd", "--plot", str(tmp_path / "a.png"))
     assert rc == 0 and (tmp_path / "a.png").exists() and not list(tmp_path.glob(".tmp-*"))
+
+
+def test_atmosphere_and_hull_default_to_the_vehicle():
+    rc, out, _ = run_cli("atmosphere", "--vehicle", "small-aerostat", "--json")
+    assert rc == 0 and abs(json.loads(out)["density_kgm3"] - 1.1531) < 5e-5  # 100 m, ISA+15
+    rc, out, _ = run_cli("hull", "--vehicle", "small-aerostat", "--json")
+    assert rc == 0 and json.loads(out)["length_m"] == pytest.approx(3.05 * 5.55)
+    rc, _, err = run_cli("atmosphere", "--height", "20000")
+    assert rc == 2 and "--height" in err

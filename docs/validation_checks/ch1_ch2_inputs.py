@@ -75,6 +75,17 @@ def rows():
         note="NOT reproduced by the printed axial force; Ca = 0.0453 cos^2 a - 0.935 sin^2 a reproduces CL, CD to 2e-4")
     add(section="Table 2.4", quantity="CD, max abs error (printed eq 2.40)", thesis=0.0,
         jaxstat=float(np.max(np.abs(CD - t24["CD"]))), tolerance="-", note="as above")
+    from jaxstat import aero as aero_mod
+
+    fin = tables["table_2_2_fin"]
+    A = fin["span_m"] ** 2 / fin["Sf_m2"]
+    add(section="Table 2.3", quantity="(Cn_alpha*)f from eq 2.42 and Table 2.2, per rad", thesis=t23["Cn_alpha_star_f"],
+        jaxstat=float(aero_mod.fin_lift_curve_slope(A, (fin["Sf_m2"] - fin["Sfh_m2"]) / fin["Sf_m2"], 1.0, 0.95, 0.0)),
+        tolerance="-", note="NOT reproduced unswept: 2.2062 needs a 30.2 deg sweep of the max-thickness line (not listed)")
+    d42 = tables["table_4_2_derivatives_about_cm"]
+    add(section="Table 4.2", quantity="tail arm l/c implied by Cnbeta/(-CYbeta) and by -Cmq/CLq", thesis=-d42["Cmq"] / d42["CLq"],
+        jaxstat=d42["Cnbeta"] / -d42["CYbeta"], tolerance="2e-4",
+        note="Table 4.2 is consistent with eqs 2.47-2.75 and one arm 0.2847 c; the tail slopes/arms are not printed")
     t33 = _csv("tether_table_3_3.csv")
     for name, which in (("small-aerostat", "small"), ("test-aerostat", "test")):
         vv = jaxstat.load_vehicle(name)
