@@ -22,6 +22,8 @@ from .constants import (
     TROPOPAUSE_M,
 )
 
+from ._arrays import as_float as _as_float
+
 _PRESSURE_EXPONENT = G / (R_AIR * ISA_LAPSE)  # 5.2577; printed "5.3" in eq 1.6
 _DENSITY_EXPONENT = _PRESSURE_EXPONENT - 1.0  # 4.2577; printed "4.3" in eq 1.5
 
@@ -85,8 +87,8 @@ class Atmosphere(eqx.Module):
     delta_T: temperature offset from ISA, K (the thesis's default is ISA+15).
     """
 
-    height_m: jnp.ndarray = eqx.field(converter=jnp.asarray)
-    delta_T: jnp.ndarray = eqx.field(converter=jnp.asarray)
+    height_m: jnp.ndarray = eqx.field(converter=_as_float)
+    delta_T: jnp.ndarray = eqx.field(converter=_as_float)
 
     @property
     def density(self):

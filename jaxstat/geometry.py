@@ -20,6 +20,8 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
+from ._arrays import as_float as _as_float
+
 _GL_ORDER = 48
 _GL_NODES, _GL_WEIGHTS = np.polynomial.legendre.leggauss(_GL_ORDER)
 
@@ -162,7 +164,7 @@ class ThesisHull(AbstractHull):
     [1.625 Dh, 1.8 Dh]; length 3.05 Dh.
     """
 
-    diameter: jnp.ndarray = eqx.field(converter=jnp.asarray)
+    diameter: jnp.ndarray = eqx.field(converter=_as_float)
 
     NOSE: ClassVar[float] = 1.25
     MID: ClassVar[float] = 1.625
@@ -195,8 +197,8 @@ class TabulatedHull(AbstractHull):
     represented well); each interval is one quadrature piece.
     """
 
-    stations: jnp.ndarray = eqx.field(converter=jnp.asarray)
-    radii: jnp.ndarray = eqx.field(converter=jnp.asarray)
+    stations: jnp.ndarray = eqx.field(converter=_as_float)
+    radii: jnp.ndarray = eqx.field(converter=_as_float)
 
     def __check_init__(self):
         s = np.asarray(self.stations)
@@ -219,7 +221,7 @@ class FunctionHull(AbstractHull):
 
     fn: Callable = eqx.field(static=True)
     params: object
-    knots: jnp.ndarray = eqx.field(converter=jnp.asarray)
+    knots: jnp.ndarray = eqx.field(converter=_as_float)
 
     @property
     def breakpoints(self):

@@ -28,7 +28,7 @@ from .atmosphere import Atmosphere, air_density, helium_density, purity_from_gro
 from .constants import G
 from .errors import InputError
 
-_asarray = lambda x: jnp.asarray(x, dtype=float)  # noqa: E731
+from ._arrays import as_float as _asarray
 
 
 class Envelope(eqx.Module):
@@ -64,7 +64,9 @@ class MassProperties(eqx.Module):
 
 class Tether(eqx.Module):
     """Tether diameter dc (m), mass per length (kg/m), length l (m), normal drag
-    coefficient CDc, axial stiffness EA (N) and axial damping per unit length c*l (N s)."""
+    coefficient CDc, axial stiffness EA (N), axial damping per unit length c*l (N s), and the
+    mass per length lumped into the nonlinear model's nodes (kg/m; the thesis's chapter 5 uses
+    Table 5.1's 29.4 kg per 100 m segment, 0.294 kg/m, where Table 3.4 says 0.3 kg/m)."""
 
     diameter: jnp.ndarray = eqx.field(converter=_asarray)
     unit_mass: jnp.ndarray = eqx.field(converter=_asarray)
@@ -72,6 +74,7 @@ class Tether(eqx.Module):
     drag_coefficient: jnp.ndarray = eqx.field(converter=_asarray)
     axial_stiffness: jnp.ndarray = eqx.field(converter=_asarray)
     axial_damping: jnp.ndarray = eqx.field(converter=_asarray)
+    lumped_unit_mass: jnp.ndarray = eqx.field(converter=_asarray)
 
     @property
     def unit_weight(self):
@@ -190,6 +193,7 @@ SCHEMA = {
         "drag_coefficient": ("num", _POS, REQUIRED),
         "axial_stiffness_N": ("num", _POS, 1.0e6),
         "axial_damping_Ns": ("num", _POS, 0.0),
+        "lumped_unit_mass_kgm": ("num", _POS, None),
     },
     "operating": {"height_m": ("num", _ANY, REQUIRED), "delta_T_K": ("num", _ANY, 15.0)},
 }
@@ -486,6 +490,8 @@ def build_vehicle(flat, curve_scales=None) -> Aerostat:
         diameter=flat["tether.diameter_m"], unit_mass=flat["tether.unit_mass_kgm"], length=flat["tether.length_m"],
         drag_coefficient=flat["tether.drag_coefficient"], axial_stiffness=flat["tether.axial_stiffness_N"],
         axial_damping=flat["tether.axial_damping_Ns"],
+        lumped_unit_mass=(flat["tether.unit_mass_kgm"] if flat["tether.lumped_unit_mass_kgm"] is None
+                          else flat["tether.lumped_unit_mass_kgm"]),
     )
     return Aerostat(
         envelope=envelope, mass=mass, purity=purity, XC=flat["confluence.XC_m"], ZC=flat["confluence.ZC_m"],

@@ -10,6 +10,8 @@ import jax.numpy as jnp
 
 from .tail import DynamicDerivatives
 
+from .._arrays import as_float as _as_float
+
 
 class AbstractAero(eqx.Module):
     """A static aerodynamic model: ``coefficients(alpha) -> (CL, CD, Cmn)``, alpha in rad."""
@@ -34,9 +36,9 @@ class AeroModel(eqx.Module):
 
     static: AbstractAero
     derivatives: DynamicDerivatives
-    CL_scale: jnp.ndarray = eqx.field(converter=jnp.asarray, default=1.0)
-    CD_scale: jnp.ndarray = eqx.field(converter=jnp.asarray, default=1.0)
-    Cmn_scale: jnp.ndarray = eqx.field(converter=jnp.asarray, default=1.0)
+    CL_scale: jnp.ndarray = eqx.field(converter=_as_float, default=1.0)
+    CD_scale: jnp.ndarray = eqx.field(converter=_as_float, default=1.0)
+    Cmn_scale: jnp.ndarray = eqx.field(converter=_as_float, default=1.0)
 
     def coefficients(self, alpha):
         CL, CD, Cmn = self.static.coefficients(alpha)

@@ -7,6 +7,8 @@ import jax.numpy as jnp
 
 from .base import AbstractAero
 
+from .._arrays import as_float as _as_float
+
 
 def _polyval_ascending(coeffs, x):
     # Horner's rule, coefficients in ascending powers: c0 + c1 x + c2 x^2 + ...
@@ -23,9 +25,9 @@ class PolynomialAero(AbstractAero):
     Cmn = 0.0214 - 0.8782 a.
     """
 
-    CL: jnp.ndarray = eqx.field(converter=jnp.asarray)
-    CD: jnp.ndarray = eqx.field(converter=jnp.asarray)
-    Cmn: jnp.ndarray = eqx.field(converter=jnp.asarray)
+    CL: jnp.ndarray = eqx.field(converter=_as_float)
+    CD: jnp.ndarray = eqx.field(converter=_as_float)
+    Cmn: jnp.ndarray = eqx.field(converter=_as_float)
 
     def coefficients(self, alpha):
         alpha = jnp.asarray(alpha)

@@ -13,6 +13,8 @@ import numpy as np
 
 from .base import AbstractAero
 
+from .._arrays import as_float as _as_float
+
 _TABLE_FILES = {
     "cfd": "aero_cfd_table_2_5.csv",
     "wind-tunnel": "aero_wind_tunnel_table_2_6.csv",
@@ -49,10 +51,10 @@ def spline_eval(x, y, M, xq):
 class TableAero(AbstractAero):
     """Coefficients from a table of alpha (rad) and CL, CD, Cmn, by natural cubic spline."""
 
-    alpha: jnp.ndarray = eqx.field(converter=jnp.asarray)
-    CL: jnp.ndarray = eqx.field(converter=jnp.asarray)
-    CD: jnp.ndarray = eqx.field(converter=jnp.asarray)
-    Cmn: jnp.ndarray = eqx.field(converter=jnp.asarray)
+    alpha: jnp.ndarray = eqx.field(converter=_as_float)
+    CL: jnp.ndarray = eqx.field(converter=_as_float)
+    CD: jnp.ndarray = eqx.field(converter=_as_float)
+    Cmn: jnp.ndarray = eqx.field(converter=_as_float)
 
     def __check_init__(self):
         a = np.asarray(self.alpha) if not hasattr(self.alpha, "aval") else None

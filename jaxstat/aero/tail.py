@@ -12,6 +12,8 @@ from __future__ import annotations
 import equinox as eqx
 import jax.numpy as jnp
 
+from .._arrays import as_float as _as_float
+
 _NAMES = (
     "CLq", "Cmq", "CYbeta", "Clbeta", "Cnbeta", "CYp", "Clp", "Cnp", "CYr", "Clr", "Cnr",
 )
@@ -22,17 +24,17 @@ class DynamicDerivatives(eqx.Module):
     by c/(2V) in the thesis's convention). Zero-valued entries of Table 4.2 (CLalphadot,
     Cmalphadot, the beta-dot terms, CLu, CDu, Cmu) are not represented."""
 
-    CLq: jnp.ndarray = eqx.field(converter=jnp.asarray)
-    Cmq: jnp.ndarray = eqx.field(converter=jnp.asarray)
-    CYbeta: jnp.ndarray = eqx.field(converter=jnp.asarray)
-    Clbeta: jnp.ndarray = eqx.field(converter=jnp.asarray)
-    Cnbeta: jnp.ndarray = eqx.field(converter=jnp.asarray)
-    CYp: jnp.ndarray = eqx.field(converter=jnp.asarray)
-    Clp: jnp.ndarray = eqx.field(converter=jnp.asarray)
-    Cnp: jnp.ndarray = eqx.field(converter=jnp.asarray)
-    CYr: jnp.ndarray = eqx.field(converter=jnp.asarray)
-    Clr: jnp.ndarray = eqx.field(converter=jnp.asarray)
-    Cnr: jnp.ndarray = eqx.field(converter=jnp.asarray)
+    CLq: jnp.ndarray = eqx.field(converter=_as_float)
+    Cmq: jnp.ndarray = eqx.field(converter=_as_float)
+    CYbeta: jnp.ndarray = eqx.field(converter=_as_float)
+    Clbeta: jnp.ndarray = eqx.field(converter=_as_float)
+    Cnbeta: jnp.ndarray = eqx.field(converter=_as_float)
+    CYp: jnp.ndarray = eqx.field(converter=_as_float)
+    Clp: jnp.ndarray = eqx.field(converter=_as_float)
+    Cnp: jnp.ndarray = eqx.field(converter=_as_float)
+    CYr: jnp.ndarray = eqx.field(converter=_as_float)
+    Clr: jnp.ndarray = eqx.field(converter=_as_float)
+    Cnr: jnp.ndarray = eqx.field(converter=_as_float)
 
     @staticmethod
     def names():
@@ -43,15 +45,15 @@ class TailGeometry(eqx.Module):
     """Lift slopes (per rad, on Vh^(2/3)) and arms (m) of the projected tails, with the
     reference length c (m)."""
 
-    a_pht: jnp.ndarray = eqx.field(converter=jnp.asarray)
-    a_vt: jnp.ndarray = eqx.field(converter=jnp.asarray)
-    a_pvt: jnp.ndarray = eqx.field(converter=jnp.asarray)
-    l_pht: jnp.ndarray = eqx.field(converter=jnp.asarray)
-    l_vt: jnp.ndarray = eqx.field(converter=jnp.asarray)
-    l_pvt: jnp.ndarray = eqx.field(converter=jnp.asarray)
-    h_vt: jnp.ndarray = eqx.field(converter=jnp.asarray)
-    h_pvt: jnp.ndarray = eqx.field(converter=jnp.asarray)
-    cbar: jnp.ndarray = eqx.field(converter=jnp.asarray)
+    a_pht: jnp.ndarray = eqx.field(converter=_as_float)
+    a_vt: jnp.ndarray = eqx.field(converter=_as_float)
+    a_pvt: jnp.ndarray = eqx.field(converter=_as_float)
+    l_pht: jnp.ndarray = eqx.field(converter=_as_float)
+    l_vt: jnp.ndarray = eqx.field(converter=_as_float)
+    l_pvt: jnp.ndarray = eqx.field(converter=_as_float)
+    h_vt: jnp.ndarray = eqx.field(converter=_as_float)
+    h_pvt: jnp.ndarray = eqx.field(converter=_as_float)
+    cbar: jnp.ndarray = eqx.field(converter=_as_float)
 
 
 def tail_derivatives(tail: TailGeometry) -> DynamicDerivatives:

@@ -2,16 +2,31 @@
 
 A profile is a callable Module of the altitude above mean sea level (m). The cable scans
 call it once per element, with the element's altitude.
+
+Wind profiles that grow from the ground (power law, log law, a table) are written in the
+height above the anchor, h = altitude - anchor_altitude. The power and log laws are
+normalised at the confluence point: ``speed`` is the wind there (the speed the aerostat's
+boundary condition uses) and ``reference_height`` is the confluence point's height above
+the anchor. Both of those depend on the tether's solution, so such a profile is
+*anchored* by the cable solver (``anchored(anchor_altitude, top_height)``), which solves
+for the consistent height (see ``polygonal.cable``). Profiles that do not depend on the
+anchor return themselves.
 """
 
 from __future__ import annotations
 
 import abc
+import csv
+import math
 
 import equinox as eqx
 import jax.numpy as jnp
+import numpy as np
 
 from ..atmosphere import air_density
+from ..errors import InputError
+
+from .._arrays import as_float as _as_float
 
 
 class AbstractProfile(eqx.Module):
@@ -21,11 +36,21 @@ class AbstractProfile(eqx.Module):
     def __call__(self, altitude_m):
         ...
 
+    # Profiles tied to the ground override both (True, and a copy with new fields).
+    @property
+    def needs_anchor(self) -> bool:
+        return False
+
+    def anchored(self, anchor_altitude, top_height):
+        """The profile with the anchor at ``anchor_altitude`` (m MSL) and the confluence point
+        ``top_height`` (m) above it."""
+        return self
+
 
 class ConstantProfile(AbstractProfile):
     """The same value at every altitude (uniform wind, constant density)."""
 
-    value: jnp.ndarray = eqx.field(converter=jnp.asarray)
+    value: jnp.ndarray = eqx.field(converter=_as_float)
 
     def __call__(self, altitude_m):
         return self.value + 0.0 * altitude_m
@@ -34,7 +59,181 @@ class ConstantProfile(AbstractProfile):
 class ISADensityProfile(AbstractProfile):
     """ISA + delta_T air density (kg/m^3) at each altitude (eqs 1.4, 1.5, 1.7)."""
 
-    delta_T: jnp.ndarray = eqx.field(converter=jnp.asarray)
+    delta_T: jnp.ndarray = eqx.field(converter=_as_float)
 
     def __call__(self, altitude_m):
         return air_density(altitude_m, self.delta_T)
+
+
+def _positive_height(altitude_m, anchor_altitude):
+    """Height above the anchor and a mask h > 0, safe for powers and logs (double where)."""
+    h = altitude_m - anchor_altitude
+    positive = h > 0.0
+    return jnp.where(positive, h, 1.0), positive
+
+
+class PowerLawProfile(AbstractProfile):
+    """V(h) = speed (h / reference_height)^exponent, h the height above the anchor; 0 at and
+    below the anchor. ``speed`` (m/s) is the wind at ``reference_height`` (m)."""
+
+    speed: jnp.ndarray = eqx.field(converter=_as_float)
+    exponent: jnp.ndarray = eqx.field(converter=_as_float)
+    reference_height: jnp.ndarray = eqx.field(converter=_as_float, default=1.0)
+    anchor_altitude: jnp.ndarray = eqx.field(converter=_as_float, default=0.0)
+
+    def __call__(self, altitude_m):
+        h, positive = _positive_height(altitude_m, self.anchor_altitude)
+        return jnp.where(positive, self.speed * (h / self.reference_height) ** self.exponent, 0.0)
+
+    @property
+    def needs_anchor(self):
+        return True
+
+    def anchored(self, anchor_altitude, top_height):
+        return PowerLawProfile(self.speed, self.exponent, top_height, anchor_altitude)
+
+
+class LogLawProfile(AbstractProfile):
+    """V(h) = speed ln(h/z0) / ln(reference_height/z0) above the roughness length z0 (m),
+    0 below it; h the height above the anchor."""
+
+    speed: jnp.ndarray = eqx.field(converter=_as_float)
+    roughness_length: jnp.ndarray = eqx.field(converter=_as_float)
+    reference_height: jnp.ndarray = eqx.field(converter=_as_float, default=10.0)
+    anchor_altitude: jnp.ndarray = eqx.field(converter=_as_float, default=0.0)
+
+    def __call__(self, altitude_m):
+        z0 = self.roughness_length
+        h = altitude_m - self.anchor_altitude
+        above = h > z0
+        h_safe = jnp.where(above, h, 2.0 * z0)
+        return jnp.where(above, self.speed * jnp.log(h_safe / z0) / jnp.log(self.reference_height / z0), 0.0)
+
+    @property
+    def needs_anchor(self):
+        return True
+
+    def anchored(self, anchor_altitude, top_height):
+        return LogLawProfile(self.speed, self.roughness_length, top_height, anchor_altitude)
+
+
+def _pchip_slopes(x, y):
+    """Fritsch-Carlson slopes of the monotone cubic (PCHIP) through (x, y) (numpy)."""
+    h = np.diff(x)
+    delta = np.diff(y) / h
+    n = x.size
+    d = np.zeros(n)
+    if n == 2:
+        d[:] = delta[0]
+        return d
+    for k in range(1, n - 1):
+        if delta[k - 1] * delta[k] > 0.0:
+            w1 = 2.0 * h[k] + h[k - 1]
+            w2 = h[k] + 2.0 * h[k - 1]
+            d[k] = (w1 + w2) / (w1 / delta[k - 1] + w2 / delta[k])
+    for k, (h0, h1, d0, d1) in ((0, (h[0], h[1], delta[0], delta[1])), (n - 1, (h[-1], h[-2], delta[-1], delta[-2]))):
+        s = ((2.0 * h0 + h1) * d0 - h0 * d1) / (h0 + h1)
+        if np.sign(s) != np.sign(d0):
+            s = 0.0
+        elif np.sign(d0) != np.sign(d1) and abs(s) > abs(3.0 * d0):
+            s = 3.0 * d0
+        d[k] = s
+    return d
+
+
+class TabulatedProfile(AbstractProfile):
+    """Wind speed (m/s) tabulated against the height above the anchor (m), interpolated by a
+    monotone piecewise cubic (PCHIP: continuous slope, no overshoot); held at the end values
+    outside the table. The speeds are used as given (not rescaled to the aerostat's speed)."""
+
+    heights: jnp.ndarray = eqx.field(converter=_as_float)
+    speeds: jnp.ndarray = eqx.field(converter=_as_float)
+    slopes: jnp.ndarray = eqx.field(converter=_as_float)
+    anchor_altitude: jnp.ndarray = eqx.field(converter=_as_float, default=0.0)
+
+    @classmethod
+    def from_points(cls, heights, speeds, anchor_altitude=0.0):
+        heights = np.asarray(heights, dtype=float)
+        speeds = np.asarray(speeds, dtype=float)
+        if heights.ndim != 1 or heights.shape != speeds.shape or heights.size < 2:
+            raise InputError("wind table: need at least two (height, speed) rows")
+        bad = np.nonzero(np.diff(heights) <= 0.0)[0]
+        if bad.size:
+            i = int(bad[0])
+            raise InputError(
+                f"wind table: heights must increase strictly: row {i + 2} ({heights[i + 1]:g} m) "
+                f"follows {heights[i]:g} m"
+            )
+        if not (np.all(np.isfinite(heights)) and np.all(np.isfinite(speeds))):
+            raise InputError("wind table: heights and speeds must be finite numbers")
+        if np.any(speeds < 0.0):
+            raise InputError("wind table: speeds must be >= 0 m/s")
+        return cls(heights, speeds, _pchip_slopes(heights, speeds), anchor_altitude)
+
+    def __call__(self, altitude_m):
+        x, y, d = self.heights, self.speeds, self.slopes
+        h = jnp.clip(altitude_m - self.anchor_altitude, x[0], x[-1])
+        k = jnp.clip(jnp.searchsorted(x, h, side="right") - 1, 0, x.size - 2)
+        x0, x1 = x[k], x[k + 1]
+        dx = x1 - x0
+        t = (h - x0) / dx
+        h00 = (1 + 2 * t) * (1 - t) ** 2
+        h10 = t * (1 - t) ** 2
+        h01 = t**2 * (3 - 2 * t)
+        h11 = t**2 * (t - 1)
+        return h00 * y[k] + h10 * dx * d[k] + h01 * y[k + 1] + h11 * dx * d[k + 1]
+
+    @property
+    def needs_anchor(self):
+        return True
+
+    def anchored(self, anchor_altitude, top_height):
+        return TabulatedProfile(self.heights, self.speeds, self.slopes, anchor_altitude)
+
+
+def read_wind_table(path, anchor_altitude=0.0) -> TabulatedProfile:
+    """A CSV of (height above the anchor in m, wind speed in m/s); an optional header row."""
+    try:
+        with open(path, newline="") as f:
+            rows = [r for r in csv.reader(f) if r and any(c.strip() for c in r)]
+    except OSError as e:
+        raise InputError(f"--wind-profile {path}: cannot read the file ({e.strerror})") from None
+    heights, speeds = [], []
+    for i, row in enumerate(rows):
+        try:
+            if len(row) < 2:
+                raise ValueError
+            h, s = float(row[0]), float(row[1])
+        except ValueError:
+            if i == 0:
+                continue  # header
+            raise InputError(f"--wind-profile {path}: row {i + 1} {row!r}: expected two numbers, height (m), speed (m/s)") from None
+        if not (math.isfinite(h) and math.isfinite(s)):
+            raise InputError(f"--wind-profile {path}: row {i + 1}: values must be finite")
+        heights.append(h)
+        speeds.append(s)
+    try:
+        return TabulatedProfile.from_points(heights, speeds, anchor_altitude)
+    except InputError as e:
+        raise InputError(f"--wind-profile {path}: {e}") from None
+
+
+def wind_profile(spec: str, speed) -> AbstractProfile:
+    """``uniform``, ``power:EXPONENT``, ``log:Z0`` (roughness length, m) or a CSV path."""
+    spec = spec.strip()
+    if spec == "uniform":
+        return ConstantProfile(speed)
+    for prefix, name in (("power:", "exponent"), ("log:", "roughness length")):
+        if spec.startswith(prefix):
+            try:
+                value = float(spec[len(prefix):])
+            except ValueError:
+                raise InputError(f"--wind-profile {spec!r}: the {name} must be a number") from None
+            if prefix == "power:" and not (0.0 < value < 1.0):
+                raise InputError(f"--wind-profile {spec}: the power-law exponent must be in (0, 1)")
+            if prefix == "log:" and not (value > 0.0 and math.isfinite(value)):
+                raise InputError(f"--wind-profile {spec}: the roughness length z0 must be > 0 m")
+            return PowerLawProfile(speed, value) if prefix == "power:" else LogLawProfile(speed, value)
+    if spec.lower().endswith(".csv"):
+        return read_wind_table(spec)
+    raise InputError(f"--wind-profile {spec!r}: use uniform, power:EXPONENT, log:Z0 or a FILE.csv of height, speed")

@@ -1,0 +1,294 @@
+"""Eigen-analysis of AG and AT: modes, damping and frequency, sweeps over wind speed,
+mode tracking, the speed where a complex pair splits, eigenvalue gradients and a smooth
+stability margin (thesis §4.6, §4.9.1-4.9.2, Tables 4.3-4.6, Figs 4.7-4.12).
+
+Eigenvalues are differentiable through ``eigenvalues`` (a ``jax.custom_jvp`` with the
+first-order perturbation formula d(lambda_i) = (w_i^H dA v_i)/(w_i^H v_i), the left
+eigenvectors w_i^H being the rows of V^-1); eigenvectors are returned without derivative.
+"""
+
+from __future__ import annotations
+
+import itertools
+
+import equinox as eqx
+import jax
+import jax.numpy as jnp
+import numpy as np
+
+from ..statics import apply_parameters
+from .model import CABLE_ELEMENTS, MIN_SPEED, equilibrium, lateral_matrix, longitudinal_matrix
+
+FAMILIES = ("longitudinal", "lateral")
+
+# Thesis mode numbers of the canonical order (|Im| descending, +Im first) while all three
+# pairs are oscillatory (below the longitudinal split, e.g. 1-14 m/s for the test aerostat):
+# longitudinal: the fast pitch-heave pair is mode 2, the slow one mode 1, the surge
+# pendulum mode 3 (Table 4.3); lateral: roll-sway 1, yaw-sway 2, sway pendulum 3 (Table 4.5).
+THESIS_MODE_NUMBERS = {"longitudinal": (2, 2, 1, 1, 3, 3), "lateral": (1, 1, 2, 2, 3, 3)}
+
+_PERMUTATIONS = np.array(list(itertools.permutations(range(6))), dtype=np.int32)
+
+
+# ----------------------------------------------------------------------------------------
+# Differentiable eigenvalues
+# ----------------------------------------------------------------------------------------
+@jax.custom_jvp
+def eigenvalues(A):
+    """Eigenvalues of a real square matrix (complex, LAPACK order), differentiable."""
+    return jnp.linalg.eig(A)[0]
+
+
+@eigenvalues.defjvp
+def _eigenvalues_jvp(primals, tangents):
+    (A,), (dA,) = primals, tangents
+    lam, V = jnp.linalg.eig(A)
+    # diag(V^-1 dA V): the left eigenvectors are the rows of V^-1, normalised so w^H v = 1
+    dlam = jnp.diagonal(jnp.linalg.solve(V, dA.astype(V.dtype) @ V))
+    return lam, dlam
+
+
+def canonical_order(lam):
+    """Indices sorting eigenvalues by |Im| descending, then +Im first, then Re descending:
+    conjugate pairs sit together, oscillatory modes first, real roots last."""
+    return jnp.lexsort((-lam.real, -lam.imag, -jnp.abs(lam.imag)))
+
+
+def normalise_eigenvectors(V):
+    """Columns scaled to unit 2-norm and rotated so that the largest-magnitude component
+    is real and positive (the thesis's tables print it real, of either sign)."""
+    V = V / jnp.linalg.norm(V, axis=0, keepdims=True)
+    i = jnp.argmax(jnp.abs(V), axis=0)
+    pivot = V[i, jnp.arange(V.shape[1])]
+    return V * (jnp.abs(pivot) / pivot)[None, :]
+
+
+def eigensystem(A):
+    """(lambda, V) in canonical order, V normalised (``normalise_eigenvectors``); the
+    eigenvalues carry derivatives, the eigenvectors do not."""
+    lam = eigenvalues(A)
+    _, V = jnp.linalg.eig(jax.lax.stop_gradient(A))
+    lam_nd = jax.lax.stop_gradient(lam)
+    # match V's columns to lam (same LAPACK call order, but be explicit about it)
+    order = canonical_order(lam_nd)
+    return lam[order], normalise_eigenvectors(V[:, order])
+
+
+def damping_and_frequency(lam):
+    """Damping parameter eta = Re(lambda) (1/s), circular frequency omega = |Im(lambda)|
+    (rad/s) and damping ratio zeta = -eta/|lambda| of each eigenvalue (Figs 4.7-4.8)."""
+    mag = jnp.abs(lam)
+    zeta = -lam.real / jnp.where(mag > 0.0, mag, 1.0)
+    return lam.real, jnp.abs(lam.imag), jnp.where(mag > 0.0, zeta, 1.0)
+
+
+# ----------------------------------------------------------------------------------------
+# One speed, and sweeps
+# ----------------------------------------------------------------------------------------
+class Modes(eqx.Module):
+    """Eigen-analysis of one family at one speed: eigenvalues (6, complex, 1/s) in
+    canonical order and the eigenvectors (6x6, columns, unit norm, largest entry real)."""
+
+    eigenvalues: jnp.ndarray
+    eigenvectors: jnp.ndarray
+
+
+@eqx.filter_jit
+def modes(vehicle, speed, *, delta_T=None, elements=CABLE_ELEMENTS, thesis_lateral_quirk=False, throw=True):
+    """{"longitudinal": Modes, "lateral": Modes} at wind speed ``speed`` (m/s)."""
+    eq = equilibrium(vehicle, speed, delta_T=delta_T, elements=elements, throw=throw)
+    AG = longitudinal_matrix(vehicle, eq)
+    AT = lateral_matrix(vehicle, eq, thesis_lateral_quirk=thesis_lateral_quirk)
+    return {name: Modes(*eigensystem(A)) for name, A in zip(FAMILIES, (AG, AT))}
+
+
+class Sweep(eqx.Module):
+    """Eigenvalues over a speed sweep. speeds (n,); longitudinal, lateral (n, 6) complex,
+    each column one mode followed continuously from the first speed (``track_modes``);
+    result (n,) trim codes (0 = trimmed)."""
+
+    speeds: jnp.ndarray
+    longitudinal: jnp.ndarray
+    lateral: jnp.ndarray
+    result: jnp.ndarray
+
+
+def _eigenvalues_at(vehicle, speed, delta_T, elements, thesis_lateral_quirk):
+    eq = equilibrium(vehicle, speed, delta_T=delta_T, elements=elements, throw=False)
+    AG = longitudinal_matrix(vehicle, eq)
+    AT = lateral_matrix(vehicle, eq, thesis_lateral_quirk=thesis_lateral_quirk)
+    lg, la = eigenvalues(AG), eigenvalues(AT)
+    return lg[canonical_order(lg)], la[canonical_order(la)], eq.result
+
+
+@eqx.filter_jit
+def eigenvalue_sweep(vehicle, speeds, *, delta_T=None, elements=CABLE_ELEMENTS, thesis_lateral_quirk=False):
+    """Canonically ordered eigenvalues of AG and AT at every speed, one vmapped call.
+
+    Returns (longitudinal (n, 6), lateral (n, 6), result (n,)). Speeds below MIN_SPEED
+    raise (inside jit); a speed without trim gives result != 0 in its row.
+    """
+    speeds = jnp.asarray(speeds, dtype=float)
+    speeds = eqx.error_if(speeds, jnp.any(speeds < MIN_SPEED),
+                          f"speed below {MIN_SPEED} m/s, the smallest at which the linear cable model is defined")
+    return jax.vmap(lambda V: _eigenvalues_at(vehicle, V, delta_T, elements, thesis_lateral_quirk))(speeds)
+
+
+def track_modes(eigs):
+    """Reorder each row of eigs (n, 6) so that every column varies continuously.
+
+    Row k takes the permutation (of all 720) closest to row k-1 in the relative distance
+    |a - b| / (|a| + |b| + 1e-3 max|row|), which follows a stiff mode whose frequency
+    changes by a large factor between speeds (the heave mode at low wind) without
+    swapping it with its conjugate; the first row keeps its order. lax.scan.
+    """
+    perms = jnp.asarray(_PERMUTATIONS)
+
+    def step(prev, row):
+        floor = 1e-3 * jnp.max(jnp.abs(row))
+        cand = row[perms]
+        cost = jnp.sum(jnp.abs(cand - prev[None, :]) / (jnp.abs(cand) + jnp.abs(prev)[None, :] + floor), axis=1)
+        best = cand[jnp.argmin(cost)]
+        return best, best
+
+    _, out = jax.lax.scan(step, eigs[0], eigs[1:])
+    return jnp.concatenate([eigs[:1], out], axis=0)
+
+
+def sweep(vehicle, speeds, *, delta_T=None, elements=CABLE_ELEMENTS, thesis_lateral_quirk=False):
+    """``Sweep`` over ``speeds`` (m/s, increasing): eigenvalues, modes tracked by
+    continuity from the first speed, trim result codes."""
+    speeds = jnp.asarray(speeds, dtype=float)
+    lg, la, result = eigenvalue_sweep(vehicle, speeds, delta_T=delta_T, elements=elements,
+                                      thesis_lateral_quirk=thesis_lateral_quirk)
+    return Sweep(speeds=speeds, longitudinal=track_modes(lg), lateral=track_modes(la), result=result)
+
+
+def _real_root_count(lam, rtol=1e-9):
+    scale = jnp.max(jnp.abs(lam))
+    return jnp.sum(jnp.abs(lam.imag) <= rtol * scale)
+
+
+@eqx.filter_jit
+def split_speed(vehicle, lower=1.0, upper=25.0, *, family="longitudinal", delta_T=None, points=49,
+                iterations=48, elements=CABLE_ELEMENTS):
+    """The lowest wind speed (m/s) in [lower, upper] where a complex pair of ``family``
+    becomes two real roots (the longitudinal mode 1 split of Fig 4.7, thesis 14.4 m/s).
+
+    A ``points``-speed vmapped sweep brackets the first change in the number of real
+    roots; bisection (``iterations`` halvings) refines it. Returns NaN without a split.
+    """
+    idx = FAMILIES.index(family)
+
+    def count(V):
+        eq = equilibrium(vehicle, V, delta_T=delta_T, elements=elements, throw=False)
+        A = longitudinal_matrix(vehicle, eq) if idx == 0 else lateral_matrix(vehicle, eq)
+        return _real_root_count(eigenvalues(A))
+
+    grid = jnp.linspace(lower, upper, points)
+    counts = jax.vmap(count)(grid)
+    changed = counts > counts[0]
+    i = jnp.argmax(changed)
+    found = jnp.any(changed)
+    i = jnp.maximum(i, 1)
+
+    def bisect(_, bracket):
+        lo, hi = bracket
+        mid = 0.5 * (lo + hi)
+        up = count(mid) > counts[0]
+        return jnp.where(up, lo, mid), jnp.where(up, mid, hi)
+
+    lo, hi = jax.lax.fori_loop(0, iterations, bisect, (grid[i - 1], grid[i]))
+    return jnp.where(found, 0.5 * (lo + hi), jnp.nan)
+
+
+# ----------------------------------------------------------------------------------------
+# Design parameters, gradients, stability margin
+# ----------------------------------------------------------------------------------------
+GEOMETRY_PARAMETERS = ("XC", "ZC", "XG", "ZG")
+DERIVATIVE_PARAMETERS = ("CLq", "Cmq", "CYbeta", "Clbeta", "Cnbeta", "CYp", "Clp", "Cnp", "CYr", "Clr", "Cnr")
+DESIGN_PARAMETERS = GEOMETRY_PARAMETERS + DERIVATIVE_PARAMETERS + ("dc",)
+"""Parameters of ``with_design_parameters``: confluence point XC, ZC and combined CM XG,
+ZG (m), the fin-derived derivatives of Table 4.2 (per rad) and the tether diameter dc (m)."""
+
+
+def nominal_design_parameters(vehicle, rho=None):
+    """The vehicle's values of DESIGN_PARAMETERS (dict of arrays); XG, ZG at rho
+    (default the operating density)."""
+    rho = vehicle.air_density() if rho is None else rho
+    XG, ZG = vehicle.centre_of_mass(rho)
+    d = vehicle.aero.derivatives
+    out = {"XC": vehicle.XC, "ZC": vehicle.ZC, "XG": XG, "ZG": ZG}
+    out.update({k: getattr(d, k) for k in DERIVATIVE_PARAMETERS})
+    out["dc"] = vehicle.tether.diameter
+    # strongly typed float64 leaves, so that replacing one value does not retrace
+    return {k: jnp.asarray(x, dtype=float) for k, x in out.items()}
+
+
+def with_design_parameters(vehicle, params, rho=None):
+    """A vehicle with any subset of DESIGN_PARAMETERS set (differentiable).
+
+    XC, ZC, XG, ZG go through ``jaxstat.statics.apply_parameters`` (XG, ZG move the
+    structural CM at rho so the combined CM lands there); the derivatives and dc replace
+    the vehicle's values.
+    """
+    rho = vehicle.air_density() if rho is None else rho
+    geometry = {k: params[k] for k in GEOMETRY_PARAMETERS if k in params}
+    if geometry:
+        vehicle = apply_parameters(vehicle, geometry, rho)
+    for k in DERIVATIVE_PARAMETERS:
+        if k in params:
+            vehicle = eqx.tree_at(lambda v, k=k: getattr(v.aero.derivatives, k), vehicle,
+                                  jnp.asarray(params[k], float))
+    if "dc" in params:
+        vehicle = eqx.tree_at(lambda v: v.tether.diameter, vehicle, jnp.asarray(params["dc"], float))
+    unknown = set(params) - set(DESIGN_PARAMETERS)
+    if unknown:
+        raise ValueError(f"unknown design parameters {sorted(unknown)}; allowed: {DESIGN_PARAMETERS}")
+    return vehicle
+
+
+@eqx.filter_jit
+def eigenvalues_for(vehicle, speed, params=None, *, delta_T=None, elements=CABLE_ELEMENTS,
+                    thesis_lateral_quirk=False):
+    """(longitudinal, lateral) canonically ordered eigenvalues at ``speed`` (m/s) with the
+    design parameters ``params`` (dict) applied: trim -> cable -> matrices -> eig."""
+    v = with_design_parameters(vehicle, params or {})
+    lg, la, _ = _eigenvalues_at(v, jnp.asarray(speed, float), delta_T, elements, thesis_lateral_quirk)
+    return lg, la
+
+
+@eqx.filter_jit
+def eigenvalue_gradients(vehicle, speed, *, delta_T=None, elements=CABLE_ELEMENTS):
+    """d Re(lambda_i)/dp at ``speed`` (m/s) for every p in DESIGN_PARAMETERS, by forward
+    mode through trim (implicit differentiation), the PA-2 cable, the matrices and the
+    eigenvalues. Returns {"longitudinal": {p: (6,)}, "lateral": {p: (6,)}}, eigenvalues in
+    canonical order (units: 1/s per unit of p)."""
+    p0 = nominal_design_parameters(vehicle)
+
+    def real_parts(p):
+        lg, la = eigenvalues_for(vehicle, speed, p, delta_T=delta_T, elements=elements)
+        return {"longitudinal": lg.real, "lateral": la.real}
+
+    jac = jax.jacfwd(real_parts)(p0)
+    return jac
+
+
+def soft_max(x, temperature):
+    """temperature * log(sum exp(x / temperature)): a smooth upper bound of max(x),
+    above it by at most temperature * log(len(x))."""
+    return temperature * jax.nn.logsumexp(x / temperature)
+
+
+def stability_margin(vehicle, speeds, *, temperature=2e-4, delta_T=None, elements=CABLE_ELEMENTS):
+    """A smooth stability margin (1/s): minus the soft maximum of the real parts of all
+    twelve eigenvalues at every speed (m/s). It is conservative: below the true margin
+    -max Re by at most temperature * log(12 n) (1.4e-3/s for 100 speeds at the default
+    2e-4/s), so positive means every mode is stable; the slowest modes of the test
+    aerostat have Re ~ -1.4e-3/s at 1 m/s, so keep temperature * log(12 n) well below the
+    margin you need to resolve. Differentiable in every vehicle leaf (for the
+    optimisation issue)."""
+    speeds = jnp.atleast_1d(jnp.asarray(speeds, dtype=float))
+    lg, la, _ = eigenvalue_sweep(vehicle, speeds, delta_T=delta_T, elements=elements)
+    re = jnp.concatenate([lg.real.ravel(), la.real.ravel()])
+    return -soft_max(re, temperature)

@@ -1,0 +1,343 @@
+"""The linearised model about the trimmed state: matrices AG and AT (thesis §4.4-4.5).
+
+States (stability axes, perturbations about trim, eqs 4.11-4.13, 4.39-4.40):
+longitudinal (us, ws, qs, xs, zs, theta_s) and lateral (vs, ps, rs, ys, phi_s, psi_s), in
+m/s, rad/s, m and rad. x is forward (upwind, towards the anchor), z down, theta nose-up.
+
+Each family is a second-order system M q'' + C q' + K q = 0 in q = (x, z, theta) or
+(y, phi, psi), put in first-order form A = [[-M^-1 C, -M^-1 K], [I, 0]]. The terms are
+those of eqs 4.31/4.34-4.35 with the readings of ERRATA.md:
+
+- T1, gamma1 at the trim angle (eqs 3.1-3.2); the tether by PA-2 (eqs 3.40-3.41), 100
+  elements, air density by element altitude; x1, z1 in eqs 4.23-4.24 are the confluence
+  point's coordinates relative to the anchor;
+- eq 4.23c,d with the bracket -(wc + nd sin^2 g1 cos g1)(...);
+- eq 4.23e as kyy = nd sqrt(tau1 (sin^2 g1 + 2p cos g1)) / int sqrt(tau/(sin^2 g + 2p cos g)) dg;
+- eq 4.27c with +(T1 cos g1 - kz_theta) theta (as eqs 4.31c, 4.34b);
+- eq 4.22d with the Cl_beta * y' coefficient rho V S c/2 (as eqs 4.31d, 4.35b);
+- Cm about the CM transferred exactly from the nose (``moment_coefficient_about_cm``).
+
+The derivatives that Table 4.2 gives as zero (alpha-dot, beta-dot, u-derivatives) are not
+represented by ``DynamicDerivatives`` and are left out here.
+"""
+
+from __future__ import annotations
+
+import equinox as eqx
+import jax
+import jax.numpy as jnp
+import numpy as np
+
+from ..aero import coefficient_slopes
+from ..statics import tension, trim
+from ..tether import ConstantProfile, ISADensityProfile, pa2
+from ..tether.polygonal import normal_drag_per_length
+
+LONGITUDINAL_STATES = ("us", "ws", "qs", "xs", "zs", "theta_s")
+LATERAL_STATES = ("vs", "ps", "rs", "ys", "phi_s", "psi_s")
+STATE_UNITS = {
+    "us": "m/s", "ws": "m/s", "qs": "rad/s", "xs": "m", "zs": "m", "theta_s": "rad",
+    "vs": "m/s", "ps": "rad/s", "rs": "rad/s", "ys": "m", "phi_s": "rad", "psi_s": "rad",
+}
+ANGULAR_STATES = ("qs", "theta_s", "ps", "rs", "phi_s", "psi_s")
+
+MIN_SPEED = 0.5
+"""Smallest wind speed (m/s) at which the linear model is evaluated. As V -> 0 the cable
+drag vanishes, the cable straightens and delta (eq 4.24) goes to zero like V^6 while its
+terms go like V^2: at 0.5 m/s delta is 4e-8 of its largest term (about 8 digits left) and
+the vertical stiffness kzz (infinite for an inextensible straight cable) is already
+1.3e8 N/m; at 0 m/s the formulas are 0/0."""
+
+THESIS_QUIRK_ALPHA = 0.05
+"""The angle of attack (rad) that reproduces the thesis's lateral tables (ERRATA.md)."""
+
+CABLE_ELEMENTS = 100
+QUADRATURE_ORDER = 32
+_GL_NODES, _GL_WEIGHTS = np.polynomial.legendre.leggauss(QUADRATURE_ORDER)
+
+
+# ----------------------------------------------------------------------------------------
+# Shared pieces
+# ----------------------------------------------------------------------------------------
+def moment_coefficient_about_cm(vehicle, alpha, rho):
+    """Aerodynamic pitching moment coefficient about the combined CM and its exact slope.
+
+    Cm = Cmn + (ZG/c)(CD cos a - CL sin a) + (XG/c)(CD sin a + CL cos a) (ERRATA.md, the
+    transfer from the nose of Table 4.2); Cm_alpha = dCm/dalpha (per rad) by forward mode.
+    alpha in rad, rho the air density that sets the gas weight and so (XG, ZG).
+    Returns (Cm, Cm_alpha).
+    """
+    XG, ZG = vehicle.centre_of_mass(rho)
+    cbar = vehicle.envelope.reference_length
+
+    def cm(a):
+        CL, CD, Cmn = vehicle.aero.coefficients(a)
+        c, s = jnp.cos(a), jnp.sin(a)
+        return Cmn + ZG / cbar * (CD * c - CL * s) + XG / cbar * (CD * s + CL * c)
+
+    alpha = jnp.asarray(alpha, dtype=float)
+    return jax.jvp(cm, (alpha,), (jnp.ones_like(alpha),))
+
+
+def stability_axes_offset(X, Z, alpha):
+    """Body-axis offset (X, Z) (m, X aft, Z down: e.g. XG - XC, ZC - ZG) in stability axes,
+    eq 4.25-4.26: (X cos a + Z sin a, Z cos a - X sin a)."""
+    c, s = jnp.cos(alpha), jnp.sin(alpha)
+    return X * c + Z * s, Z * c - X * s
+
+
+def stability_axes_inertia(inertia, alpha):
+    """(Ixs, Iys, Izs, Ixzs) from the body-axis (Ixb, Iyb, Izb, Ixzb), eq 4.18."""
+    Ix, Iy, Iz, Ixz = inertia[0], inertia[1], inertia[2], inertia[3]
+    c, s = jnp.cos(alpha), jnp.sin(alpha)
+    Ib = jnp.array([[Ix, 0.0, -Ixz], [0.0, Iy, 0.0], [-Ixz, 0.0, Iz]])
+    R = jnp.array([[c, 0.0, s], [0.0, 1.0, 0.0], [-s, 0.0, c]])
+    Is = R @ Ib @ R.T
+    return Is[0, 0], Is[1, 1], Is[2, 2], -Is[0, 2]
+
+
+def stability_axes_apparent_mass(apparent_mass, alpha):
+    """(mxs, mys, mzs) from the body-axis apparent masses, eq 4.16."""
+    mx, my, mz = apparent_mass[0], apparent_mass[1], apparent_mass[2]
+    c2, s2 = jnp.cos(alpha) ** 2, jnp.sin(alpha) ** 2
+    return mx * c2 + mz * s2, my, mx * s2 + mz * c2
+
+
+def static_moments(vehicle, alpha, rho):
+    """MS1, MS2 (N m) of eq 4.32: buoyancy-gravity moments about the CM."""
+    XG, ZG = vehicle.centre_of_mass(rho)
+    m = vehicle.mass
+    Bg, WS = vehicle.gross_lift(rho), m.structural_weight
+    X = (XG - m.XB) * Bg + (m.XS - XG) * WS
+    Z = (ZG - m.ZB) * Bg + (m.ZS - ZG) * WS
+    c, s = jnp.cos(alpha), jnp.sin(alpha)
+    return X * s + Z * c, X * c - Z * s
+
+
+def _tau(gamma, p):
+    """tau(gamma) of eq 3.26: ((q + p - cos g)/(q - p + cos g))^(p/q), q = sqrt(1 + p^2).
+
+    q - p is written 1/(q + p) so that it keeps its digits when p is large (low wind)."""
+    q = jnp.sqrt(1.0 + p**2)
+    q_minus_p = 1.0 / (q + p)
+    c = jnp.cos(gamma)
+    return jnp.exp(p / q * (jnp.log(q + p - c) - jnp.log(q_minus_p + c)))
+
+
+class CableDerivatives(eqx.Module):
+    """Cable stiffnesses at the confluence point (N/m), eqs 4.23a-e, with delta (m) of
+    eq 4.24, and the cable state they come from: T1, gamma1 (N, rad) at the confluence
+    point, T0, gamma0 at the anchor, x1, z1 (m) the confluence point relative to the
+    anchor, nd (N/m) the normal drag per length at the confluence point's density."""
+
+    kxx: jnp.ndarray
+    kxz: jnp.ndarray
+    kzx: jnp.ndarray
+    kzz: jnp.ndarray
+    kyy: jnp.ndarray
+    delta: jnp.ndarray
+    T1: jnp.ndarray
+    gamma1: jnp.ndarray
+    T0: jnp.ndarray
+    gamma0: jnp.ndarray
+    x1: jnp.ndarray
+    z1: jnp.ndarray
+    nd: jnp.ndarray
+
+
+def cable_derivatives(T1, gamma1, T0, gamma0, x1, z1, *, length, unit_weight, nd):
+    """Eqs 4.23-4.24 (Redd et al.) with the ERRATA readings of 4.23c-e.
+
+    The kyy integral over gamma0..gamma1 is fixed-order Gauss-Legendre
+    (QUADRATURE_ORDER points): the integrand is smooth for 0 < gamma < pi/2.
+    """
+    l, wc = length, unit_weight
+    s1, c1, s0, c0 = jnp.sin(gamma1), jnp.cos(gamma1), jnp.sin(gamma0), jnp.cos(gamma0)
+    delta = x1 * (s1 - s0) + z1 * (c0 - c1) - l * jnp.sin(gamma1 - gamma0)
+    a = z1 - l * s0
+    b = l * c0 - x1
+    kxx = (T1 * c1 * (s1 - s0) + nd * a * s1**3) / delta
+    kxz = (T1 * c1 * (c0 - c1) + nd * b * s1**3) / delta
+    w = wc + nd * s1**2 * c1
+    kzx = (T1 * s1 * (s1 - s0) - w * a) / delta
+    kzz = (T1 * s1 * (c0 - c1) - w * b) / delta
+
+    p = wc / (2.0 * nd)
+    half = 0.5 * (gamma1 - gamma0)
+    g = 0.5 * (gamma1 + gamma0) + half * jnp.asarray(_GL_NODES)
+    integrand = jnp.sqrt(_tau(g, p) / (jnp.sin(g) ** 2 + 2.0 * p * jnp.cos(g)))
+    integral = half * jnp.sum(jnp.asarray(_GL_WEIGHTS) * integrand)
+    kyy = nd * jnp.sqrt(_tau(gamma1, p) * (s1**2 + 2.0 * p * c1)) / integral
+    return CableDerivatives(kxx=kxx, kxz=kxz, kzx=kzx, kzz=kzz, kyy=kyy, delta=delta, T1=T1, gamma1=gamma1,
+                            T0=T0, gamma0=gamma0, x1=x1, z1=z1, nd=nd)
+
+
+class Equilibrium(eqx.Module):
+    """The trimmed state the linear model is built around, at one wind speed.
+
+    speed (m/s), rho (air density at the vehicle, kg/m^3), alpha (trim angle, rad),
+    cable (``CableDerivatives``: T1, gamma1 at trim, the PA-2 cable and the stiffnesses),
+    delta_T (ISA offset, K), elements (PA-2 elements, static), result (the trim result
+    code, 0 = trimmed)."""
+
+    speed: jnp.ndarray
+    rho: jnp.ndarray
+    alpha: jnp.ndarray
+    cable: CableDerivatives
+    delta_T: jnp.ndarray
+    elements: int = eqx.field(static=True)
+    result: jnp.ndarray
+
+
+def equilibrium(vehicle, speed, *, delta_T=None, elements=CABLE_ELEMENTS, throw=True):
+    """Trim, tension and cable at wind speed ``speed`` (m/s), ISA + ``delta_T`` (K).
+
+    The vehicle is at its operating height; the tether is PA-2 with ``elements`` elements,
+    uniform wind and the ISA + delta_T density of each element's altitude. With ``throw``
+    a speed below MIN_SPEED or a vehicle without trim raises (inside jit too); with
+    ``throw=False`` read ``result`` (and check the speed yourself).
+    """
+    speed = jnp.asarray(speed, dtype=float)
+    if throw:
+        speed = eqx.error_if(speed, speed < MIN_SPEED,
+                             f"speed below {MIN_SPEED} m/s, the smallest at which the linear cable model "
+                             "is defined (the cable drag and delta of eq 4.24 vanish as V -> 0)")
+    dT = vehicle.operating.delta_T if delta_T is None else jnp.asarray(delta_T, dtype=float)
+    rho = vehicle.air_density(delta_T=dT)
+    t = trim(vehicle, speed, rho=rho, throw=throw)
+    return equilibrium_at_alpha(vehicle, speed, t.alpha, delta_T=dT, elements=elements, result=t.result)
+
+
+def equilibrium_at_alpha(vehicle, speed, alpha, *, delta_T=None, elements=CABLE_ELEMENTS, result=0):
+    """The ``Equilibrium`` with the angle of attack ``alpha`` (rad) imposed instead of
+    trimmed: T1, gamma1 from eqs 3.1-3.2 at that alpha, then the PA-2 cable. Used by the
+    thesis's lateral quirk (alpha = 0.05 rad) and for studies off trim."""
+    speed = jnp.asarray(speed, dtype=float)
+    alpha = jnp.asarray(alpha, dtype=float)
+    dT = vehicle.operating.delta_T if delta_T is None else jnp.asarray(delta_T, dtype=float)
+    rho = vehicle.air_density(delta_T=dT)
+    T1, gamma1 = tension(vehicle, alpha, speed, rho)
+    tether = vehicle.tether
+    sol = pa2(T1, gamma1, length=tether.length, unit_weight=tether.unit_weight, diameter=tether.diameter,
+              drag_coefficient=tether.drag_coefficient, wind=ConstantProfile(speed),
+              density=ISADensityProfile(dT), top_altitude=vehicle.operating.height_m, elements=elements)
+    nd = normal_drag_per_length(rho, speed, tether.diameter, tether.drag_coefficient)
+    cable = cable_derivatives(T1, gamma1, sol.T0, sol.gamma0, sol.blowby, sol.height, length=tether.length,
+                              unit_weight=tether.unit_weight, nd=nd)
+    return Equilibrium(speed=speed, rho=rho, alpha=alpha, cable=cable, delta_T=dT, elements=elements,
+                       result=jnp.asarray(result))
+
+
+def _first_order(M, C, K):
+    """[[-M^-1 C, -M^-1 K], [I, 0]] for M q'' + C q' + K q = 0."""
+    top = -jnp.linalg.solve(M, jnp.concatenate([C, K], axis=1))
+    bottom = jnp.concatenate([jnp.eye(3), jnp.zeros((3, 3))], axis=1)
+    return jnp.concatenate([top, bottom], axis=0)
+
+
+# ----------------------------------------------------------------------------------------
+# The matrices
+# ----------------------------------------------------------------------------------------
+def longitudinal_matrix(vehicle, eq: Equilibrium):
+    """AG (6x6, 1/s) of eq 4.39 about the equilibrium ``eq``; states LONGITUDINAL_STATES.
+
+    Rows from eqs 4.31a,c,e / 4.34: x-force, z-force, pitching moment about the CM.
+    """
+    V, rho, alpha, k = eq.speed, eq.rho, eq.alpha, eq.cable
+    S, cbar = vehicle.envelope.reference_area, vehicle.envelope.reference_length
+    d = vehicle.aero.derivatives
+    (CL, CD, _), (CLa, CDa, _) = coefficient_slopes(vehicle.aero, alpha)
+    Cm, Cma = moment_coefficient_about_cm(vehicle, alpha, rho)
+    XG, ZG = vehicle.centre_of_mass(rho)
+    xcs, zcs = stability_axes_offset(XG - vehicle.XC, vehicle.ZC - ZG, alpha)
+    _, Iys, _, _ = stability_axes_inertia(vehicle.mass.inertia, alpha)
+    mxs, _, mzs = stability_axes_apparent_mass(vehicle.mass.apparent_mass, alpha)
+    mb = vehicle.total_mass(rho)
+    MS1, _ = static_moments(vehicle, alpha, rho)
+
+    T1s, T1c = k.T1 * jnp.sin(k.gamma1), k.T1 * jnp.cos(k.gamma1)
+    kxtheta = zcs * k.kxx - xcs * k.kxz  # eq 4.28a-g
+    kztheta = zcs * k.kzx - xcs * k.kzz
+    kthetax = zcs * k.kxx - xcs * k.kzx
+    kthetaz = zcs * k.kxz - xcs * k.kzz
+    kthetatheta = (zcs**2 * k.kxx - zcs * xcs * (k.kxz + k.kzx) + xcs**2 * k.kzz) + zcs * T1s + xcs * T1c
+
+    rVS2 = 0.5 * rho * V * S
+    rVSc4 = 0.25 * rho * V * S * cbar
+    rVSc2 = 0.5 * rho * V * S * cbar
+    rVScc4 = 0.25 * rho * V * S * cbar**2
+    qS = 0.5 * rho * V**2 * S
+    qSc = qS * cbar
+
+    M = jnp.diag(jnp.stack([mb + mxs, mb + mzs, Iys]))
+    C = jnp.array([
+        [rVS2 * 2.0 * CD, rVS2 * (CDa - CL), 0.0],
+        [rVS2 * 2.0 * CL, rVS2 * (CLa + CD), rVSc4 * d.CLq],
+        [-rVSc2 * 2.0 * Cm, -rVSc2 * Cma, -rVScc4 * d.Cmq],
+    ])
+    K = jnp.array([
+        [k.kxx, k.kxz, kxtheta + qS * CDa],
+        [k.kzx, k.kzz, kztheta + qS * CLa],
+        [kthetax, kthetaz, kthetatheta + MS1 - qSc * Cma],
+    ])
+    return _first_order(M, C, K)
+
+
+def lateral_matrix(vehicle, eq: Equilibrium, *, thesis_lateral_quirk=False):
+    """AT (6x6, 1/s) of eq 4.40 about the equilibrium ``eq``; states LATERAL_STATES.
+
+    Rows from eqs 4.31b,d,f / 4.35: side force, rolling and yawing moments about the CM.
+    ``thesis_lateral_quirk``: evaluate every alpha-dependent lateral quantity at alpha =
+    THESIS_QUIRK_ALPHA (0.05 rad) and take Ixzb = 0, which reproduces the thesis's lateral
+    tables (ERRATA.md) but is not the physics; the default uses the trim angle. "Every"
+    includes T1, gamma1 and so the cable: the tension at 0.05 rad is about 2% higher at
+    5 m/s, which is what the lateral cable mode of Table 4.5 needs.
+    """
+    inertia = vehicle.mass.inertia
+    if thesis_lateral_quirk:
+        eq = equilibrium_at_alpha(vehicle, eq.speed, THESIS_QUIRK_ALPHA, delta_T=eq.delta_T, elements=eq.elements,
+                                  result=eq.result)
+        inertia = inertia.at[3].set(0.0)
+    V, rho, k, alpha = eq.speed, eq.rho, eq.cable, eq.alpha
+    S, cbar = vehicle.envelope.reference_area, vehicle.envelope.reference_length
+    d = vehicle.aero.derivatives
+    CL, CD, _ = vehicle.aero.coefficients(alpha)
+    XG, ZG = vehicle.centre_of_mass(rho)
+    xcs, zcs = stability_axes_offset(XG - vehicle.XC, vehicle.ZC - ZG, alpha)
+    Ixs, _, Izs, Ixzs = stability_axes_inertia(inertia, alpha)
+    _, mys, _ = stability_axes_apparent_mass(vehicle.mass.apparent_mass, alpha)
+    my = vehicle.total_mass(rho) + mys
+    MS1, MS2 = static_moments(vehicle, alpha, rho)
+
+    T1s = k.T1 * jnp.sin(k.gamma1)
+    kyphi = -zcs * k.kyy  # eq 4.28h-o
+    kypsi = xcs * k.kyy
+    kphiphi = zcs**2 * k.kyy
+    kphipsi = -xcs * zcs * k.kyy
+    kpsipsi = xcs**2 * k.kyy
+
+    rVS2 = 0.5 * rho * V * S
+    rVSc4 = 0.25 * rho * V * S * cbar
+    rVSc2 = 0.5 * rho * V * S * cbar
+    rVScc4 = 0.25 * rho * V * S * cbar**2
+    qS = 0.5 * rho * V**2 * S
+
+    M = jnp.array([[my, 0.0, 0.0], [0.0, Ixs, -Ixzs], [0.0, -Ixzs, Izs]])
+    C = jnp.array([
+        [-rVS2 * d.CYbeta, -rVSc4 * d.CYp, -rVSc4 * d.CYr],
+        [-rVSc2 * d.Clbeta, -rVScc4 * d.Clp, -rVScc4 * d.Clr],
+        [-rVSc2 * d.Cnbeta, -rVScc4 * d.Cnp, -rVScc4 * d.Cnr],
+    ])
+    K = jnp.array([
+        [k.kyy, kyphi - qS * CL, kypsi + qS * (d.CYbeta + CD)],
+        [kyphi, kphiphi + zcs * T1s + MS1, kphipsi + qS * (cbar * d.Clbeta - zcs * CD)],
+        [kypsi, kphipsi + MS2 - xcs * T1s, kpsipsi + qS * (cbar * d.Cnbeta + xcs * CD)],
+    ])
+    return _first_order(M, C, K)
+
+
+def system_matrices(vehicle, speed, *, delta_T=None, elements=CABLE_ELEMENTS, thesis_lateral_quirk=False,
+                    throw=True):
+    """(AG, AT) at wind speed ``speed`` (m/s): trim, cable, then the two 6x6 matrices."""
+    eq = equilibrium(vehicle, speed, delta_T=delta_T, elements=elements, throw=throw)
+    return longitudinal_matrix(vehicle, eq), lateral_matrix(vehicle, eq, thesis_lateral_quirk=thesis_lateral_quirk)

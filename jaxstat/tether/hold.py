@@ -1,0 +1,119 @@
+"""Hold height: the tether length that keeps the confluence point at a given height above the
+anchor in wind (thesis §3.4.3, Fig 3.35), and the extra tether (and payload) it costs.
+
+The height of the confluence point grows with the tether length l while the tether leaves
+the anchor above the horizontal (dz1/dl = sin gamma0 > 0) and is concave in l, so Newton's
+method started from l = H / sin gamma1 (too short: every element is flatter than gamma1)
+climbs to the root without overshooting. Past gamma0 = 0 the height falls again; a height
+above that maximum has no solution. The root is differentiated implicitly.
+"""
+
+from __future__ import annotations
+
+import equinox as eqx
+import jax
+import jax.numpy as jnp
+import optimistix as optx
+
+from ..errors import InputError
+from .polygonal import CableSolution, _method, check_top
+from .profiles import AbstractProfile, ConstantProfile
+
+HOLD_OK = 0
+HOLD_NO_SOLUTION = 1
+HOLD_MESSAGES = {
+    HOLD_OK: "ok",
+    HOLD_NO_SOLUTION: "no tether length holds the confluence point that high: with this top tension and "
+    "angle the height peaks where the tether leaves the anchor horizontally",
+}
+
+
+class HoldResult(eqx.Module):
+    """length (m): the tether that holds the height; extra_length (m) = length - the nominal
+    length, extra_weight (N) = extra_length * wc: the payload the extra tether costs;
+    solution: the tether (``CableSolution``); result: HOLD_OK or HOLD_NO_SOLUTION."""
+
+    length: jnp.ndarray
+    extra_length: jnp.ndarray
+    extra_weight: jnp.ndarray
+    solution: CableSolution
+    result: jnp.ndarray
+
+
+def hold_height(
+    T1,
+    gamma1,
+    *,
+    height,
+    nominal_length,
+    method: str = "pa2",
+    unit_weight,
+    diameter,
+    drag_coefficient,
+    wind: AbstractProfile,
+    density: AbstractProfile,
+    top_altitude=None,
+    anchor_altitude=None,
+    elements: int = 100,
+    throw: bool = True,
+):
+    """The tether length l with the confluence point ``height`` (m) above the anchor.
+
+    T1 (N), gamma1 (rad): top tension and angle; nominal_length (m): the tether the extra is
+    counted from; give ``top_altitude`` (m MSL of the confluence point, the anchor at
+    top - height) or ``anchor_altitude`` (m MSL). Other arguments as ``polygonal.cable``.
+    Returns ``HoldResult``; with ``throw`` a height out of reach raises (equinox.error_if).
+    """
+    if (top_altitude is None) == (anchor_altitude is None):
+        raise InputError("hold_height: give exactly one of top_altitude and anchor_altitude (m MSL)")
+    solver = _method(method)
+    T1, gamma1 = check_top(T1, gamma1)
+    H = jnp.asarray(height, float)
+    if top_altitude is not None:
+        top = jnp.asarray(top_altitude, float)
+        anchor = top - H
+    else:
+        anchor = jnp.asarray(anchor_altitude, float)
+        top = anchor + H
+    wind = wind.anchored(anchor, H)
+    density = density.anchored(anchor, H)
+    common = dict(unit_weight=unit_weight, diameter=diameter, drag_coefficient=drag_coefficient)
+
+    def solve(length):
+        return solver(T1, gamma1, length=length, wind=wind, density=density, top_altitude=top,
+                      elements=elements, **common)
+
+    if method == "neumark":  # the root needs only the ends: skip the per-node root finds
+        from .neumark import neumark_ends
+
+        if not (isinstance(wind, ConstantProfile) and isinstance(density, ConstantProfile)):
+            solver(T1, gamma1, length=H, wind=wind, density=density, elements=elements, **common)  # raises
+
+        def height_of(length):
+            return neumark_ends(T1, gamma1, length=length, wind_speed=wind.value, density=density.value,
+                                throw=False, **common).z1
+    else:
+
+        def height_of(length):
+            return solve(length).height
+
+    l0 = jax.lax.stop_gradient(H / jnp.sin(gamma1))
+    sol = optx.root_find(
+        lambda l, _: height_of(l) - H,
+        optx.Newton(rtol=1e-12, atol=1e-9),
+        l0,
+        max_steps=60,
+        throw=False,
+        adjoint=optx.ImplicitAdjoint(),
+    )
+    length = sol.value
+    if method == "neumark":  # the nodes only where the root is a solution
+        length = jnp.where(sol.result == optx.RESULTS.successful, length, 1e-3)
+    solution = solve(length)
+    bad = (sol.result != optx.RESULTS.successful) | (solution.gamma0 < 0.0) | (H <= 0.0)
+    result = jnp.where(bad, HOLD_NO_SOLUTION, HOLD_OK)
+    if throw:
+        length = eqx.error_if(length, bad, HOLD_MESSAGES[HOLD_NO_SOLUTION])
+    extra = length - nominal_length
+    return HoldResult(length=length, extra_length=extra, extra_weight=extra * unit_weight, solution=solution,
+                      result=result)

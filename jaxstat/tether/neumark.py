@@ -1,0 +1,170 @@
+"""Neumark's closed form of the tether in uniform wind and density (thesis §3.4.1, eqs 3.23-3.35).
+
+With the drag per length normal to the cable n_d = CDc dc rho V^2 / 2 and its weight per
+length wc, p = wc / (2 n_d) and q = sqrt(1 + p^2):
+
+    tau(gamma)    = ((q + p - cos gamma) / (q - p + cos gamma))^(p/q)          (3.26)
+    T             = T1 tau / tau1                                             (3.25)
+    dl            = T1 / (n_d tau1) * tau / (sin^2 gamma + 2 p cos gamma) dgamma (3.27)
+    l             = T1 / (n_d tau1) (lambda1 - lambda0)                       (3.28-3.30)
+    x1            = T1 / (n_d tau1) * int tau cos gamma / (...) dgamma        (3.32-3.33)
+    z1            = (T1 - T0) / wc                                            (3.34-3.35)
+
+The integrals over [gamma, gamma1] use a fixed 64-point Gauss-Legendre rule (the integrand
+is smooth on [-90, 90] deg). The anchor angle gamma0 (and the angle at any arc length) is
+the root of T1/(n_d tau1) * int_gamma^gamma1 (...) = s, found by bisection in
+[-90 deg, gamma1] with implicit differentiation (optimistix ImplicitAdjoint).
+
+Zero wind is singular (n_d = 0, p infinite): there the tether hangs vertically,
+T = T1 - wc s, which these functions return in that case (selected with a double where so
+the gradient stays finite); the CLI says so.
+"""
+
+from __future__ import annotations
+
+import equinox as eqx
+import jax
+import jax.numpy as jnp
+import numpy as np
+import optimistix as optx
+
+from ..errors import InputError
+from .polygonal import CableSolution, _check_elements, check_top, normal_drag_per_length
+from .profiles import ConstantProfile
+
+_GL_NODES, _GL_WEIGHTS = np.polynomial.legendre.leggauss(64)
+_HALF_PI = 0.5 * np.pi
+
+
+class NeumarkEnds(eqx.Module):
+    """The closed form's end values: gamma0 (rad) and T0 (N) at the anchor, x1, z1 (m): the
+    confluence point's blow-by and height above the anchor; vertical: True where the wind is
+    zero and the vertical tether was returned instead."""
+
+    gamma0: jnp.ndarray
+    T0: jnp.ndarray
+    x1: jnp.ndarray
+    z1: jnp.ndarray
+    vertical: jnp.ndarray
+
+
+def _pq(unit_weight, nd):
+    p = unit_weight / (2.0 * nd)
+    q = jnp.sqrt(1.0 + p**2)
+    return p, q
+
+
+def tau(gamma, p, q):
+    """tau(gamma) of eq 3.26; q - p is written 1/(q + p) to avoid cancellation at large p."""
+    c = jnp.cos(gamma)
+    return jnp.exp((p / q) * (jnp.log(q + p - c) - jnp.log(1.0 / (q + p) + c)))
+
+
+def _integrals(a, b, p, q):
+    """int_a^b tau/(sin^2 + 2p cos) and int_a^b tau cos/(sin^2 + 2p cos) (Gauss-Legendre)."""
+    half = 0.5 * (b - a)
+    g = 0.5 * (a + b) + half * _GL_NODES
+    f = tau(g, p, q) / (jnp.sin(g) ** 2 + 2.0 * p * jnp.cos(g))
+    return half * jnp.sum(_GL_WEIGHTS * f), half * jnp.sum(_GL_WEIGHTS * f * jnp.cos(g))
+
+
+def _angle_at(s, gamma1, K, p, q):
+    """The angle at arc length s below the confluence point: K int_gamma^gamma1 = s."""
+
+    def residual(g, args):
+        s, gamma1, K, p, q = args
+        return K * _integrals(g, gamma1, p, q)[0] - s
+
+    sol = optx.root_find(
+        residual,
+        optx.Bisection(rtol=1e-14, atol=1e-14, flip=True),
+        0.5 * gamma1,
+        args=(s, gamma1, K, p, q),
+        options=dict(lower=-_HALF_PI, upper=gamma1),
+        max_steps=200,
+        throw=False,
+        adjoint=optx.ImplicitAdjoint(),
+    )
+    return sol.value
+
+
+def _setup(T1, gamma1, length, unit_weight, diameter, drag_coefficient, wind_speed, density, throw=True):
+    T1, gamma1 = check_top(T1, gamma1)
+    nd = normal_drag_per_length(density, wind_speed, diameter, drag_coefficient)
+    windy = nd > 0.0
+    nd_safe = jnp.where(windy, nd, 1.0)  # double where: the vertical branch is used at zero wind
+    p, q = _pq(unit_weight, nd_safe)
+    K = T1 / (nd_safe * tau(gamma1, p, q))
+    reach = K * _integrals(-_HALF_PI, gamma1, p, q)[0]
+    length = jnp.asarray(length, float)
+    if not throw:
+        return T1, gamma1, nd_safe, windy, p, q, K, length
+    length = eqx.error_if(
+        length,
+        windy & (reach < length),
+        "no tether solution: the tether is longer than the closed form can lay out from the confluence "
+        "point (it would fold below -90 deg at the anchor); shorten it or raise the top tension",
+    )
+    return T1, gamma1, nd_safe, windy, p, q, K, length
+
+
+def neumark_ends(T1, gamma1, *, length, unit_weight, diameter, drag_coefficient, wind_speed, density, throw=True):
+    """gamma0, T0, x1, z1 of the closed form (eqs 3.28-3.35) as ``NeumarkEnds``.
+
+    T1 (N), gamma1 (rad): top tension and angle; length (m); unit_weight wc (N/m);
+    diameter dc (m); drag_coefficient CDc; wind_speed V (m/s); density rho (kg/m^3).
+    With ``throw`` a tether too long for any solution raises; without, gamma0 sticks at -90 deg.
+    """
+    T1, gamma1, nd, windy, p, q, K, length = _setup(
+        T1, gamma1, length, unit_weight, diameter, drag_coefficient, wind_speed, density, throw
+    )
+    gamma0 = _angle_at(length, gamma1, K, p, q)
+    T0 = T1 * tau(gamma0, p, q) / tau(gamma1, p, q)
+    x1 = K * _integrals(gamma0, gamma1, p, q)[1]
+    z1 = (T1 - T0) / unit_weight
+    return NeumarkEnds(
+        gamma0=jnp.where(windy, gamma0, gamma1),
+        T0=jnp.where(windy, T0, T1 - unit_weight * length),
+        x1=jnp.where(windy, x1, 0.0),
+        z1=jnp.where(windy, z1, length),
+        vertical=~windy,
+    )
+
+
+def neumark(T1, gamma1, *, length, unit_weight, diameter, drag_coefficient, wind_speed, density, elements=100):
+    """The closed-form tether at N + 1 nodes equally spaced along it, from the confluence point
+    (index 0) to the anchor (index N), as a ``CableSolution`` (positions relative to the
+    anchor). Arguments as ``neumark_ends``; elements: N (static).
+    """
+    elements = _check_elements(elements)
+    T1, gamma1, nd, windy, p, q, K, length = _setup(
+        T1, gamma1, length, unit_weight, diameter, drag_coefficient, wind_speed, density
+    )
+    s = length * jnp.arange(elements + 1) / elements
+    gamma = jax.vmap(lambda si: _angle_at(si, gamma1, K, p, q))(s[1:])
+    gamma = jnp.concatenate([gamma1[None], gamma])
+    tau1 = tau(gamma1, p, q)
+    T = T1 * tau(gamma, p, q) / tau1
+    gamma0 = gamma[-1]
+    x = jax.vmap(lambda g: K * _integrals(gamma0, g, p, q)[1])(gamma)
+    z = (T - T[-1]) / unit_weight
+    return CableSolution(
+        x=jnp.where(windy, x, 0.0),
+        z=jnp.where(windy, z, length - s),
+        T=jnp.where(windy, T, T1 - unit_weight * s),
+        gamma=jnp.where(windy, gamma, gamma1),
+    )
+
+
+def neumark_profiles(T1, gamma1, *, length, unit_weight, diameter, drag_coefficient, wind, density,
+                     top_altitude=None, elements=100):
+    """``neumark`` with the polygonal methods' signature; wind and density must be uniform
+    (``ConstantProfile``): the closed form holds only then."""
+    if not (isinstance(wind, ConstantProfile) and isinstance(density, ConstantProfile)):
+        raise InputError(
+            "method neumark: the closed form needs a uniform wind and a constant density "
+            "(use --wind-profile uniform --density constant, or pa1/pa2)"
+        )
+    return neumark(T1, gamma1, length=length, unit_weight=unit_weight, diameter=diameter,
+                   drag_coefficient=drag_coefficient, wind_speed=wind.value, density=density.value,
+                   elements=elements)

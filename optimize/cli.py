@@ -1,0 +1,237 @@
+"""The ``jaxstat-optimize`` command: confluence-point and CG placement.
+
+    jaxstat-optimize confluence --speeds 0:25:5 --target-trim-deg 3 --bounds XC=5:25 --bounds ZC=6:15 --json
+    jaxstat-optimize cg --speeds 0:25:5 --target-trim-deg 3 --bounds XG=16:20 --json
+
+Objective (deg^2): the mean over the speeds (and ISA offsets) of (alpha_t - target)^2.
+Exit status 0 on success; 2 on bad input (one line on stderr), and also when the best
+design found does not meet the target (no trim angle at the target at any condition) or
+does not trim at every condition: the JSON document of the best design is still printed.
+"""
+
+from __future__ import annotations
+
+import os
+import sys
+
+import numpy as np
+
+from jaxstat._cli_common import (
+    Parser,
+    add_vehicle_options,
+    emit,
+    parse_float,
+    parse_range,
+    save_figure,
+    tolist,
+    vehicle_from_args,
+)
+from jaxstat.errors import InputError
+
+COMMANDS = {
+    # command: (design variables it places, the design variables always reported)
+    "confluence": (("XC", "ZC"), ("XC", "ZC")),
+    "cg": (("XG", "ZG"), ("XG",)),
+}
+TARGET_TOLERANCE_DEG = 0.05
+"""The target counts as met when it lies within the best design's range of trim angles
+over the conditions, widened by this much."""
+
+
+def parse_bounds(items, allowed, command):
+    """['XC=5:25', ...] -> {name: (low, high)} (in the order given)."""
+    from .problem import DESIGN_VARIABLES
+
+    out = {}
+    for item in items or []:
+        if "=" not in item or ":" not in item.split("=", 1)[1]:
+            raise InputError(f"--bounds {item!r}: expected NAME=LOW:HIGH (e.g. XC=5:25)")
+        name, rng = (s.strip() for s in item.split("=", 1))
+        if name not in DESIGN_VARIABLES:
+            raise InputError(f"--bounds {item}: {name!r} is not a vehicle design parameter "
+                             f"({', '.join(DESIGN_VARIABLES)}); {command} places {' and '.join(allowed)}")
+        if name not in allowed:
+            raise InputError(f"--bounds {item}: {command} places {' and '.join(allowed)}, not {name}")
+        if name in out:
+            raise InputError(f"--bounds {item}: {name} is bounded twice")
+        parts = rng.split(":")
+        if len(parts) != 2 or not all(p.strip() for p in parts):
+            raise InputError(f"--bounds {item}: expected NAME=LOW:HIGH (empty bound)")
+        try:
+            lo, hi = float(parts[0]), float(parts[1])
+        except ValueError:
+            raise InputError(f"--bounds {item}: LOW and HIGH must be numbers") from None
+        if not (np.isfinite(lo) and np.isfinite(hi)):
+            raise InputError(f"--bounds {item}: LOW and HIGH must be finite")
+        if not lo < hi:
+            raise InputError(f"--bounds {item}: empty or inverted range; need LOW < HIGH")
+        out[name] = (lo, hi)
+    if not out:
+        raise InputError(f"--bounds: give at least one of {', '.join(allowed)} as NAME=LOW:HIGH")
+    return out
+
+
+def parse_start(items, names):
+    out = {}
+    for item in items or []:
+        if "=" not in item:
+            raise InputError(f"--start {item!r}: expected NAME=VALUE")
+        name, value = (s.strip() for s in item.split("=", 1))
+        if name not in names:
+            raise InputError(f"--start {item}: {name} is not one of the design variables ({', '.join(names)})")
+        out[name] = parse_float(value, f"start {name}")
+    return out
+
+
+def trim_curves_figure(problem, designs, *, target_deg=None, speeds=None):
+    """Trim angle vs speed (at each ISA offset) for each design {label: x}."""
+    import matplotlib.pyplot as plt
+
+    from jaxstat.statics import trim_sweep
+
+    V = np.linspace(float(np.min(problem.speeds)), float(np.max(problem.speeds)), 51) if speeds is None else speeds
+    fig, ax = plt.subplots(figsize=(6.4, 4.2))
+    styles = ["--", "-", ":", "-."]
+    for k, (label, x) in enumerate(designs.items()):
+        res = trim_sweep(problem.design_vehicle(x), V, problem.delta_Ts)
+        alpha = np.where(np.asarray(res.result) == 0, np.rad2deg(np.asarray(res.alpha)), np.nan)
+        for i, dT in enumerate(np.asarray(problem.delta_Ts)):
+            suffix = f", ISA{dT:+g}" if len(problem.delta_Ts) > 1 else ""
+            ax.plot(V, alpha[i], styles[k % len(styles)], label=f"{label}{suffix}")
+    if target_deg is not None:
+        ax.axhline(target_deg, color="k", lw=0.8, alpha=0.6, label=f"target {target_deg:g} deg")
+    ax.set_xlabel("wind speed (m/s)")
+    ax.set_ylabel("trim angle alpha_t (deg)")
+    ax.grid(alpha=0.3)
+    ax.legend(fontsize=8)
+    fig.tight_layout()
+    return fig
+
+
+def _place(args, stderr):
+    from .objectives import TrimTracking
+    from .problem import UNITS, design_problem, evaluate, project_start, untrimmed_conditions
+    from .solvers import solve
+
+    allowed, reported = COMMANDS[args.command]
+    bounds = parse_bounds(args.bounds, allowed, args.command)
+    speeds = parse_range(args.speeds, "speeds", minimum=0.0)
+    delta_Ts = parse_range(args.delta_t, "delta-t", minimum=-100.0, maximum=100.0)
+    target = parse_float(args.target_trim_deg, "target-trim-deg")
+    if abs(target) >= 30.0:
+        raise InputError(f"--target-trim-deg {target:g}: trim angles are searched within |alpha| < 30 deg")
+    max_steps = int(parse_float(args.max_steps, "max-steps", minimum=1, maximum=100000))
+    gtol = parse_float(args.gtol, "gtol", minimum=0.0)
+    lr = parse_float(args.learning_rate, "learning-rate", minimum=0.0)
+    if args.plot:  # before the solve, not after it
+        if not args.plot.lower().endswith(".png"):
+            raise InputError(f"--plot {args.plot}: the figure file must end in .png")
+        folder = os.path.dirname(os.path.abspath(args.plot))
+        if not os.path.isdir(folder):
+            raise InputError(f"--plot {args.plot}: directory {folder} does not exist")
+    vehicle = vehicle_from_args(args)
+    problem = design_problem(vehicle, bounds, speeds=speeds, delta_Ts=delta_Ts, objective=TrimTracking(target))
+    names = problem.names
+    x0 = problem.nominal()
+    for name, value in parse_start(args.start, names).items():
+        x0[names.index(name)] = value
+    x0, notes = project_start(problem, x0)
+    prefix = f"jaxstat-optimize {args.command}"
+    for note in notes:
+        stderr.write(f"{prefix}: note: {note}\n")
+
+    sol = solve(problem, x0, method=args.solver, learning_rate=lr, max_steps=max_steps, gtol=gtol)
+
+    # every reported variable: optimised, or the vehicle's own value
+    rho = vehicle.air_density()
+    from jaxstat.statics import nominal_parameters
+
+    final = problem.design_vehicle(sol.x)
+    values = {k: float(v) for k, v in nominal_parameters(final, rho).items()}
+    values.update(sol.as_dict())
+    keys = list(reported) + [n for n in names if n not in reported]
+    payload = {f"{k}_{UNITS[k]}": values[k] for k in keys}
+    history = [
+        {**{f"{n}_{UNITS[n]}": float(x[i]) for i, n in enumerate(names)}, "objective_deg2": float(f),
+         "projected_gradient_norm": float(g)}
+        for x, f, g in zip(sol.history["x"], sol.history["objective"], sol.history["projected_gradient_norm"])
+    ]
+    payload.update({
+        "objective_deg2": float(sol.value),
+        "objective_initial_deg2": float(sol.initial_value),
+        "iterations": int(sol.iterations),
+        "converged": bool(sol.converged),
+        "history": history,
+    })
+    for h in payload["history"]:
+        for k, v in h.items():
+            h[k] = tolist(v)
+
+    if args.plot:
+        labels = {"before": x0, "after": sol.x}
+        save_figure(trim_curves_figure(problem, labels, target_deg=target), args.plot)
+
+    design = ", ".join(f"{n}={sol.x[i]:.4f} {UNITS[n]}" for i, n in enumerate(names))
+    lines = [
+        f"{args.command}: {design}",
+        f"objective {sol.value:.6g} deg^2 (start {sol.initial_value:.6g}), {sol.iterations} iterations, "
+        f"{'converged' if sol.converged else 'NOT converged'}",
+    ]
+    emit(args, payload, lines)
+
+    if not sol.converged:
+        stderr.write(f"{prefix}: note: not converged after {sol.iterations} iterations "
+                     f"(projected-gradient norm {sol.projected_gradient_norm:.3g} > --gtol {gtol:g})\n")
+    failed = untrimmed_conditions(problem, sol.x)
+    if failed:
+        s, dT, why = failed[0]
+        raise InputError(f"no design inside the bounds trims at every condition: the best found ({design}) "
+                         f"does not trim at {s:g} m/s, ISA{dT:+g} K ({why}; {len(failed)} condition(s) in all)")
+    alpha = np.rad2deg(np.asarray(evaluate(problem, sol.x).alpha))
+    if not (alpha.min() - TARGET_TOLERANCE_DEG <= target <= alpha.max() + TARGET_TOLERANCE_DEG):
+        raise InputError(f"--target-trim-deg {target:g}: target not met: no design inside the bounds trims at it; "
+                         f"the best found ({design}) trims at {alpha.min():.3f}..{alpha.max():.3f} deg, "
+                         f"objective {sol.value:.4g} deg^2")
+
+
+def build_parser():
+    parser = Parser(prog="jaxstat-optimize",
+                    description="Gradient-based placement of the confluence point or the CG (SI units, degrees).")
+    sub = parser.add_subparsers(dest="command", required=True, parser_class=Parser)
+    helps = {
+        "confluence": "place the confluence point (XC, ZC) so the trim angle follows a target",
+        "cg": "place the combined CG (XG, ZG; the payload moves the structural CM) so the trim follows a target",
+    }
+    for name, (allowed, _) in COMMANDS.items():
+        p = sub.add_parser(name, help=helps[name])
+        p.add_argument("--speeds", default="0:25:5", help="wind speeds, m/s (start:stop:step or a,b,c)")
+        p.add_argument("--target-trim-deg", required=True, help="target trim angle, deg")
+        p.add_argument("--bounds", action="append", required=True, metavar="NAME=LOW:HIGH",
+                       help=f"bounds of a design variable ({', '.join(allowed)}), m; repeatable")
+        p.add_argument("--start", action="append", metavar="NAME=VALUE",
+                       help="starting value (default: the vehicle's); projected into the bounds")
+        p.add_argument("--delta-t", default="15", help="ISA offset(s), K (the objective averages over them)")
+        p.add_argument("--solver", choices=["lbfgs", "adam"], default="lbfgs")
+        p.add_argument("--learning-rate", default="0.02", help="Adam step, in units of the bound range")
+        p.add_argument("--max-steps", default="200", help="iterations at most")
+        p.add_argument("--gtol", default="1e-6", help="projected-gradient norm for convergence (deg^2 per range)")
+        add_vehicle_options(p)
+        p.add_argument("--json", action="store_true", help="print one JSON document on stdout")
+        p.add_argument("--plot", metavar="FILE.png", help="write the trim curves before and after")
+        p.set_defaults(func=_place)
+    return parser
+
+
+def main(argv=None):
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    try:
+        args.func(args, sys.stderr)
+    except InputError as e:
+        sys.stderr.write(f"jaxstat-optimize {args.command}: error: {e}\n")
+        return 2
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
