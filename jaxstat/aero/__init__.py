@@ -6,7 +6,7 @@ length the hull length. ``AeroModel`` adds the whole-curve scale factors (the th
 ±10% studies) and the dynamic and lateral derivatives.
 """
 
-from .base import AbstractAero, AeroModel, coefficient_slopes
+from .base import AbstractAero, AeroModel, coefficient_slopes, transfer_to_cm
 from .fits import PolynomialAero
 from .tables import TableAero, load_table, table_aero
 from .semi_empirical import SemiEmpiricalAero, semi_empirical_parameters, fin_lift_curve_slope
@@ -26,4 +26,5 @@ __all__ = [
     "semi_empirical_parameters",
     "table_aero",
     "tail_derivatives",
+    "transfer_to_cm",
 ]

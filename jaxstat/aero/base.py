@@ -28,6 +28,16 @@ def coefficient_slopes(aero, alpha):
     return values, slopes
 
 
+def transfer_to_cm(CL, CD, Cmn, alpha, XG, ZG, cbar):
+    """Aerodynamic pitching-moment coefficient about a point (XG, ZG) (m from the nose, X aft,
+    Z down) from the nose coefficients: Cm = Cmn + (ZG/c)(CD cos a - CL sin a)
+    + (XG/c)(CD sin a + CL cos a), i.e. Mn + Fa ZG + Fn XG of eq 3.13 in coefficient form, with
+    the axial force Fa = D cos a - L sin a and the normal force Fn = D sin a + L cos a (eqs
+    3.6-3.7). The one place this transfer is written; statics and the linear model use it."""
+    c, s = jnp.cos(alpha), jnp.sin(alpha)
+    return Cmn + ZG / cbar * (CD * c - CL * s) + XG / cbar * (CD * s + CL * c)
+
+
 class AeroModel(eqx.Module):
     """The aerodynamics of one vehicle: a static source, curve scales and derivatives.
 

@@ -31,6 +31,7 @@ import numpy as np
 from ..aero import coefficient_slopes
 from ..statics import tension, trim
 from ..tether import ConstantProfile, ISADensityProfile, pa2
+from ..aero import transfer_to_cm
 from ..tether.polygonal import normal_drag_per_length
 
 LONGITUDINAL_STATES = ("us", "ws", "qs", "xs", "zs", "theta_s")
@@ -72,8 +73,7 @@ def moment_coefficient_about_cm(vehicle, alpha, rho):
 
     def cm(a):
         CL, CD, Cmn = vehicle.aero.coefficients(a)
-        c, s = jnp.cos(a), jnp.sin(a)
-        return Cmn + ZG / cbar * (CD * c - CL * s) + XG / cbar * (CD * s + CL * c)
+        return transfer_to_cm(CL, CD, Cmn, a, XG, ZG, cbar)
 
     alpha = jnp.asarray(alpha, dtype=float)
     return jax.jvp(cm, (alpha,), (jnp.ones_like(alpha),))

@@ -16,7 +16,7 @@ import jax
 import jax.numpy as jnp
 import optimistix as optx
 
-from ..aero import coefficient_slopes
+from ..aero import coefficient_slopes, transfer_to_cm
 from ..atmosphere import purity_from_gross_lift
 from ..vehicle import Aerostat, with_combined_cg
 from .tension import aerodynamic_forces, dynamic_pressure, tension
@@ -46,6 +46,7 @@ def moment_about_cg(vehicle: Aerostat, alpha, speed, rho, *, approximate=False):
     XG, ZG = vehicle.centre_of_mass(rho)
     XB, ZB = vehicle.mass.XB, vehicle.mass.ZB
     XC, ZC = vehicle.XC, vehicle.ZC
+    qSc = dynamic_pressure(rho, speed) * vehicle.envelope.reference_area * vehicle.envelope.reference_length
     if approximate:
         W = WS + vehicle.gas_weight(rho)
         return (
@@ -54,12 +55,10 @@ def moment_about_cg(vehicle: Aerostat, alpha, speed, rho, *, approximate=False):
             + (XC * D - ZC * B + ZC * W - ZC * L) * alpha
         )
     c, s = jnp.cos(alpha), jnp.sin(alpha)
-    Fa = D * c - L * s
-    Fn = D * s + L * c
+    CL, CD, Cmn = vehicle.aero.coefficients(alpha)
+    aero_about_cm = qSc * transfer_to_cm(CL, CD, Cmn, alpha, XG, ZG, vehicle.envelope.reference_length)
     return (
-        Mn
-        + Fa * ZG
-        + Fn * XG
+        aero_about_cm  # Mn + Fa ZG + Fn XG
         + (XG - XB) * B * c
         - (ZG - ZB) * B * s
         - (Bg + L - WS) * ((XG - XC) * c + (ZC - ZG) * s)
