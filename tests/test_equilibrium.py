@@ -8,7 +8,6 @@ import pytest
 
 import jaxstat
 from jaxstat import statics
-from jaxstat.statics import equilibrium as eq
 
 from .helpers import central_fd, thesis_results
 

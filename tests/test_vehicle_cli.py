@@ -2,13 +2,12 @@
 
 import io
 import json
-import sys
-import tomllib
 from contextlib import redirect_stderr, redirect_stdout
 from importlib import resources
 
 import numpy as np
 import pytest
+import tomllib
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
