@@ -114,4 +114,69 @@ def rows():
     state, _ = dyn.equilibrium_state(model, jnp.array([10.0, 0.0, 0.0]))
     add("§5.10", "equilibrium pitch at 10 m/s (Newton on the RHS), deg", 2.095, math.degrees(float(state[-5])),
         "0.0005", "equals the statics' trim angle to 1e-10 rad")
+    out.extend(_linearisation_rows(v))
     return out
+
+
+def _linearisation_rows(v):
+    """jax.jacfwd of the nonlinear RHS about the 10 m/s equilibrium vs jaxstat.linear (the
+    'thesis' column holds the linear model's value: an internal consistency check)."""
+    import importlib
+
+    import equinox as eqx
+    import jax.numpy as jnp
+
+    from jaxstat import dynamics as dyn
+    from jaxstat import linear
+    from jaxstat.constants import G
+
+    sim = importlib.import_module("jaxstat.dynamics.simulate")
+    d = v.aero.derivatives
+    z = 0.0 * d.CLq
+    vc = eqx.tree_at(lambda q: (q.aero.derivatives.CLq, q.aero.derivatives.CYp, q.aero.derivatives.CYr,
+                                q.aero.derivatives.Clr, q.aero.derivatives.Cnp, q.mass.apparent_pitch_inertia),
+                     v, (z, z, z, z, z, 0.0 * v.mass.apparent_pitch_inertia))
+    vc = eqx.tree_at(lambda q: q.mass.apparent_mass, vc, jnp.full(3, vc.mass.apparent_mass[1]))
+    vn = eqx.tree_at(lambda q: (q.tether.axial_damping, q.tether.axial_stiffness), vc,
+                     (0.0 * vc.tether.axial_damping, 100.0 * vc.tether.axial_stiffness))
+    model = dyn.make_model(vn, nodes=10, tether_unit_mass=vc.tether.unit_weight / G)
+    wv = jnp.array([10.0, 0.0, 0.0])
+    state, _ = dyn.equilibrium_state(model, wv, rtol=1e-8, atol=1e-5, max_steps=300)
+    J, _ = sim.linearise(model, wv, state=state)
+    fam = sim.family_eigenvalues(sim.quasi_static_envelope_matrix(model, J))
+    lin = linear.modes(vc, 10.0)
+
+    def pairs(lam):
+        lam = np.asarray(lam)
+        up = lam[lam.imag > 1e-9]
+        return up[np.argsort(-up.imag)]
+
+    names = {"longitudinal": ("fast pitch", "pitch-heave", "surge pendulum"),
+             "lateral": ("roll-sway", "yaw-sway", "sway pendulum")}
+    tols = {"longitudinal": ("6%", "12%", "4%"), "lateral": ("1%", "1%", "4%")}
+    note = ("jaxstat.linear (chapter 4) in the 'thesis' column. Same envelope physics in both (eq 5.9's derivative "
+            "set, no Iat, isotropic apparent mass), tether condensed quasi-statically (massless), EA x 100, Cv = 0; "
+            "left: 10 straight segments in uniform air vs PA-2 (ISA density by altitude)")
+    rows = []
+    for family in ("longitudinal", "lateral"):
+        a, b = pairs(fam[family]), pairs(lin[family].eigenvalues)
+        for k in range(3):
+            rows.append(dict(section="§4.6 vs ch. 5 (linearised, 10 m/s)", quantity=f"{family} {names[family][k]}: "
+                             "frequency, rad/s", thesis=float(b[k].imag), jaxstat=float(a[k].imag),
+                             tolerance=tols[family][k], note=note if not rows else "as above"))
+    # The full nonlinear model, every difference left in (reported, not tested).
+    model = dyn.make_model(v, nodes=10)
+    J, _ = sim.linearise(model, wv)
+    lin = linear.modes(v, 10.0)
+    full = sim.envelope_dominated_modes(model, J)
+    for family in ("longitudinal", "lateral"):
+        for lam_lin, name in zip(pairs(lin[family].eigenvalues), names[family]):
+            cands = [lam for lam, _, f in full if f == family]
+            best = min(cands, key=lambda lam: abs(lam - lam_lin))
+            rows.append(dict(section="§4.6 vs ch. 5 (full model, 10 m/s)", quantity=f"{family} {name}: eigenvalue "
+                             "(nearest envelope-dominated mode)", thesis=f"{lam_lin.real:.4f}{lam_lin.imag:+.4f}j",
+                             jaxstat=f"{best.real:.4f}{best.imag:+.4f}j", tolerance="-",
+                             note="not compared: chapter 5 adds Iat (38% of Iyy, Izz), the (mx - mz)|w|Q "
+                                  "apparent-mass force, a tether of 9 x 29.4 kg with drag, elasticity and "
+                                  "damping; chapter 4 has CLq, CYp, CYr, Clr, Cnp"))
+    return rows

@@ -7,9 +7,16 @@ from .simulate import (
     OUTPUT_KEYS,
     SOLVERS,
     Trajectory,
+    batch_mesh,
     equilibrium_state,
+    family_eigenvalues,
     initial_state,
+    linearise,
+    quasi_static_envelope_matrix,
     simulate,
+    simulate_batch,
+    smooth_max,
+    stack_models,
     state_outputs,
 )
 from .winds import (
@@ -33,5 +40,6 @@ __all__ = [
     "OUTPUT_KEYS", "OneMinusCosineGust", "SCENARIOS", "SOLVERS", "StepWind", "TabulatedWind", "Trajectory",
     "WindSum", "aerodynamic_loads", "body_to_earth", "equilibrium_state", "euler_rates", "initial_state",
     "make_model", "ramp", "read_wind_csv", "simulate", "state_outputs", "state_size", "thesis_wind",
-    "wind_and_rate",
+    "wind_and_rate", "batch_mesh", "family_eigenvalues", "linearise", "quasi_static_envelope_matrix",
+    "simulate_batch", "smooth_max", "stack_models",
 ]

@@ -174,7 +174,7 @@ def _montecarlo(args):
         batch = keys[start:start + chunk]
         ws = jax.vmap(make_wind)(batch)
         traj, bad = sim.simulate_batch(model, ws, duration=duration, save_every=args.save_every_mc, solver=args.solver,
-                                       rtol=rtol, atol=atol)
+                                       rtol=rtol, atol=atol, pad_to=chunk)
         peaks.append(np.asarray(jnp.max(traj.outputs["tension_N"], axis=-1)))
         failed.append(np.asarray(bad))
         done += batch.shape[0]
@@ -197,7 +197,8 @@ def _montecarlo(args):
             "p99": float(np.percentile(good, 99)),
             "max": float(np.max(good)),
         }
-    payload = {"runs": runs, "peak_tension_N": stats, "failed_runs": [int(i) for i in np.nonzero(failed)[0]]}
+    payload = {"runs": runs, "peak_tension_N": stats, "failed_runs": int(np.count_nonzero(failed)),
+               "failed_run_indices": [int(i) for i in np.nonzero(failed)[0]]}
     emit(args, payload)
 
 

@@ -233,22 +233,188 @@ def smooth_max(x, width):
     return width * jax.nn.logsumexp(x / width)
 
 
-def simulate_batch(model: DynamicsModel, winds, *, duration=350.0, save_every=0.5, y0=None, solver=DEFAULT_SOLVER,
-                   rtol=1e-6, atol=1e-6, max_steps=None, dt0=0.01):
-    """``simulate`` over a batch of winds (a wind Module whose leaves carry a leading batch
-    axis, e.g. ``jax.vmap(lambda a: thesis_wind('thesis-sim4', a))(amplitudes)``), in one
-    vmapped solve. A member that fails (a rejected solve or a non-finite output) does not stop
-    the others: ``failed`` (bool per member) says which, with ``Trajectory.result``."""
-    ts = jnp.asarray(save_times(duration, save_every))
-    y0 = initial_state(model) if y0 is None else y0
-    max_steps = (20_000 if solver in IMPLICIT else 500_000) if max_steps is None else int(max_steps)
+def stack_models(models):
+    """Stack DynamicsModels of one structure (same N) into one whose array leaves carry a
+    leading batch axis: the ``models`` argument of ``simulate_batch(..., batch_model=True)``."""
+    models = list(models)
+    return jax.tree.map(lambda *xs: jnp.stack([jnp.asarray(x) for x in xs]), *models)
+
+
+def _batch_size(tree):
+    leaves = [x for x in jax.tree.leaves(eqx.filter(tree, eqx.is_array)) if jnp.ndim(x) > 0]
+    if not leaves:
+        raise InputError("simulate_batch: the batched argument has no array leaves with a batch axis")
+    return int(leaves[0].shape[0])
+
+
+def _pad_and_shard(tree, size, mesh):
+    """Pad every array leaf's batch axis to ``size`` (repeating member 0) and, with a mesh,
+    place it sharded along that axis (NamedSharding over the 1-D mesh 'batch')."""
+    from jax.sharding import NamedSharding, PartitionSpec
+
+    def fix(x):
+        if not eqx.is_array(x) or jnp.ndim(x) == 0:
+            return x
+        pad = size - x.shape[0]
+        if pad:
+            x = jnp.concatenate([x, jnp.repeat(x[:1], pad, axis=0)], axis=0)
+        if mesh is not None:
+            x = jax.device_put(x, NamedSharding(mesh, PartitionSpec("batch", *([None] * (x.ndim - 1)))))
+        return x
+
+    return jax.tree.map(fix, tree)
+
+
+def batch_mesh(devices=None):
+    """A 1-D jax.sharding.Mesh named 'batch' over ``devices`` (default: all of them), or
+    None when there is only one device."""
+    devices = jax.devices() if devices is None else list(devices)
+    if len(devices) < 2:
+        return None
+    return jax.sharding.Mesh(np.asarray(devices), ("batch",))
+
+
+@eqx.filter_jit
+def _solve_batch(models, winds, y0, ts, solver_name, rtol, atol, max_steps, dt0, batch_model, batch_wind):
     adjoint = diffrax.RecursiveCheckpointAdjoint()
-    rtol, atol, dt0 = jnp.asarray(rtol, float), jnp.asarray(atol, float), jnp.asarray(dt0, float)
 
-    def one(w):
-        return _solve(model, w, y0, ts, solver, rtol, atol, max_steps, False, dt0, adjoint)
+    def one(m, w):
+        y = initial_state(m) if y0 is None else y0
+        return _solve(m, w, y, ts, solver_name, rtol, atol, max_steps, False, dt0, adjoint)
 
-    traj = eqx.filter_vmap(one)(winds)
+    traj = eqx.filter_vmap(one, in_axes=(0 if batch_model else None, 0 if batch_wind else None))(models, winds)
     finite = jnp.all(jnp.isfinite(traj.outputs["tension_N"]), axis=-1) & jnp.all(jnp.isfinite(traj.ys), axis=(-2, -1))
-    failed = (traj.result != 0) | ~finite
+    return traj, (traj.result != 0) | ~finite
+
+
+def simulate_batch(model: DynamicsModel, winds, *, batch_model=False, batch_wind=True, duration=350.0,
+                   save_every=0.5, y0=None, solver=DEFAULT_SOLVER, rtol=1e-6, atol=1e-6, max_steps=None, dt0=0.01,
+                   pad_to=None, mesh="auto"):
+    """``simulate`` over a batch, in one vmapped solve.
+
+    winds: a wind Module whose leaves carry a leading batch axis (gust amplitudes:
+    ``jax.vmap(lambda a: thesis_wind('thesis-sim4', a))(amplitudes)``; turbulence seeds:
+    ``jax.vmap(DrydenTurbulence.from_seed)(keys)``), or one wind with ``batch_wind=False``.
+    model: one DynamicsModel, or with ``batch_model=True`` a stack (``stack_models``) of
+    vehicles. A member that fails (a failed solve: diffrax's result code, or a non-finite
+    output) does not stop the others: ``failed`` (bool per member) says which, with
+    ``Trajectory.result``.
+
+    pad_to: pad the batch to this many members (repeats of member 0, dropped again) so a
+    short last chunk reuses the compiled solve. mesh: 'auto' shards the batch axis across
+    all JAX devices when there are several (``batch_mesh``; the batch is padded to a
+    multiple of the device count); None keeps one device; or a 1-D Mesh named 'batch'.
+
+    Returns (Trajectory with a leading batch axis, failed (B,) bool).
+    """
+    if not (batch_model or batch_wind):
+        raise InputError("simulate_batch: batch over the winds, the models or both")
+    ts = jnp.asarray(save_times(duration, save_every))
+    max_steps = (20_000 if solver in IMPLICIT else 500_000) if max_steps is None else int(max_steps)
+    B = _batch_size(winds if batch_wind else model)
+    if batch_model and batch_wind and _batch_size(model) != B:
+        raise InputError("simulate_batch: the models and the winds must have the same batch size")
+    if mesh == "auto":
+        mesh = batch_mesh()
+    size = max(B, int(pad_to or 0))
+    if mesh is not None:
+        n_dev = mesh.devices.size
+        size = -(-size // n_dev) * n_dev
+    if batch_wind:
+        winds = _pad_and_shard(winds, size, mesh)
+    if batch_model:
+        model = _pad_and_shard(model, size, mesh)
+    y0 = None if y0 is None else jnp.asarray(y0, float)
+    traj, failed = _solve_batch(model, winds, y0, ts, solver, jnp.asarray(rtol, float), jnp.asarray(atol, float),
+                                max_steps, jnp.asarray(dt0, float), bool(batch_model), bool(batch_wind))
+    if size != B:
+        traj = jax.tree.map(lambda x: x[:B] if eqx.is_array(x) and jnp.ndim(x) > 0 else x, traj)
+        failed = failed[:B]
     return traj, failed
+
+
+# ----------------------------------------------------------------------------------------
+# Linearisation about a steady equilibrium (consistency with the linear model, chapter 4)
+# ----------------------------------------------------------------------------------------
+
+# Envelope states of the two symmetric families in the state's envelope block
+# (U V W P Q R Psi Theta Phi x y z): longitudinal (U, W, Q, Theta, x, z) and lateral
+# (V, P, R, Psi, Phi, y). About an equilibrium in a wind along earth x with the envelope in
+# the x-z plane the Jacobian decouples exactly into the two families (tether node x, z and
+# u, w components go with the longitudinal one, y and v with the lateral one).
+LONGITUDINAL_ENVELOPE = (0, 2, 4, 7, 9, 11)
+LATERAL_ENVELOPE = (1, 3, 5, 6, 8, 10)
+
+
+def linearise(model: DynamicsModel, wind_velocity, state=None):
+    """(J, state): the Jacobian d(rhs)/dy (jax.jacfwd, state_size x state_size) about the
+    steady equilibrium in the constant wind ``wind_velocity`` (3,) (``equilibrium_state``
+    unless ``state`` is given). Raises if the equilibrium did not converge."""
+    wind_velocity = jnp.asarray(wind_velocity, float)
+    if state is None:
+        state, result = equilibrium_state(model, wind_velocity)
+        if int(result) != 0:
+            raise RuntimeError(f"linearise: the equilibrium did not converge (optimistix result {int(result)})")
+    wind = ConstantWind(velocity=wind_velocity)
+    J = eqx.filter_jit(lambda m, y, w: jax.jacfwd(lambda z: m.rhs(0.0, z, w))(y))(model, state, wind)
+    return J, state
+
+
+def quasi_static_envelope_matrix(model: DynamicsModel, J):
+    """The 12 x 12 envelope Jacobian with the tether condensed quasi-statically: the nodes
+    carry no inertia and follow the envelope through static equilibrium (zero node
+    accelerations at zero node velocity), dp = -A_pp^-1 A_pe de. This is the linear model's
+    (chapter 4) reading of the tether: a massless cable whose stiffness at the confluence
+    point is all it contributes. The tether's own damping (node drag, Cv) drops out except
+    through the top segment's Cv term (set Cv = 0 to remove it)."""
+    J = jnp.asarray(J)
+    n = 6 * (model.nodes - 1)
+    vel = (6 * jnp.arange(model.nodes - 1)[:, None] + jnp.arange(3)[None, :]).reshape(-1)
+    pos = vel + 3
+    env = n + jnp.arange(12)
+    A_pp = J[vel][:, pos]
+    A_pe = J[vel][:, env]
+    dp = -jnp.linalg.solve(A_pp, A_pe)
+    return J[env][:, env] + J[env][:, pos] @ dp
+
+
+def family_eigenvalues(A12):
+    """{"longitudinal": (6,), "lateral": (6,)} complex eigenvalues of a 12 x 12 envelope
+    matrix (``quasi_static_envelope_matrix``), split into the symmetric families."""
+    A12 = np.asarray(A12)
+    out = {}
+    for name, idx in (("longitudinal", LONGITUDINAL_ENVELOPE), ("lateral", LATERAL_ENVELOPE)):
+        out[name] = np.linalg.eigvals(A12[np.ix_(idx, idx)])
+    return out
+
+
+def envelope_dominated_modes(model: DynamicsModel, J, threshold=0.5):
+    """Eigenvalues of the full Jacobian (Im >= 0) whose mode shape carries more than
+    ``threshold`` of its kinetic energy in the envelope (mb + I_AM translation and I_B + I_AI
+    rotation) rather than in the tether's lumped masses: a list of (eigenvalue, fraction,
+    family) with family "longitudinal" or "lateral"."""
+    J = np.asarray(J)
+    N = model.nodes
+    n = 6 * (N - 1)
+    lam, V = np.linalg.eig(J)
+    m = np.asarray(model.envelope_mass + model.vehicle.mass.apparent_mass)
+    I = np.asarray(model.inertia_matrix())
+    mt = float(model.segment_mass)
+    node_comp = np.tile(np.arange(6), N - 1)
+    lon_mask = np.zeros(n + 12, bool)
+    lon_mask[:n] = np.isin(node_comp, [0, 2, 3, 5])
+    lon_mask[n + np.array(LONGITUDINAL_ENVELOPE)] = True
+    out = []
+    for k in range(lam.size):
+        if lam[k].imag < 0:
+            continue
+        vec = V[:, k] / np.linalg.norm(V[:, k])
+        nodes = vec[:n].reshape(N - 1, 6)[:, 0:3]
+        e = vec[n:]
+        ke_env = float(np.sum(m * np.abs(e[0:3]) ** 2) + np.real(np.conj(e[3:6]) @ I @ e[3:6]))
+        ke_tet = mt * float(np.sum(np.abs(nodes) ** 2))
+        frac = ke_env / (ke_env + ke_tet) if ke_env + ke_tet > 0 else 0.0
+        if frac > threshold:
+            family = "longitudinal" if np.linalg.norm(vec[lon_mask]) > np.linalg.norm(vec[~lon_mask]) else "lateral"
+            out.append((complex(lam[k]), frac, family))
+    return out

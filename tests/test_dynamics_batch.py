@@ -1,0 +1,229 @@
+"""Chapter 5, part 2: consistency of the linearised nonlinear model with chapter 4's linear
+model, batches (vmap, failed members, sharding over host devices), the Monte Carlo CLI and
+gradients through the response (jaxstat.dynamics.simulate)."""
+
+from __future__ import annotations
+
+import json
+import os
+import subprocess
+import sys
+import textwrap
+
+import equinox as eqx
+import jax
+import jax.numpy as jnp
+import numpy as np
+import pytest
+
+from jaxstat import dynamics as dyn
+from jaxstat import linear
+from jaxstat.constants import G
+import importlib
+
+sim = importlib.import_module("jaxstat.dynamics.simulate")  # the package re-exports a function of that name
+
+ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+
+
+def _close(a, b, rtol):
+    a, b, rtol = np.asarray(a), np.asarray(b), np.broadcast_to(np.asarray(rtol, float), np.shape(a))
+    rel = np.abs(a - b) / np.abs(b)
+    assert np.all(rel <= rtol), f"{a} vs {b}: relative differences {rel} > {rtol}"
+
+
+def _pairs(lam):
+    """The eigenvalues with Im > 0, by |Im| descending (the oscillatory modes)."""
+    lam = np.asarray(lam)
+    up = lam[lam.imag > 1e-9]
+    return up[np.argsort(-up.imag)]
+
+
+# --- consistency with the linear model (issue item 7) ----------------------------------
+
+def _common_envelope(v):
+    """The envelope physics the two chapters share. Chapter 5's eq 5.9 keeps only CYbeta,
+    Clbeta, Clp, Cmq, Cnbeta, Cnr (ERRATA): CLq, CYp, CYr, Clr, Cnp -> 0 for both models.
+    Chapter 4's mass matrix has no apparent pitch/yaw inertia Iat (eq 5.22 adds it) -> 0.
+    Chapter 5's apparent-mass terms with wind (eq 5.13) add a force (mx - mz) |w| Q (and
+    (my - mx) |w| R) that chapter 4 does not have -> isotropic apparent mass makes it vanish."""
+    d = v.aero.derivatives
+    zero = 0.0 * d.CLq
+    v = eqx.tree_at(lambda q: (q.aero.derivatives.CLq, q.aero.derivatives.CYp, q.aero.derivatives.CYr,
+                               q.aero.derivatives.Clr, q.aero.derivatives.Cnp, q.mass.apparent_pitch_inertia),
+                    v, (zero, zero, zero, zero, zero, 0.0 * v.mass.apparent_pitch_inertia))
+    return eqx.tree_at(lambda q: q.mass.apparent_mass, v, jnp.full(3, v.mass.apparent_mass[1]))
+
+
+def test_linearised_modes_match_linear_model(test_aerostat):
+    """jax.jacfwd of the nonlinear RHS about the settled state at 10 m/s, its tether
+    condensed quasi-statically (massless, as chapter 4's), against AG and AT at 10 m/s.
+
+    Made to overlap: the shared envelope physics (``_common_envelope``), the tether's weight
+    per length wc of the statics (mt g = wc l0), Cv = 0 and EA x 100 (chapter 4's cable is
+    inextensible; strain 5e-5 here). What still differs: 10 straight segments in uniform
+    air (ERRATA: constant rho along the tether) vs PA-2 with 100 elements and the ISA
+    density by altitude; its vertical stiffness kzz (the heave-pitch pair) is most
+    affected (10-20% here, 6.6% in frequency at N = 20). Measured at N = 10:
+    lateral roll-sway -0.6180+1.7658j vs -0.6220+1.7663j, yaw-sway -0.4973+0.7872j vs
+    -0.4937+0.7839j, sway pendulum -0.00524+0.04781j vs -0.00522+0.04650j; longitudinal
+    fast pitch -0.0108+0.7865j vs -0.0034+0.7510j, pitch-heave -0.3965+0.6690j vs
+    -0.4035+0.6087j, surge pendulum -0.00862+0.04418j vs -0.00902+0.04312j."""
+    vc = _common_envelope(test_aerostat)
+    vn = eqx.tree_at(lambda q: (q.tether.axial_damping, q.tether.axial_stiffness), vc,
+                     (0.0 * vc.tether.axial_damping, 100.0 * vc.tether.axial_stiffness))
+    model = dyn.make_model(vn, nodes=10, tether_unit_mass=vc.tether.unit_weight / G)
+    state, result = dyn.equilibrium_state(model, jnp.array([10.0, 0.0, 0.0]), rtol=1e-8, atol=1e-5, max_steps=300)
+    assert int(result) == 0
+    J, _ = sim.linearise(model, jnp.array([10.0, 0.0, 0.0]), state=state)
+    # The families decouple exactly about this symmetric state.
+    fam = sim.family_eigenvalues(sim.quasi_static_envelope_matrix(model, J))
+    lin = linear.modes(vc, 10.0)
+    nl_lat, li_lat = _pairs(fam["lateral"]), _pairs(lin["lateral"].eigenvalues)
+    nl_lon, li_lon = _pairs(fam["longitudinal"]), _pairs(lin["longitudinal"].eigenvalues)
+    assert nl_lat.size == li_lat.size == 3 and nl_lon.size == li_lon.size == 3
+    # Lateral (roll-sway, yaw-sway, sway pendulum): set by the envelope and the cable's
+    # horizontal stiffness kyy, which 10 segments reproduce well.
+    _close(nl_lat.imag, li_lat.imag, [0.01, 0.01, 0.04])
+    _close(nl_lat.real, li_lat.real, 0.015)
+    # Longitudinal (fast pitch, pitch-heave, surge pendulum): kzz, kxz differ (see above).
+    _close(nl_lon.imag, li_lon.imag, [0.06, 0.12, 0.04])
+    _close(nl_lon.real[1:], li_lon.real[1:], 0.06)
+    assert abs(nl_lon.real[0] - li_lon.real[0]) < 0.01  # a lightly damped mode: |Re| < 0.011 1/s in both
+    # The full (massive, elastic, damped) tether: the envelope-dominated modes of the
+    # 66 x 66 Jacobian include both pendulum modes near the linear model's.
+    full = sim.envelope_dominated_modes(model, J)
+    lat_full = [lam for lam, _, f in full if f == "lateral" and abs(lam.imag) < 0.1]
+    assert lat_full and min(abs(lam - li_lat[2]) for lam in lat_full) < 0.01
+
+
+# --- batches (issue item 5) --------------------------------------------------------------
+
+BATCH = dict(duration=15.0, save_every=0.5, solver="tsit5", rtol=1e-5, atol=1e-5, max_steps=20_000)
+
+
+@pytest.fixture(scope="module")
+def small_model(test_aerostat):
+    return dyn.make_model(test_aerostat, nodes=3)
+
+
+def test_batch_gusts_with_a_failing_member(small_model):
+    """Ramps to 5, NaN and 10 m/s: the NaN member is reported as failed, the others equal
+    their single runs (one vmapped solve, per-member adaptive steps)."""
+    finals = jnp.array([5.0, jnp.nan, 10.0])
+    winds = jax.vmap(lambda a: dyn.ramp(0.0, 10.0, 0.0, 1.0) + dyn.StepWind(time=2.0, velocity=jnp.stack(
+        [a - 1.0, 0.0 * a, 0.0 * a])))(finals)
+    traj, failed = sim.simulate_batch(small_model, winds, pad_to=4, **BATCH)
+    assert traj.ys.shape[0] == 3
+    assert list(np.asarray(failed)) == [False, True, False]
+    for i in (0, 2):
+        w = dyn.ramp(0.0, 10.0, 0.0, 1.0) + dyn.StepWind(time=2.0, velocity=jnp.array([float(finals[i]) - 1.0, 0, 0]))
+        one = dyn.simulate(small_model, w, throw=False, **BATCH)
+        assert int(one.result) == 0
+        np.testing.assert_allclose(np.asarray(traj.outputs["tension_N"][i]), np.asarray(one.outputs["tension_N"]),
+                                   rtol=1e-4)  # within the solver tolerance (rtol 1e-5): roundoff can change step choices
+
+
+def test_batch_turbulence_seeds_and_stacked_vehicles(small_model, test_aerostat):
+    keys = jax.random.split(jax.random.PRNGKey(0), 2)
+    winds = jax.vmap(lambda k: dyn.ramp(0.0, 10.0, 0.0, 10.0) + dyn.DrydenTurbulence.from_seed(k))(keys)
+    traj, failed = sim.simulate_batch(small_model, winds, **BATCH)
+    assert not np.any(np.asarray(failed))
+    T = np.asarray(traj.outputs["tension_N"])
+    assert np.abs(T[0] - T[1]).max() > 1.0  # different seeds, different runs
+    # Two vehicles (the confluence point 1 m apart) in one steady wind.
+    models = sim.stack_models([small_model, eqx.tree_at(lambda m: m.vehicle.XC, small_model,
+                                                        small_model.vehicle.XC + 1.0)])
+    wind = dyn.ramp(0.0, 10.0, 0.0, 10.0)
+    traj, failed = sim.simulate_batch(models, wind, batch_model=True, batch_wind=False, **BATCH)
+    assert not np.any(np.asarray(failed))
+    second = dyn.simulate(eqx.tree_at(lambda m: m.vehicle.XC, small_model, small_model.vehicle.XC + 1.0), wind,
+                          throw=False, **BATCH)
+    np.testing.assert_allclose(np.asarray(traj.outputs["pitch_deg"][1]), np.asarray(second.outputs["pitch_deg"]),
+                               rtol=1e-4, atol=1e-6)
+
+
+SHARDED = textwrap.dedent("""
+    import json, jax, jax.numpy as jnp, numpy as np, importlib
+    import jaxstat
+    from jaxstat import dynamics as dyn
+    sim = importlib.import_module("jaxstat.dynamics.simulate")
+    assert jax.device_count() == 2, jax.devices()
+    m = dyn.make_model(jaxstat.load_vehicle("test-aerostat"), nodes=3)
+    amps = jnp.array([4.0, 6.0, 8.0])
+    winds = jax.vmap(lambda a: dyn.ramp(0.0, 5.0, 0.0, a))(amps)
+    kw = dict(duration=6.0, save_every=0.5, solver="tsit5", rtol=1e-5, atol=1e-5, max_steps=20000)
+    traj, failed = sim.simulate_batch(m, winds, **kw)
+    ref, _ = sim.simulate_batch(m, winds, mesh=None, **kw)
+    print(json.dumps({"n": int(traj.ys.shape[0]), "failed": [bool(f) for f in failed],
+                      "diff": float(jnp.max(jnp.abs(traj.outputs["tension_N"] - ref.outputs["tension_N"]))),
+                      "mesh": sim.batch_mesh().devices.size}))
+""")
+
+
+def test_batch_sharded_over_two_host_devices():
+    """In a fresh process with two CPU devices: the batch (3, padded to 4) is sharded over a
+    1-D mesh and gives the single-device answer."""
+    env = dict(os.environ, XLA_FLAGS="--xla_force_host_platform_device_count=2", JAX_PLATFORMS="cpu")
+    r = subprocess.run([sys.executable, "-c", SHARDED], capture_output=True, text=True, env=env, cwd=ROOT,
+                       timeout=240)
+    assert r.returncode == 0, r.stderr[-2000:]
+    out = json.loads(r.stdout.strip().splitlines()[-1])
+    assert out == {"n": 3, "failed": [False, False, False], "diff": out["diff"], "mesh": 2}
+    assert out["diff"] < 1e-6
+
+
+def test_cli_montecarlo_json_keys_and_progress(capsys):
+    from jaxstat import cli
+
+    rc = cli.main(["montecarlo", "--scenario", "turbulence", "--runs", "3", "--chunk", "2", "--seed", "0",
+                   "--duration", "15", "--nodes", "3", "--solver", "tsit5", "--json", "--progress"])
+    assert rc == 0
+    captured = capsys.readouterr()
+    payload = json.loads(captured.out)
+    assert list(payload) == ["runs", "peak_tension_N", "failed_runs", "failed_run_indices"]
+    assert list(payload["peak_tension_N"]) == ["mean", "p50", "p95", "p99", "max"]
+    assert payload["runs"] == 3 and payload["failed_runs"] == 0 and payload["failed_run_indices"] == []
+    s = payload["peak_tension_N"]
+    assert s["p50"] <= s["p95"] <= s["p99"] <= s["max"] and s["mean"] <= s["max"]
+    assert "3/3 runs" in captured.err
+
+
+# --- gradients through the response (issue item 6) ---------------------------------------
+
+def test_gradients_of_responses_vs_central_fd(small_model):
+    """d(smooth peak tension, final CM blow-by x, smooth peak |pitch rate|) / d(XC, ZC, XG,
+    Ks, Cv, tether diameter): reverse mode (jax.jacrev) through a 20 s ramp to 10 m/s
+    (N = 3, recursive checkpointing) against central finite differences at tolerances
+    1e-10. Tsit5: its reverse pass compiles fastest (the implicit solvers pass the same
+    check; see test_dynamics.py)."""
+    from jaxstat.vehicle import with_combined_cg
+
+    model = small_model
+    wind = dyn.ramp(0.0, 10.0, 0.0, 10.0)
+    l0 = model.rest_length
+    XG0, ZG0 = model.vehicle.centre_of_mass(model.rho)
+    p0 = jnp.array([model.vehicle.XC, model.vehicle.ZC, XG0, model.stiffness, model.damping,
+                    model.vehicle.tether.diameter])
+
+    def responses(p):
+        v = with_combined_cg(model.vehicle, p[2], ZG0, rho=model.rho)
+        v = eqx.tree_at(lambda q: (q.XC, q.ZC, q.tether.axial_stiffness, q.tether.axial_damping, q.tether.diameter),
+                        v, (p[0], p[1], p[3] * l0, p[4] * l0, p[5]))
+        m = eqx.tree_at(lambda q: q.vehicle, model, v)
+        tr = dyn.simulate(m, wind, duration=20.0, save_every=0.5, rtol=1e-10, atol=1e-10, solver="tsit5",
+                          throw=False, max_steps=50_000, checkpoints=64)
+        o = tr.outputs
+        q = o["Q_degs"]
+        return jnp.stack([sim.smooth_max(o["tension_N"], 5.0), o["x_m"][-1],
+                          sim.smooth_max(jnp.concatenate([q, -q]), 0.05)])
+
+    jac = np.asarray(jax.jit(jax.jacrev(responses))(p0))
+    f = jax.jit(responses)
+    steps = np.array([1e-3, 1e-3, 1e-3, 1e-4 * float(p0[3]), 1e-3 * float(p0[4]), 1e-4 * float(p0[5])])
+    for k in range(6):
+        e = jnp.zeros(6).at[k].set(steps[k])
+        fd = (np.asarray(f(p0 + e)) - np.asarray(f(p0 - e))) / (2 * steps[k])
+        scale = np.abs(fd) + np.abs(jac[:, k]).max() * 1e-6 + 1e-9
+        assert np.all(np.abs(jac[:, k] - fd) <= 2e-4 * scale + 1e-7), (k, jac[:, k], fd)
+    assert np.abs(jac[0, 0]) > 1.0 and np.abs(jac[2, 4]) > 0  # real sensitivities (N/m; deg/s per N s/m)
