@@ -9,7 +9,8 @@
 # weights or the stability requirement (array leaves), so the optimisation step is not
 # recompiled: trim tracking (deg^2), trim band 1.5..4.5 deg (deg^2), the mean
 # static-stability slope dCmg/dalpha (1/rad, eq 3.17), a stability requirement
-# dCmg/dalpha <= s_req ((1/rad)^2) and the blow-by at the top speed (m, PA-2).
+# dCmg/dalpha <= s_req ((1/rad)^2) and the blow-by at the top speed (m, PA-2). Section 4
+# adds the linear model's stability margin (chapter 4) in a second objective.
 
 # %%
 import pathlib
@@ -166,4 +167,85 @@ fig.savefig(FIG / "06_design_optimisation_tradeoff.png", dpi=100)
 fig = trim_curves_figure(p_track, {"tracking optimum": sol.x, f"stiffest (ZC = {front[-1, 2]:.1f} m)": front[-1, 1:3],
                                    "band + blow-by": sol_blow.x}, target_deg=3.0)
 fig.savefig(FIG / "06_design_optimisation_trim_curves_richer.png", dpi=100)
+
+# %% [markdown]
+# ## 4. Trade-off: trim tracking against the linear model's stability margin
+# Static stiffness is not dynamic stability. The linear model of chapter 4
+# (`jaxstat.linear`) gives the twelve eigenvalues of AG and AT about each trim; its smooth
+# stability margin is minus a soft maximum (temperature 2e-4 1/s) of their real parts over
+# the speeds, positive when every mode is damped. The linear cable model is defined from
+# 0.5 m/s, so the 0 m/s condition is left out of the margin (the warning below) and kept
+# in the trim tracking. Objective: tracking + 1e6 max(m_req - margin, 0)^2, the same
+# epsilon-constraint form as above, for a sweep of the required margin m_req (1/s); the
+# eigenvalue derivatives are exact (first-order perturbation, `jaxstat.linear.eigenvalues`)
+# and flow through the PA-2 cable and the implicit trim.
+
+# %%
+import warnings  # noqa: E402
+
+t = time.time()
+with warnings.catch_warnings(record=True) as caught:
+    warnings.simplefilter("always")
+    p_margin = optimize.design_problem(
+        v, {"XC": (5.0, 25.0), "ZC": (6.0, 15.0)}, speeds=speeds,
+        objective=optimize.TrimTracking(3.0) + optimize.StabilityMargin(min_margin=0.0) * 1e6)
+print("warning:", *[str(c.message) for c in caught])
+@eqx.filter_jit
+def tracking_and_margin(p, x):
+    """(trim tracking in deg^2, the smooth stability margin in 1/s) of design x: one compile."""
+    ev = p.evaluate(x)
+    return p.objective.terms[0](ev), p.objective.terms[1].margin(ev)
+
+
+def margin_of(x):
+    return float(tracking_and_margin(p_margin, jnp.asarray(x, dtype=float))[1])
+
+
+m_thesis, m_track = margin_of(x0), margin_of(sol.x)
+print(f"stability margin over 5..25 m/s: {m_thesis:.5f} 1/s at the thesis's point, {m_track:.5f} 1/s at the "
+      "tracking optimum (unstable: a longitudinal root crosses Re = 0 between 5 and 10 m/s)")
+traces_margin = optimize.step_trace_count()
+margin_front = [(m_track, sol.x[0], sol.x[1], terms(p_track, sol.x)["trim_tracking"], m_track, True, 0)]
+start = sol.x
+for m_req in (-0.04, -0.02, 0.0, 0.003, 0.005, 0.01):
+    p_m = eqx.tree_at(lambda q: q.objective.terms[1].min_margin, p_margin, jnp.asarray(m_req, dtype=float))
+    s_m = optimize.solve(p_m, start)
+    track_m, marg_m = map(float, tracking_and_margin(p_m, jnp.asarray(s_m.x)))
+    margin_front.append((m_req, s_m.x[0], s_m.x[1], track_m, marg_m, s_m.converged, s_m.iterations))
+    start = s_m.x
+print(f"{len(margin_front) - 1} solves in {time.time() - t:.1f} s (one compilation of the step included)")
+print(" m_req (1/s)  XC (m)   ZC (m)  tracking (deg^2)  margin (1/s)  converged  iterations")
+for m_req, a, b, track, marg, conv, it in margin_front:
+    print(f"{m_req:9.4f} {a:9.4f} {b:8.4f} {track:12.4f} {marg:15.5f}   {conv!s:>8} {it:6d}")
+assert optimize.step_trace_count() == traces_margin + 1, "a new required margin recompiled the step"
+print(f"the thesis's point: tracking {terms(p_track, x0)['trim_tracking']:.4f} deg^2, margin {m_thesis:.5f} 1/s")
+
+mf = np.array([f[:5] for f in margin_front], dtype=float)
+fig, ax = plt.subplots(figsize=(5.6, 4.2))
+ax.plot(mf[:, 4], mf[:, 3], "o-", label="optimised (epsilon-constraint)")
+for b, track, marg in mf[:, [2, 3, 4]]:
+    ax.annotate(f"ZC={b:.1f} m", (marg, track), fontsize=7, xytext=(4, 2), textcoords="offset points")
+ax.plot(m_thesis, terms(p_track, x0)["trim_tracking"], "rs", label="thesis XC, ZC")
+ax.axvline(0.0, color="k", lw=0.8, ls=":")
+ax.set_xlabel("smooth stability margin over 5..25 m/s (1/s)")
+ax.set_ylabel("trim tracking, mean (alpha_t - 3 deg)^2 (deg^2)")
+ax.grid(alpha=0.3)
+ax.set_yscale("log")
+ax.legend(fontsize=8)
+fig.tight_layout()
+fig.savefig(FIG / "06_design_optimisation_margin_tradeoff.png", dpi=100)
+
+# %% [markdown]
+# Requiring a positive margin moves the confluence point back up (ZC from 6 m to about
+# 10.2 m for margin >= 0) and costs about 0.7 deg^2 of tracking; the thesis's point is
+# stable but tracks the 3 deg target worse than any design on this front. The front has a
+# knee near 0.004 1/s: a larger margin exists (e.g. XC = 15 m, ZC = 6 m: about 0.022 1/s)
+# but only with the confluence point well aft, where the trim leaves the target by degrees,
+# so for m_req = 0.005 and 0.01 the penalised optimum (weight 1e6) stops short of the
+# requirement and pays in tracking instead (the last rows). The other optional term, the
+# nonlinear model's smooth peak tension under a 1-cosine gust (`optimize.GustPeakTension`),
+# composes the same way (tests/test_optimize.py checks its gradient); each evaluation is a
+# 30 s simulation, so it is left out of this notebook's time budget.
+
+# %%
 print(f"done in {time.time() - t_start:.1f} s")

@@ -1,7 +1,9 @@
 """optimize: gradient-based design of tethered aerostats on top of jaxstat.
 
 A ``DesignProblem`` is a vehicle, named design variables with bounds, operating conditions
-(speeds, ISA offsets) and an objective built from jaxstat outputs (``optimize.objectives``);
+(speeds, ISA offsets) and an objective built from jaxstat outputs (``optimize.objectives``: trim tracking, trim band,
+static-stability slope, blow-by, the linear model's stability margin and the nonlinear
+model's peak tension under a gust, weighted and summed);
 ``solve`` minimises it with optax (L-BFGS or Adam, projected onto the bounds), with exact
 gradients through the trim by implicit differentiation. jaxstat never imports this package.
 
@@ -19,7 +21,9 @@ from .objectives import (
     AbstractTerm,
     BlowBy,
     Evaluation,
+    GustPeakTension,
     Objective,
+    StabilityMargin,
     StabilitySlope,
     TrimBand,
     TrimTracking,
@@ -43,9 +47,11 @@ __all__ = [
     "DESIGN_VARIABLES",
     "DesignProblem",
     "Evaluation",
+    "GustPeakTension",
     "METHODS",
     "Objective",
     "Solution",
+    "StabilityMargin",
     "StabilitySlope",
     "TrimBand",
     "TrimTracking",

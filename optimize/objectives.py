@@ -15,6 +15,18 @@ Terms:
 - ``BlowBy(elements=100)``: downwind distance of the confluence point from the anchor (m) at
   the top speed, by PA-2 (``jaxstat.tether.pa2``) from trim's T1, gamma1, with the ISA density
   of each element's altitude; the mean over temperatures.
+- ``StabilityMargin(min_margin=None)``: the linear model's smooth stability margin (1/s,
+  ``jaxstat.linear``): minus the soft maximum of the real parts of the twelve eigenvalues of
+  AG and AT at every condition with wind speed >= 0.5 m/s (``jaxstat.linear.MIN_SPEED``;
+  lower operating speeds are left out, with a warning when the problem is built). Without
+  ``min_margin`` the term is minus the margin (1/s; minimising it makes the vehicle more
+  stable); with ``min_margin`` (1/s) it is max(min_margin - margin, 0)^2 ((1/s)^2), a
+  requirement "at least this stable".
+- ``GustPeakTension(...)``: the nonlinear model's (``jaxstat.dynamics``) smooth peak tension
+  at the confluence point (N) under a 1-cosine gust (eq 5.28) on a steady wind, from the
+  steady equilibrium state, on a coarse lumped-mass tether (5 segments) with the explicit
+  Tsit5 solver over a short window (30 s), so that one evaluation and its gradient cost tens
+  of milliseconds once compiled; the mean over temperatures.
 """
 
 from __future__ import annotations
@@ -25,8 +37,20 @@ from typing import ClassVar
 import equinox as eqx
 import jax
 import jax.numpy as jnp
+import numpy as np
 
+from jaxstat.errors import InputError
+from jaxstat.linear import (
+    MIN_SPEED,
+    Equilibrium,
+    cable_derivatives,
+    eigenvalues,
+    lateral_matrix,
+    longitudinal_matrix,
+    soft_max,
+)
 from jaxstat.tether import ConstantProfile, ISADensityProfile, pa2
+from jaxstat.tether.polygonal import normal_drag_per_length
 from jaxstat.vehicle import Aerostat
 
 
@@ -74,6 +98,12 @@ class AbstractTerm(eqx.Module):
     def label(self):
         """The term's name in reports (``name`` unless a variant needs its own)."""
         return self.name
+
+    def check(self, speeds, delta_Ts):
+        """Called by ``design_problem`` with the operating conditions (numpy): raise
+        ``InputError`` when the term cannot be evaluated there; return notes (strings) on
+        what it leaves out, which ``design_problem`` issues as warnings."""
+        return []
 
     def __mul__(self, weight):
         return Objective((self,), jnp.asarray([weight], dtype=float))
@@ -216,4 +246,201 @@ class BlowBy(AbstractTerm):
         return jnp.mean(b)
 
 
-TERMS = {cls.name: cls for cls in (TrimTracking, TrimBand, StabilitySlope, BlowBy)}
+def _valid_top(T1, gamma1):
+    """Where PA-2 accepts the tether top (T1 > 0, 0 < gamma1 <= 90 deg)."""
+    return (T1 > 0.0) & (gamma1 > 0.0) & (gamma1 <= 0.5 * jnp.pi)
+
+
+UNHELD_REAL_PART = 1.0
+"""The real part (1/s) the stability margin counts at a condition where the design has no
+net lift to hold the tether up (gamma1 <= 0: no equilibrium, no linear model)."""
+
+
+def _linear_equilibrium(vehicle, speed, alpha, T1, gamma1, delta_T, elements, usable):
+    """``jaxstat.linear.equilibrium_at_alpha`` at the Evaluation's alpha (and its T1, gamma1),
+    built from the same public pieces, with a double where: a condition that is not
+    ``usable`` gets a harmless state (0.5 m/s, alpha 0, the tether top at twice the tether's
+    weight and 45 deg, a cable held up along its length), so PA-2's input checks pass and no
+    NaN reaches the gradient through the vehicle's leaves; the caller masks its eigenvalues."""
+    t = vehicle.tether
+    speed = jnp.where(usable, speed, MIN_SPEED)
+    T1 = jnp.where(usable, T1, 2.0 * t.unit_weight * t.length)
+    gamma1 = jnp.where(usable, gamma1, 0.25 * jnp.pi)
+    alpha = jnp.where(usable, alpha, 0.0)
+    rho = vehicle.air_density(delta_T=delta_T)
+    sol = pa2(T1, gamma1, length=t.length, unit_weight=t.unit_weight, diameter=t.diameter,
+              drag_coefficient=t.drag_coefficient, wind=ConstantProfile(speed), density=ISADensityProfile(delta_T),
+              top_altitude=vehicle.operating.height_m, elements=elements)
+    nd = normal_drag_per_length(rho, speed, t.diameter, t.drag_coefficient)
+    cable = cable_derivatives(T1, gamma1, sol.T0, sol.gamma0, sol.blowby, sol.height, length=t.length,
+                              unit_weight=t.unit_weight, nd=nd)
+    return Equilibrium(speed=speed, rho=rho, alpha=alpha, cable=cable, delta_T=jnp.asarray(delta_T, float),
+                       elements=elements, result=jnp.asarray(0))
+
+
+class StabilityMargin(AbstractTerm):
+    """The linear model's smooth stability margin (1/s, ``jaxstat.linear.stability_margin``).
+
+    margin = -soft_max(Re lambda, temperature) over the twelve eigenvalues of AG and AT
+    (thesis chapter 4, PA-2 cable with ``elements`` elements) at every condition with a wind
+    speed >= ``jaxstat.linear.MIN_SPEED`` (0.5 m/s: below it the linear cable model is 0/0).
+    Lower operating speeds, e.g. 0 m/s, are left out (``design_problem`` warns). The linear
+    model is built at the Evaluation's alpha: the trim where there is one (as
+    ``jaxstat.linear.stability_margin``); where the moment does not balance inside the
+    +-30 deg bracket, at its continuation past the bracket end (``optimize.problem``), which
+    keeps the margin continuous where a trim leaves the bracket instead of rewarding the
+    design by dropping the condition (the trim terms penalise such designs as well). A
+    condition without net lift (gamma1 <= 0) counts as Re = UNHELD_REAL_PART = 1/s
+    (unstable). The margin is conservative: below -max Re by at most temperature * log(12 n).
+
+    Without ``min_margin``: the term is -margin (1/s), so minimising it raises the margin.
+    With ``min_margin`` (1/s): max(min_margin - margin, 0)^2 ((1/s)^2), a requirement.
+    No second trim solve is needed; the eigenvalue derivative is the first-order perturbation formula of ``jaxstat.linear``,
+    which is singular where two eigenvalues coincide (a complex pair splitting, e.g. the
+    longitudinal mode 1 at 14.4 m/s for the test aerostat): keep the speeds off the split.
+    """
+
+    min_margin: jnp.ndarray | None = eqx.field(default=None, converter=lambda x: None if x is None else _asarray(x))
+    temperature: jnp.ndarray = eqx.field(default=2e-4, converter=_asarray)
+    elements: int = eqx.field(static=True, default=100)
+    name: ClassVar[str] = "stability_margin"
+    unit: ClassVar[str] = "1/s"
+
+    @property
+    def label(self):
+        return "stability_margin" if self.min_margin is None else "margin_requirement"
+
+    def check(self, speeds, delta_Ts):
+        speeds = np.asarray(speeds, dtype=float)
+        low = speeds[speeds < MIN_SPEED]
+        if low.size == speeds.size:
+            raise InputError(f"speeds {speeds.tolist()}: the stability margin needs at least one speed >= "
+                             f"{MIN_SPEED:g} m/s (the smallest at which the linear cable model is defined)")
+        if low.size:
+            return [f"{self.label}: the linear model is defined from {MIN_SPEED:g} m/s; operating speed(s) "
+                    f"{', '.join(f'{s:g}' for s in low)} m/s left out of the stability margin"]
+        return []
+
+    def margin(self, ev):
+        """The smooth margin (1/s) of the design in ``ev``."""
+        v = ev.vehicle
+        linear = jnp.broadcast_to(ev.speeds[None, :] >= MIN_SPEED, ev.alpha.shape)
+        held = _valid_top(ev.T1, ev.gamma1)
+        use = linear & held
+
+        def one(speed, alpha, T1, gamma1, dT, u):
+            eq = _linear_equilibrium(v, speed, alpha, T1, gamma1, dT, self.elements, u)
+            return jnp.concatenate([eigenvalues(longitudinal_matrix(v, eq)).real,
+                                    eigenvalues(lateral_matrix(v, eq)).real])
+
+        dT = jnp.broadcast_to(ev.delta_Ts[:, None], ev.alpha.shape)
+        sp = jnp.broadcast_to(ev.speeds[None, :], ev.alpha.shape)
+        re = jax.vmap(one)(sp.ravel(), ev.alpha.ravel(), ev.T1.ravel(), ev.gamma1.ravel(), dT.ravel(), use.ravel())
+        # below MIN_SPEED: left out (-inf in the soft max); no net lift to hold the tether up:
+        # no equilibrium at all, counted as unstable (UNHELD_REAL_PART)
+        re = jnp.where(use.ravel()[:, None], re, jnp.where(linear.ravel()[:, None], UNHELD_REAL_PART, -jnp.inf))
+        return -soft_max(re.ravel(), self.temperature)
+
+    def __call__(self, ev):
+        m = self.margin(ev)
+        if self.min_margin is None:
+            return -m
+        return jnp.maximum(self.min_margin - m, 0.0) ** 2
+
+
+GUST_AXES = {"x": (1.0, 0.0, 0.0), "up": (0.0, 0.0, -1.0), "y": (0.0, 1.0, 0.0)}
+"""Gust directions (earth axes, z down): along the wind (thesis simulation 4), upward (5),
+sideways (6)."""
+
+
+class GustPeakTension(AbstractTerm):
+    """Smooth peak tension (N) at the confluence point under a 1-cosine gust, by the
+    nonlinear model (``jaxstat.dynamics``, thesis chapter 5).
+
+    The design starts at rest in a steady wind ``speed`` (m/s, along earth x) at its
+    equilibrium (``jaxstat.dynamics.equilibrium_state``: Newton on the full right-hand side,
+    differentiable by the implicit function theorem), then a 1-cosine gust (eq 5.28) of
+    amplitude ``amplitude`` (m/s) and length ``gust_duration`` (s) starts at ``gust_start``
+    (s) along ``axis`` ("x": with the wind, as the thesis's simulation 4; "up"; "y"). The
+    thesis's simulation 4 is a 10 m/s gust of 50 s on 10 m/s after a 170 s ramp; the defaults
+    keep its speeds but shorten the gust to 10 s and start from equilibrium, so a 30 s window
+    (``duration``) holds the response's peak. The tether has ``nodes`` segments (5; the
+    thesis uses 10) and the solver is explicit (Tsit5, rtol = atol = ``tol``): its reverse
+    pass compiles in about 15 s here against minutes for the implicit Kvaerno5 (see
+    docs/benchmarks/dynamics.md); the coarse tether is not stiff enough to make it slow.
+    Tight tolerances (1e-8) keep the adaptive step sequence from adding noise to the
+    objective, which matters to the line search and to finite-difference checks.
+
+    The peak is ``width * logsumexp(T / width)`` over the tension sampled every
+    ``save_every`` s (``jaxstat.dynamics.simulate.smooth_max``): above the sampled maximum
+    by at most width * log(samples) (20 N * log 121 = 96 N at the defaults), smooth in the
+    design. The mean over the problem's temperatures (air density at the operating height).
+    A failed solve gives NaN (the solver stops on a non-finite objective).
+    """
+
+    speed: jnp.ndarray = eqx.field(default=10.0, converter=_asarray)
+    amplitude: jnp.ndarray = eqx.field(default=10.0, converter=_asarray)
+    gust_duration: jnp.ndarray = eqx.field(default=10.0, converter=_asarray)
+    gust_start: jnp.ndarray = eqx.field(default=2.0, converter=_asarray)
+    width: jnp.ndarray = eqx.field(default=20.0, converter=_asarray)
+    axis: str = eqx.field(static=True, default="x")
+    nodes: int = eqx.field(static=True, default=5)
+    duration: float = eqx.field(static=True, default=30.0)
+    save_every: float = eqx.field(static=True, default=0.25)
+    solver: str = eqx.field(static=True, default="tsit5")
+    tol: float = eqx.field(static=True, default=1e-8)
+    name: ClassVar[str] = "gust_peak_tension"
+    unit: ClassVar[str] = "N"
+
+    def __check_init__(self):
+        if self.axis not in GUST_AXES:
+            raise InputError(f"axis {self.axis!r}: choose from {', '.join(GUST_AXES)}")
+        if not (isinstance(self.nodes, int) and self.nodes >= 2):
+            raise InputError(f"nodes {self.nodes!r}: need an integer number of tether segments >= 2")
+        if not (self.duration > 0 and self.save_every > 0 and self.tol > 0):
+            raise InputError("duration, save_every, tol: must be positive")
+
+    def check(self, speeds, delta_Ts):
+        end = float(self.gust_start) + float(self.gust_duration)
+        if not (float(self.speed) > 0 and float(self.gust_duration) > 0 and float(self.gust_start) >= 0):
+            raise InputError(f"{self.name}: need speed > 0 m/s, gust_duration > 0 s and gust_start >= 0 s")
+        if end > self.duration:
+            raise InputError(f"{self.name}: the gust ends at {end:g} s, after the simulated window "
+                             f"({self.duration:g} s); lengthen duration")
+        return []
+
+    def trajectory(self, vehicle, rho):
+        """The solved run (``jaxstat.dynamics.Trajectory``) and the equilibrium's result code."""
+        from jaxstat import dynamics as dyn
+
+        model = dyn.make_model(vehicle, nodes=self.nodes, rho=rho)
+        steady = jnp.stack([self.speed, 0.0 * self.speed, 0.0 * self.speed])
+        y0, result = dyn.equilibrium_state(model, steady)
+        wind = dyn.ConstantWind(velocity=steady) + dyn.OneMinusCosineGust(
+            start=self.gust_start, duration=self.gust_duration, amplitude=self.amplitude,
+            axis=jnp.asarray(GUST_AXES[self.axis]))
+        traj = dyn.simulate(model, wind, duration=self.duration, save_every=self.save_every, y0=y0,
+                            solver=self.solver, rtol=self.tol, atol=self.tol, throw=False)
+        return traj, result
+
+    def peaks(self, ev):
+        """(smooth peak, sampled peak) tension (N), one per temperature."""
+        from jaxstat.dynamics.simulate import smooth_max
+
+        def one(rho):
+            traj, result = self.trajectory(ev.vehicle, rho)
+            T = traj.outputs["tension_N"]
+            bad = (traj.result != 0) | (result != 0)
+            return (jnp.where(bad, jnp.nan, smooth_max(T, self.width)), jnp.where(bad, jnp.nan, jnp.max(T)))
+
+        if ev.rho.shape[0] == 1:  # the usual case: no batching of the adaptive solve
+            s, m = one(ev.rho[0])
+            return s[None], m[None]
+        return jax.vmap(one)(ev.rho)
+
+    def __call__(self, ev):
+        return jnp.mean(self.peaks(ev)[0])
+
+
+TERMS = {cls.name: cls for cls in (TrimTracking, TrimBand, StabilitySlope, BlowBy, StabilityMargin,
+                                   GustPeakTension)}

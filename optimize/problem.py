@@ -17,6 +17,7 @@ then grows (a penalty) and its gradient points back towards designs that trim.
 from __future__ import annotations
 
 import math
+import warnings
 
 import equinox as eqx
 import jax
@@ -136,7 +137,8 @@ def design_problem(vehicle: Aerostat, bounds, *, speeds, objective, delta_Ts=Non
     bounds: {name: (low, high)} in the order of the design vector; names from
     DESIGN_VARIABLES; need low < high. speeds (m/s, >= 0); delta_Ts (K; default the
     vehicle's operating ISA offset). Raises ``InputError`` with the field, value and what
-    is allowed.
+    is allowed. Each objective term checks the conditions (``AbstractTerm.check``): e.g. the
+    stability margin warns that speeds below 0.5 m/s are left out of it.
     """
     if not bounds:
         raise InputError("bounds: give at least one design variable NAME=LOW:HIGH")
@@ -165,8 +167,12 @@ def design_problem(vehicle: Aerostat, bounds, *, speeds, objective, delta_Ts=Non
     delta_Ts = np.atleast_1d(np.asarray(delta_Ts, dtype=float))
     if delta_Ts.size == 0 or not np.all(np.isfinite(delta_Ts)):
         raise InputError(f"delta_Ts {delta_Ts.tolist()}: need at least one finite ISA offset (K)")
+    objective = as_objective(objective)
+    for term in objective.terms:
+        for note in term.check(speeds, delta_Ts):
+            warnings.warn(note, UserWarning, stacklevel=2)
     return DesignProblem(vehicle=vehicle, names=tuple(names), lower=np.array(lower), upper=np.array(upper),
-                         speeds=speeds, delta_Ts=delta_Ts, objective=as_objective(objective))
+                         speeds=speeds, delta_Ts=delta_Ts, objective=objective)
 
 
 def project_start(problem: DesignProblem, x0=None):

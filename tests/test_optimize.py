@@ -3,7 +3,10 @@
 The two CLI problems are checked against a derivative-free scipy search of the same
 objective, built independently (eqx.tree_at / with_combined_cg + jaxstat.statics.trim_sweep
 instead of apply_parameters); bounds, gradients (vs central FD, every objective term),
-re-evaluation through ``jaxstat trim --set``, no recompilation and bad input.
+re-evaluation through ``jaxstat trim --set``, no recompilation and bad input. The richer
+terms: the linear stability margin against ``jaxstat.linear.stability_margin`` and its
+gradient (and a trade-off solve) against FD; the gust peak tension's gradient through the
+nonlinear simulation (N = 5, 30 s, Tsit5) against FD.
 """
 
 import contextlib
@@ -285,3 +288,120 @@ def test_no_design_that_trims_everywhere_is_reported():
     assert "does not trim at" in err and "no stable trim angle" in err
     r = json.loads(out)
     assert 17.0 <= r["XC_m"] <= 25.0 and r["objective_deg2"] < r["objective_initial_deg2"]
+
+
+# --- the linear model's stability margin ------------------------------------------------
+MARGIN_SPEEDS = np.arange(0.0, 26.0, 5.0)
+
+
+@pytest.fixture(scope="module")
+def margin_problem(vehicle):
+    """Trim tracking + the margin requirement margin >= 0 (weight 1e6), over XC, ZC: the
+    notebook's trade-off problem (0 m/s is left out of the margin, with a warning)."""
+    objective = optimize.TrimTracking(TARGET) + optimize.StabilityMargin(min_margin=0.0) * 1e6
+    with pytest.warns(UserWarning, match=r"margin_requirement: the linear model is defined from 0.5 m/s; "
+                                         r"operating speed\(s\) 0 m/s left out"):
+        p = optimize.design_problem(vehicle, {"XC": (5, 25), "ZC": (6, 15)}, speeds=MARGIN_SPEEDS,
+                                    objective=objective)
+    return p
+
+
+_margin = eqx.filter_jit(lambda p, x: p.objective.terms[-1].margin(p.evaluate(x)))
+
+
+def test_stability_margin_matches_jaxstat_linear(margin_problem, confluence_cli):
+    """The term evaluates the linear model at the Evaluation's trims: it equals
+    jaxstat.linear.stability_margin (which trims again) over the speeds >= 0.5 m/s."""
+    from jaxstat.linear import stability_margin
+
+    p = margin_problem
+    opt = np.array([confluence_cli["XC_m"], confluence_cli["ZC_m"]])
+    for x in (np.array([11.2, 10.9]), opt):
+        ref = float(stability_margin(p.design_vehicle(jnp.asarray(x)), MARGIN_SPEEDS[1:]))
+        assert float(_margin(p, jnp.asarray(x))) == pytest.approx(ref, rel=1e-10, abs=1e-14)
+    # the thesis's confluence point is stable at 5..25 m/s (Fig 4.7: every Re < 0); the
+    # trim-tracking optimum (ZC on its 6 m bound) is not: a longitudinal root crosses into
+    # the right half-plane between 5 and 10 m/s
+    assert 0.0 < float(_margin(p, jnp.array([11.2, 10.9]))) < 5e-3
+    assert float(_margin(p, jnp.asarray(opt))) < -0.03
+    # a design that trims nowhere above 10 m/s is not rewarded by leaving those speeds out:
+    # its margin is continuous with the trimmed designs' (the continuation past the bracket)
+    m17 = [float(_margin(p, jnp.array([xc, 12.0]))) for xc in (16.9, 17.0, 17.1)]
+    assert np.all(np.isfinite(m17)) and np.ptp(m17) < 5e-3
+
+
+def test_stability_margin_gradient_matches_fd_and_the_trade_off_solves(margin_problem, confluence_cli):
+    """The exact gradient of the optimisation step (unit box) against central FD, for the
+    margin requirement alone (weights [0, 1]: the same compiled step) and for the sum; then
+    a solve from the tracking optimum with the same step moves to a design with margin >= 0."""
+    p = margin_problem
+    opt = solvers.optimizer("lbfgs")
+    f_unit = eqx.filter_jit(lambda p, u: p.unit_value(u))
+    opt_x = np.array([confluence_cli["XC_m"], confluence_cli["ZC_m"]])
+    # the margin requirement alone, raised to 0.05/s so that it is active everywhere (its
+    # gradient is then -2 (0.05 - margin) dmargin/du), and the notebook's sum
+    for weights, m_req in (([0.0, 1.0], 0.05), ([1.0, 1e6], 0.0)):
+        q = eqx.tree_at(lambda q: (q.objective.weights, q.objective.terms[1].min_margin), p,
+                        (jnp.asarray(weights, dtype=float), jnp.asarray(m_req, dtype=float)))
+        # the tracking optimum (unstable), a design between it and the thesis's point
+        # (margin just below 0) and one that does not trim from 15 m/s up (the linear model
+        # at the continuation past the 30 deg bracket)
+        for x in (opt_x, np.array([11.6, 10.0]), np.array([17.0, 12.0])):
+            u = np.asarray(q.to_unit(x))
+            _, _, value, g, _ = solvers._step(q, opt, "lbfgs", jnp.asarray(u), solvers.init_state(opt, jnp.asarray(u)))
+            assert float(value) > 0.0 and np.all(np.isfinite(np.asarray(g)))
+            if weights[0] == 0.0:  # the requirement's value
+                assert float(value) == pytest.approx((m_req - float(_margin(q, jnp.asarray(x)))) ** 2, rel=1e-9)
+            for i in range(2):
+                h = 1e-6
+                e = np.zeros(2)
+                e[i] = h
+                fd = (float(f_unit(q, jnp.asarray(u + e))) - float(f_unit(q, jnp.asarray(u - e)))) / (2 * h)
+                assert float(g[i]) == pytest.approx(fd, rel=1e-5, abs=1e-9 * abs(float(value))), (weights, x, i)
+    count = optimize.step_trace_count()
+    sol = optimize.solve(p, opt_x)
+    assert optimize.step_trace_count() == count  # a new weight did not recompile the step
+    assert sol.converged
+    m = float(_margin(p, jnp.asarray(sol.x)))
+    assert m > -1e-4  # the requirement holds up to the penalty's slack
+    # stability costs trim tracking (the objective is the tracking plus a penalty < 1e-8 here)
+    assert confluence_cli["objective_deg2"] + 0.5 < sol.value < 2.0
+    assert np.all((sol.history["x"] >= [5, 6]) & (sol.history["x"] <= [25, 15]))
+
+
+def test_stability_margin_needs_a_speed_of_the_linear_model(vehicle):
+    with pytest.raises(jaxstat.InputError, match="needs at least one speed >= 0.5 m/s"):
+        optimize.design_problem(vehicle, {"XC": (5, 25)}, speeds=[0.0, 0.3], objective=optimize.StabilityMargin())
+
+
+# --- the nonlinear model's peak tension under a gust ------------------------------------
+def test_gust_peak_tension_gradient_matches_fd(vehicle):
+    """d(smooth peak tension)/d(XC, ZC) through the equilibrium (implicit function theorem)
+    and the solve (reverse mode, recursive checkpointing) against central FD.
+
+    Defaults of the term: N = 5 tether segments, 10 m/s steady wind, a 10 m/s 1-cosine gust
+    of 10 s along the wind from t = 2 s, 30 s simulated, explicit Tsit5 at rtol = atol = 1e-8
+    (its reverse pass compiles in about 15 s here; Kvaerno5's takes minutes)."""
+    with pytest.raises(jaxstat.InputError, match="after the simulated window"):
+        optimize.design_problem(vehicle, {"XC": (5, 25)}, speeds=[10.0],
+                                objective=optimize.GustPeakTension(gust_duration=40.0))
+    term = optimize.GustPeakTension()
+    p = optimize.design_problem(vehicle, {"XC": (5, 25), "ZC": (6, 15)}, speeds=[10.0], objective=term)
+
+    def peaks(x):  # the smooth peak (the objective), with the sampled peak and T1 at trim
+        ev = p.evaluate(x)
+        smooth, sampled = p.objective.terms[0].peaks(ev)
+        return smooth[0], (sampled[0], ev.T1[0, 0])
+
+    value_and_grad = jax.jit(jax.value_and_grad(peaks, has_aux=True))  # one compile for all
+    x = np.array([11.2, 10.9])
+    (smooth, (sampled, T1)), J = value_and_grad(jnp.asarray(x))
+    for i in range(2):
+        h = 1e-3
+        e = np.zeros(2)
+        e[i] = h
+        fd = (float(value_and_grad(jnp.asarray(x + e))[0][0]) - float(value_and_grad(jnp.asarray(x - e))[0][0])) / (2 * h)
+        assert float(J[i]) == pytest.approx(fd, rel=1e-4), p.names[i]
+    assert abs(float(J[0])) > 100.0  # N per m: moving C aft raises the peak
+    assert float(T1) == pytest.approx(7521.3, abs=0.05)  # the steady start: eqs 3.1-3.2 at trim, 10 m/s
+    assert 1.2 * float(T1) < float(sampled) <= float(smooth) <= float(sampled) + 20.0 * np.log(121)
