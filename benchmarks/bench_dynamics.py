@@ -2,10 +2,12 @@
 implementation of the same right-hand side (solve_ivp Radau with the Jacobian's sparsity
 pattern, the best scipy configuration measured in issue 6), in the same run.
 
-    python benchmarks/bench_dynamics.py [--nodes 10,50] [--batch 16] [--rtol 1e-3]
+    python benchmarks/bench_dynamics.py [--nodes 10,50,100] [--reference ref.npz] [--batch 16] [--skip-batch]
 
 Prints a markdown section and writes it to docs/benchmarks/dynamics.md. Compile time is
-reported apart from the steady-state time. P4 (gust batch throughput) and P5 (gradient vs
+reported apart from the steady-state time. The solver configurations are compared at matched
+ACCURACY: each one's errors in the peak tension, the tension time series, the final pitch and
+the final position against a tight reference (rtol = atol = 1e-9) are printed beside its time. P4 (gust batch throughput) and P5 (gradient vs
 forward) are measured on a batch of ``--batch`` gust amplitudes and a 350 s gradient.
 """
 
@@ -155,6 +157,49 @@ def scipy_run(nm, y0, amplitude=0.0, rtol=1e-3, atol=1e-6, duration=350.0):
     return time.perf_counter() - t0, sol
 
 
+CONFIGS = (  # (label, simulate keyword arguments)
+    ("kvaerno5 rtol 1e-3 atol 1e-6 (dense LU)", dict(rtol=1e-3, atol=1e-6, linear_solver="dense")),
+    ("kvaerno5 rtol 1e-3 atol 1e-6", dict(rtol=1e-3, atol=1e-6)),
+    ("kvaerno5 rtol 1e-3 atol 1e-3", dict(rtol=1e-3, atol=1e-3)),
+    ("kvaerno5 rtol 1e-5 atol 1e-5", dict(rtol=1e-5, atol=1e-5)),
+    ("kvaerno5 rtol 1e-5 atol 1e-5, Newton atol 1e-3", dict(rtol=1e-5, atol=1e-5, newton=(1e-5, 1e-3, 1e-2))),
+    ("kvaerno3 rtol 1e-5 atol 1e-5", dict(rtol=1e-5, atol=1e-5, solver="kvaerno3")),
+)
+MATCHED = 4  # the configuration of CONFIGS at the scipy baseline's accuracy (see the table)
+
+
+def _outputs_np(nm, sol):
+    N = nm.N
+    T = np.array([nm_tension(nm, sol.t[i], sol.y[:, i]) for i in range(sol.t.size)])
+    env = sol.y[6 * (N - 1):, :]
+    return dict(T=T, pitch=np.degrees(env[7]), x=env[9], h=-env[11])
+
+
+def _outputs_jx(tr):
+    o = tr.outputs
+    return {k: np.asarray(o[j]) for k, j in (("T", "tension_N"), ("pitch", "pitch_deg"), ("x", "x_m"),
+                                             ("h", "height_m"))}
+
+
+def _errors(o, ref):
+    return (abs(o["T"].max() - ref["T"].max()), np.abs(o["T"] - ref["T"]).max(), abs(o["pitch"][-1] - ref["pitch"][-1]),
+            max(abs(o["x"][-1] - ref["x"][-1]), abs(o["h"][-1] - ref["h"][-1])))
+
+
+def _timed(fn, repeats=3):
+    t0 = time.perf_counter()
+    out = fn()
+    out.ys.block_until_ready() if hasattr(out, "ys") else None
+    first = time.perf_counter() - t0
+    best = math.inf
+    for _ in range(repeats):
+        t0 = time.perf_counter()
+        out = fn()
+        out.ys.block_until_ready()
+        best = min(best, time.perf_counter() - t0)
+    return out, best, first - best
+
+
 def main():
     import equinox as eqx
     import jax
@@ -165,65 +210,80 @@ def main():
     from jaxstat.dynamics.simulate import simulate_batch, smooth_max
 
     p = argparse.ArgumentParser()
-    p.add_argument("--nodes", default="10")
+    p.add_argument("--nodes", default="10,50,100")
+    p.add_argument("--accuracy-nodes", type=int, default=10, help="N of the matched-accuracy table")
+    p.add_argument("--reference", default=None, help="cache file (.npz) for the tight reference run")
     p.add_argument("--batch", type=int, default=16)
-    p.add_argument("--rtol", type=float, default=1e-3)
     p.add_argument("--skip-batch", action="store_true")
     args = p.parse_args()
     nodes_list = [int(n) for n in args.nodes.split(",")]
-    rtol = args.rtol
-    atol = 1e-6
     v = jaxstat.load_vehicle("test-aerostat")
     unit = 0.294
+    wind = dyn.thesis_wind("thesis-sim1")
     lines = ["## Nonlinear dynamics (thesis simulation 1, 350 s)", "",
              f"Machine: {platform.processor() or platform.machine()}, {jax.device_count()} JAX device(s) "
-             f"({jax.devices()[0].platform}); rtol {rtol:g}, atol {atol:g}, output every 0.5 s. "
-             "scipy: solve_ivp Radau with jac_sparsity on a plain numpy RHS; jaxstat: diffrax, "
-             "steady state after compilation.", "",
-             "| N | scipy Radau+sparsity (s) | scipy work | jaxstat kvaerno5 (s) | steps | compile (s) | speed-up | "
-             "peak T scipy / jaxstat (N) |", "|---|---|---|---|---|---|---|---|"]
+             f"({jax.devices()[0].platform}), shared with other jobs (timings noisy by up to 2x). Output every 0.5 s. "
+             "scipy baseline: solve_ivp Radau with jac_sparsity on a plain numpy RHS, rtol 1e-3, atol 1e-6 "
+             "(the best scipy configuration of issue 6). jaxstat: diffrax, best of 3 after compilation; "
+             "'compile' is the first call minus the steady-state time.", ""]
+
+    # --- matched accuracy -------------------------------------------------------------
+    N = args.accuracy_nodes
+    model = dyn.make_model(v, nodes=N, tether_unit_mass=unit)
+    nm = NumpyModel(v, N, model.rho, unit)
+    y0 = np.asarray(dyn.initial_state(model))
+    ref_path = pathlib.Path(args.reference) if args.reference else None
+    if ref_path is not None and ref_path.exists():
+        ref = dict(np.load(ref_path))
+    else:
+        t0 = time.perf_counter()
+        tr = dyn.simulate(model, wind, rtol=1e-9, atol=1e-9, max_steps=400_000)
+        ref = _outputs_jx(tr)
+        print(f"reference: {time.perf_counter() - t0:.0f} s, {int(tr.num_steps)} steps")
+        if ref_path is not None:
+            np.savez(ref_path, **ref)
+    lines += [f"### Accuracy against a tight reference (N = {N}; kvaerno5 at rtol = atol = 1e-9)", "",
+              "Errors of the outputs users read: the peak tension, the tension time series (max over the 0.5 s "
+              "samples), the final pitch and the final CM position. Compare wall times only between rows "
+              "of similar error.", "",
+              "| configuration | time (s) | steps (rejected) / work | peak T err (N) | T(t) max err (N) | "
+              "final pitch err (deg) | final position err (m) |", "|---|---|---|---|---|---|---|"]
+    t_sp, sol = scipy_run(nm, y0)
+    e = _errors(_outputs_np(nm, sol), ref)
+    lines.append(f"| scipy Radau+sparsity rtol 1e-3 atol 1e-6 | {t_sp:.3f} | {sol.nfev} RHS, {sol.njev} Jac | "
+                 f"{e[0]:.2g} | {e[1]:.2g} | {e[2]:.1e} | {e[3]:.1e} |")
+    t_matched = None
+    for k, (label, kw) in enumerate(CONFIGS):
+        tr, best, comp = _timed(lambda: dyn.simulate(model, wind, **kw))
+        e = _errors(_outputs_jx(tr), ref)
+        lines.append(f"| {label} | {best:.3f} | {int(tr.num_steps)} ({int(tr.num_rejected)}) | {e[0]:.2g} | "
+                     f"{e[1]:.2g} | {e[2]:.1e} | {e[3]:.1e} |")
+        if k == MATCHED:
+            t_matched = best
+    lines += ["", f"At this N the matched-accuracy configuration ({CONFIGS[MATCHED][0]}) is "
+              f"{t_sp / t_matched:.1f}x the scipy baseline (same run).", ""]
+
+    # --- P3: N = 10, 50, 100 ------------------------------------------------------------
+    lines += ["### P3: one run at N = " + ", ".join(map(str, nodes_list)), "",
+              "| N | scipy (s) | scipy work | jaxstat config | jaxstat (s) | steps (rej) | compile (s) | speed-up | "
+              "peak T scipy / jaxstat (N) |", "|---|---|---|---|---|---|---|---|---|"]
     for N in nodes_list:
         model = dyn.make_model(v, nodes=N, tether_unit_mass=unit)
         nm = NumpyModel(v, N, model.rho, unit)
         y0 = np.asarray(dyn.initial_state(model))
-        # same RHS?
-        wind = dyn.thesis_wind("thesis-sim1")
         rng = np.random.default_rng(0)
         y_test = y0 + 0.01 * rng.standard_normal(y0.size)
         d_np = nm.rhs(5.0, y_test)
         d_jx = np.asarray(eqx.filter_jit(lambda m, y: m.rhs(5.0, y, wind))(model, jnp.asarray(y_test)))
         assert np.allclose(d_np, d_jx, rtol=1e-9, atol=1e-9), np.abs(d_np - d_jx).max()
-        t_sp, sol = scipy_run(nm, y0, rtol=rtol, atol=atol)
-        t0 = time.perf_counter()
-        tr = dyn.simulate(model, wind, duration=350.0, save_every=0.5, rtol=rtol, atol=atol)
-        tr.ys.block_until_ready()
-        t_first = time.perf_counter() - t0
-        best = math.inf
-        for _ in range(3):
-            t0 = time.perf_counter()
-            tr = dyn.simulate(model, wind, duration=350.0, save_every=0.5, rtol=rtol, atol=atol)
-            tr.ys.block_until_ready()
-            best = min(best, time.perf_counter() - t0)
-        tens = [nm_tension(nm, sol.t[i], sol.y[:, i]) for i in range(sol.t.size)]
-        lines.append(f"| {N} | {t_sp:.3f} | {sol.nfev} RHS, {sol.njev} Jac | {best:.3f} | "
-                     f"{int(tr.num_steps)} | {t_first - best:.1f} | {t_sp / best:.1f}x | "
-                     f"{max(tens):.1f} / {float(jnp.max(tr.outputs['tension_N'])):.1f} |")
-    # The default solver, chosen by measurement (N of the first row).
-    N = nodes_list[0]
-    model = dyn.make_model(v, nodes=N, tether_unit_mass=unit)
-    lines += ["", f"Solver choice at N = {N} (simulation 1, 350 s; steady state after compilation):", "",
-              "| solver | rtol | time (s) | steps (rejected) | peak tension (N) | final pitch (deg) |",
-              "|---|---|---|---|---|---|"]
-    for solver in ("kvaerno5", "kvaerno3", "tsit5"):
-        for tol in (1e-3, 1e-5):
-            kw = dict(duration=350.0, save_every=0.5, rtol=tol, atol=tol, solver=solver)
-            dyn.simulate(model, dyn.thesis_wind("thesis-sim1"), **kw).ys.block_until_ready()
-            t0 = time.perf_counter()
-            tr = dyn.simulate(model, dyn.thesis_wind("thesis-sim1"), **kw)
-            tr.ys.block_until_ready()
-            dt = time.perf_counter() - t0
-            lines.append(f"| {solver} | {tol:g} | {dt:.3f} | {int(tr.num_steps)} ({int(tr.num_rejected)}) | "
-                         f"{float(jnp.max(tr.outputs['tension_N'])):.1f} | {float(tr.outputs['pitch_deg'][-1]):.4f} |")
+        t_sp, sol = scipy_run(nm, y0)
+        T_sp = _outputs_np(nm, sol)["T"].max()
+        for label, kw in (CONFIGS[MATCHED], CONFIGS[2]) + ((CONFIGS[0],) if N <= 50 else ()):
+            tr, best, comp = _timed(lambda: dyn.simulate(model, wind, **kw), repeats=2)
+            lines.append(f"| {N} | {t_sp:.3f} | {sol.nfev} RHS, {sol.njev} Jac | {label} | {best:.3f} | "
+                         f"{int(tr.num_steps)} ({int(tr.num_rejected)}) | {comp:.1f} | {t_sp / best:.1f}x | "
+                         f"{T_sp:.1f} / {float(jnp.max(tr.outputs['tension_N'])):.1f} |")
+            print(lines[-1], flush=True)
     if not args.skip_batch:
         N = nodes_list[0]
         model = dyn.make_model(v, nodes=N, tether_unit_mass=unit)
@@ -232,15 +292,15 @@ def main():
         amps = jnp.linspace(0.0, 10.0, args.batch)
         winds = jax.vmap(lambda a: dyn.thesis_wind("thesis-sim4", a))(amps)
         t0 = time.perf_counter()
-        traj, failed = simulate_batch(model, winds, duration=350.0, save_every=0.5, rtol=rtol, atol=atol)
+        traj, failed = simulate_batch(model, winds, duration=350.0, save_every=0.5, **CONFIGS[MATCHED][1])
         traj.ys.block_until_ready()
         t_first = time.perf_counter() - t0
         t0 = time.perf_counter()
-        traj, failed = simulate_batch(model, winds, duration=350.0, save_every=0.5, rtol=rtol, atol=atol)
+        traj, failed = simulate_batch(model, winds, duration=350.0, save_every=0.5, **CONFIGS[MATCHED][1])
         traj.ys.block_until_ready()
         t_batch = time.perf_counter() - t0
         n_sp = 3
-        t_sp = sum(scipy_run(nm, y0, amplitude=float(a), rtol=rtol, atol=atol)[0] for a in np.linspace(0, 10, n_sp))
+        t_sp = sum(scipy_run(nm, y0, amplitude=float(a))[0] for a in np.linspace(0, 10, n_sp))
         lines += ["", f"P4, gust batch (N = {N}, {args.batch} amplitudes 0..10 m/s of simulation 4, one vmapped solve): "
                   f"{args.batch / t_batch:.1f} runs/s (compile {t_first - t_batch:.1f} s, {int(np.sum(failed))} "
                   f"failed) vs the scipy loop {n_sp / t_sp:.1f} runs/s: {(args.batch / t_batch) / (n_sp / t_sp):.1f}x."]
@@ -248,8 +308,8 @@ def main():
         def peak(XC):
             vv = eqx.tree_at(lambda q: q.XC, model.vehicle, XC)
             m = eqx.tree_at(lambda q: q.vehicle, model, vv)
-            tr = dyn.simulate(m, dyn.thesis_wind("thesis-sim1"), duration=350.0, save_every=0.5, rtol=rtol,
-                              atol=atol)
+            tr = dyn.simulate(m, dyn.thesis_wind("thesis-sim1"), duration=350.0, save_every=0.5,
+                              **CONFIGS[MATCHED][1])
             return smooth_max(tr.outputs["tension_N"], 5.0)
 
         g = jax.jit(jax.grad(peak))
@@ -269,8 +329,7 @@ def main():
                   f"recursive checkpointing): {t_g:.3f} s vs forward {t_f:.3f} s = {t_g / t_f:.1f}x "
                   f"(compile {t_gc - t_g:.1f} s)."]
     lines += ["", "Targets of issue 6: P3 >= 10x the scipy baseline at N = 10, 50, 100 with compilation under 30 s; "
-              "P4 >= 100x throughput; P5 <= 10x. The default solver (kvaerno5) factorises a dense Jacobian at "
-              "every step; see docs/benchmarks/dynamics.md's findings for what is met.", ""]
+              "P4 >= 100x throughput; P5 <= 10x.", ""]
     text = "\n".join(lines)
     print(text)
     out = pathlib.Path(__file__).resolve().parents[1] / "docs" / "benchmarks" / "dynamics.md"
