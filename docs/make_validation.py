@@ -17,6 +17,11 @@ HERE = pathlib.Path(__file__).parent
 ORDER = ["ch1_ch2_inputs", "ch3_equilibrium", "ch3_tether", "ch4_linear", "ch5_nonlinear", "optimize"]
 
 
+def _cell(text):
+    """Markdown table cell: escape the pipes of |x| notation."""
+    return str(text).replace("|", "\\|")
+
+
 def _fmt(x):
     if isinstance(x, float):
         if x == 0 or (1e-3 <= abs(x) < 1e6):
@@ -60,10 +65,9 @@ def render(sections):
         lines += [f"## {title}", "", "| source | quantity | thesis | jaxstat | difference | tolerance | note |",
                   "| --- | --- | --- | --- | --- | --- | --- |"]
         for r in rows:
-            lines.append(
-                f"| {r['section']} | {r['quantity']} | {_fmt(r['thesis'])} | {_fmt(r['jaxstat'])} | "
-                f"{_diff(r['thesis'], r['jaxstat'])} | {r.get('tolerance', '')} | {r.get('note', '')} |"
-            )
+            cells = [r["section"], r["quantity"], _fmt(r["thesis"]), _fmt(r["jaxstat"]),
+                     _diff(r["thesis"], r["jaxstat"]), r.get("tolerance", ""), r.get("note", "")]
+            lines.append("| " + " | ".join(_cell(c) for c in cells) + " |")
         lines.append("")
     return "\n".join(lines)
 

@@ -26,6 +26,7 @@ from __future__ import annotations
 import equinox as eqx
 import jax.numpy as jnp
 
+from ..aero import transfer_to_cm
 from ..constants import G
 from ..vehicle import Aerostat
 from . import tether as tether_mod
@@ -227,12 +228,12 @@ def aerodynamic_loads(model: DynamicsModel, VA_vec, Om):
     CZ = -(CL * ca + CD * sa)  # eq 5.8b
     CY = d.CYbeta * beta  # eq 5.9a
     F_A = qS * jnp.stack([CX, CY, CZ])
-    # Moments about the CM. Pitch: Cmn at the nose, transferred exactly through the nose's
-    # position (XG, 0, -ZG) from the CM; roll and yaw: Table 4.2's derivatives about the CM.
+    # Moments about the CM. Pitch: Cmn at the nose, transferred exactly to the CM by the one
+    # shared transfer (= Mn - ZG FX - XG FZ); roll and yaw: Table 4.2's derivatives about the CM.
     XG, ZG = v.centre_of_mass(rho)
     rate = 0.25 * rho * S * c * c * VA  # q0 S c (c / 2 VA)
     M_l = qS * c * d.Clbeta * beta + rate * d.Clp * Om[0]
-    M_m = qS * c * Cmn - ZG * F_A[0] - XG * F_A[2] + rate * d.Cmq * Om[1]
+    M_m = qS * c * transfer_to_cm(CL, CD, Cmn, alpha, XG, ZG, c) + rate * d.Cmq * Om[1]
     M_n = qS * c * d.Cnbeta * beta + rate * d.Cnr * Om[2]
     return F_A, jnp.stack([M_l, M_m, M_n]), alpha, beta, VA
 

@@ -20,6 +20,7 @@ from __future__ import annotations
 import jax.numpy as jnp
 
 from ..constants import G
+from ..tether.polygonal import normal_drag_per_length
 
 
 def safe_norm(v, axis=-1):
@@ -56,11 +57,13 @@ def segment_tensions(positions, velocities, *, rest_length, stiffness, damping, 
 
 
 def node_drag(velocities, wind, unit, *, rho, diameter, drag_coefficient, rest_length):
-    """Normal drag (M, 3) on nodes with velocities (M, 3) and segment-above unit vectors (M, 3)."""
+    """Normal drag (M, 3) on nodes with velocities (M, 3) and segment-above unit vectors (M, 3):
+    n_d(|vn|) l0 along -vn, with the statics' drag per length n_d = CDc dc rho V^2 / 2 (§3.4.1)."""
     rel = velocities - wind[None, :]
     vn = rel - jnp.sum(rel * unit, axis=-1, keepdims=True) * unit
     speed = safe_norm(vn)
-    return -0.5 * rho * drag_coefficient * diameter * rest_length * speed[:, None] * vn
+    per_unit_speed_sq = normal_drag_per_length(rho, 1.0, diameter, drag_coefficient)
+    return -per_unit_speed_sq * rest_length * speed[:, None] * vn
 
 
 def node_accelerations(node_pos, node_vel, top_pos, top_vel, wind, *, rho, nodes, rest_length, stiffness, damping,
