@@ -27,6 +27,7 @@ import equinox as eqx
 import jax.numpy as jnp
 
 from ..aero import transfer_to_cm
+from ..statics.tension import dynamic_pressure
 from ..constants import G
 from ..vehicle import Aerostat
 from . import tether as tether_mod
@@ -222,7 +223,7 @@ def aerodynamic_loads(model: DynamicsModel, VA_vec, Om):
 
     CL, CD, Cmn = v.aero.coefficients(alpha)
     d = v.aero.derivatives
-    qS = 0.5 * rho * VA * VA * S
+    qS = dynamic_pressure(rho, VA) * S
     ca, sa = jnp.cos(alpha), jnp.sin(alpha)
     CX = CL * sa - CD * ca  # eq 5.8a
     CZ = -(CL * ca + CD * sa)  # eq 5.8b

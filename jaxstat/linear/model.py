@@ -28,10 +28,10 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
-from ..aero import coefficient_slopes
+from ..aero import coefficient_slopes, transfer_to_cm
 from ..statics import tension, trim
 from ..tether import ConstantProfile, ISADensityProfile, pa2
-from ..aero import transfer_to_cm
+from ..statics.tension import dynamic_pressure
 from ..tether.polygonal import normal_drag_per_length
 
 LONGITUDINAL_STATES = ("us", "ws", "qs", "xs", "zs", "theta_s")
@@ -266,7 +266,7 @@ def longitudinal_matrix(vehicle, eq: Equilibrium):
     rVSc4 = 0.25 * rho * V * S * cbar
     rVSc2 = 0.5 * rho * V * S * cbar
     rVScc4 = 0.25 * rho * V * S * cbar**2
-    qS = 0.5 * rho * V**2 * S
+    qS = dynamic_pressure(rho, V) * S
     qSc = qS * cbar
 
     M = jnp.diag(jnp.stack([mb + mxs, mb + mzs, Iys]))
@@ -320,7 +320,7 @@ def lateral_matrix(vehicle, eq: Equilibrium, *, thesis_lateral_quirk=False):
     rVSc4 = 0.25 * rho * V * S * cbar
     rVSc2 = 0.5 * rho * V * S * cbar
     rVScc4 = 0.25 * rho * V * S * cbar**2
-    qS = 0.5 * rho * V**2 * S
+    qS = dynamic_pressure(rho, V) * S
 
     M = jnp.array([[my, 0.0, 0.0], [0.0, Ixs, -Ixzs], [0.0, -Ixzs, Izs]])
     C = jnp.array([
