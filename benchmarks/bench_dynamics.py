@@ -2,13 +2,15 @@
 implementation of the same right-hand side (solve_ivp Radau with the Jacobian's sparsity
 pattern, the best scipy configuration measured in issue 6), in the same run.
 
-    python benchmarks/bench_dynamics.py [--nodes 10,50,100] [--reference ref.npz] [--batch 16] [--skip-batch]
+    python benchmarks/bench_dynamics.py [--nodes 10,50,100] [--batch 1000] [--chunk 100] [--skip-batch]
 
-Prints a markdown section and writes it to docs/benchmarks/dynamics.md. Compile time is
-reported apart from the steady-state time. The solver configurations are compared at matched
-ACCURACY: each one's errors in the peak tension, the tension time series, the final pitch and
-the final position against a tight reference (rtol = atol = 1e-9) are printed beside its time. P4 (gust batch throughput) and P5 (gradient vs
-forward) are measured on a batch of ``--batch`` gust amplitudes and a 350 s gradient.
+Prints a markdown section and writes it to docs/benchmarks/dynamics.md (followed by the
+hand-written findings in docs/benchmarks/notes/dynamics.md). Compile time is reported apart
+from the steady-state time. The solver configurations are compared at matched ACCURACY: at
+each N, each one's errors in the peak tension, the tension time series, the final pitch and
+the final position against a tight reference (rtol = atol = 1e-10) are printed beside its
+time. P4 (gust batch throughput) runs ``--batch`` gust amplitudes in vmapped chunks against a
+scipy loop over ``--scipy-cases`` of them; P5 times a gradient through a 350 s run.
 """
 
 from __future__ import annotations
@@ -157,15 +159,17 @@ def scipy_run(nm, y0, amplitude=0.0, rtol=1e-3, atol=1e-6, duration=350.0):
     return time.perf_counter() - t0, sol
 
 
-CONFIGS = (  # (label, simulate keyword arguments)
-    ("kvaerno5 rtol 1e-3 atol 1e-6 (dense LU)", dict(rtol=1e-3, atol=1e-6, linear_solver="dense")),
-    ("kvaerno5 rtol 1e-3 atol 1e-6", dict(rtol=1e-3, atol=1e-6)),
-    ("kvaerno5 rtol 1e-3 atol 1e-3", dict(rtol=1e-3, atol=1e-3)),
-    ("kvaerno5 rtol 1e-5 atol 1e-5", dict(rtol=1e-5, atol=1e-5)),
-    ("kvaerno5 rtol 1e-5 atol 1e-5, Newton atol 1e-3", dict(rtol=1e-5, atol=1e-5, newton=(1e-5, 1e-3, 1e-2))),
-    ("kvaerno3 rtol 1e-5 atol 1e-5", dict(rtol=1e-5, atol=1e-5, solver="kvaerno3")),
+CONFIGS = (  # (label, simulate keyword arguments); rodas4 is the default solver
+    ("rodas4 rtol 1e-3 atol 1e-6", dict(rtol=1e-3, atol=1e-6)),
+    ("rodas4 rtol 3e-4 atol 1e-6", dict(rtol=3e-4, atol=1e-6)),
+    ("rodas4 rtol = atol = 1e-4", dict(rtol=1e-4, atol=1e-4)),
+    ("rodas4 rtol = atol = 5e-5", dict(rtol=5e-5, atol=5e-5)),
+    ("rodas4 rtol = atol = 1e-5", dict(rtol=1e-5, atol=1e-5)),
+    ("rodas4 rtol = atol = 5e-5, PID (0.2, 0.6)", dict(rtol=5e-5, atol=5e-5, pid=(0.2, 0.6, 0.0))),
+    ("kvaerno5 rtol = atol = 1e-5, Newton atol 1e-3", dict(solver="kvaerno5", rtol=1e-5, atol=1e-5,
+                                                          newton=(1e-5, 1e-3, 1e-2))),
 )
-MATCHED = 4  # the configuration of CONFIGS at the scipy baseline's accuracy (see the table)
+DENSE = ("rodas4 rtol 3e-4 atol 1e-6, dense LU", dict(rtol=3e-4, atol=1e-6, linear_solver="dense"))
 
 
 def _outputs_np(nm, sol):
@@ -186,18 +190,29 @@ def _errors(o, ref):
             max(abs(o["x"][-1] - ref["x"][-1]), abs(o["h"][-1] - ref["h"][-1])))
 
 
+def _ready(out):
+    jax_leaf = out.ys if out.ys is not None else out.outputs["tension_N"]
+    jax_leaf.block_until_ready()
+
+
 def _timed(fn, repeats=3):
     t0 = time.perf_counter()
     out = fn()
-    out.ys.block_until_ready() if hasattr(out, "ys") else None
+    _ready(out)
     first = time.perf_counter() - t0
     best = math.inf
     for _ in range(repeats):
         t0 = time.perf_counter()
         out = fn()
-        out.ys.block_until_ready()
+        _ready(out)
         best = min(best, time.perf_counter() - t0)
     return out, best, first - best
+
+
+def _matched(rows, scipy_err):
+    """The fastest row whose peak-tension and tension-series errors are both at most scipy's."""
+    ok = [r for r in rows if r["err"][0] <= scipy_err[0] and r["err"][1] <= scipy_err[1]]
+    return min(ok, key=lambda r: r["time"]) if ok else None
 
 
 def main():
@@ -211,9 +226,9 @@ def main():
 
     p = argparse.ArgumentParser()
     p.add_argument("--nodes", default="10,50,100")
-    p.add_argument("--accuracy-nodes", type=int, default=10, help="N of the matched-accuracy table")
-    p.add_argument("--reference", default=None, help="cache file (.npz) for the tight reference run")
-    p.add_argument("--batch", type=int, default=16)
+    p.add_argument("--batch", type=int, default=1000, help="P4: gust cases")
+    p.add_argument("--chunk", type=int, default=100, help="P4: cases per vmapped solve")
+    p.add_argument("--scipy-cases", type=int, default=5, help="P4: gust cases run by the scipy loop")
     p.add_argument("--skip-batch", action="store_true")
     args = p.parse_args()
     nodes_list = [int(n) for n in args.nodes.split(",")]
@@ -222,51 +237,16 @@ def main():
     wind = dyn.thesis_wind("thesis-sim1")
     lines = ["## Nonlinear dynamics (thesis simulation 1, 350 s)", "",
              f"Machine: {platform.processor() or platform.machine()}, {jax.device_count()} JAX device(s) "
-             f"({jax.devices()[0].platform}), shared with other jobs (timings noisy by up to 2x). Output every 0.5 s. "
+             f"({jax.devices()[0].platform}), 2 cores, timings noisy (up to ~1.5x between runs). Output every 0.5 s. "
              "scipy baseline: solve_ivp Radau with jac_sparsity on a plain numpy RHS, rtol 1e-3, atol 1e-6 "
-             "(the best scipy configuration of issue 6). jaxstat: diffrax, best of 3 after compilation; "
-             "'compile' is the first call minus the steady-state time.", ""]
+             "(the best scipy configuration of issue 6), best of 5. jaxstat: diffrax, best of 5 after compilation; "
+             "'compile' is the first call minus the steady-state time. Errors are against a tight reference "
+             "at the same N (rodas4 at rtol = atol = 1e-10): the peak tension, the tension time series (max over "
+             "the 0.5 s samples), the final pitch and the final CM position. 'matched' is the fastest jaxstat "
+             "configuration whose peak-tension and tension-series errors are both at most scipy's.", ""]
 
-    # --- matched accuracy -------------------------------------------------------------
-    N = args.accuracy_nodes
-    model = dyn.make_model(v, nodes=N, tether_unit_mass=unit)
-    nm = NumpyModel(v, N, model.rho, unit)
-    y0 = np.asarray(dyn.initial_state(model))
-    ref_path = pathlib.Path(args.reference) if args.reference else None
-    if ref_path is not None and ref_path.exists():
-        ref = dict(np.load(ref_path))
-    else:
-        t0 = time.perf_counter()
-        tr = dyn.simulate(model, wind, rtol=1e-9, atol=1e-9, max_steps=400_000)
-        ref = _outputs_jx(tr)
-        print(f"reference: {time.perf_counter() - t0:.0f} s, {int(tr.num_steps)} steps")
-        if ref_path is not None:
-            np.savez(ref_path, **ref)
-    lines += [f"### Accuracy against a tight reference (N = {N}; kvaerno5 at rtol = atol = 1e-9)", "",
-              "Errors of the outputs users read: the peak tension, the tension time series (max over the 0.5 s "
-              "samples), the final pitch and the final CM position. Compare wall times only between rows "
-              "of similar error.", "",
-              "| configuration | time (s) | steps (rejected) / work | peak T err (N) | T(t) max err (N) | "
-              "final pitch err (deg) | final position err (m) |", "|---|---|---|---|---|---|---|"]
-    t_sp, sol = scipy_run(nm, y0)
-    e = _errors(_outputs_np(nm, sol), ref)
-    lines.append(f"| scipy Radau+sparsity rtol 1e-3 atol 1e-6 | {t_sp:.3f} | {sol.nfev} RHS, {sol.njev} Jac | "
-                 f"{e[0]:.2g} | {e[1]:.2g} | {e[2]:.1e} | {e[3]:.1e} |")
-    t_matched = None
-    for k, (label, kw) in enumerate(CONFIGS):
-        tr, best, comp = _timed(lambda: dyn.simulate(model, wind, **kw))
-        e = _errors(_outputs_jx(tr), ref)
-        lines.append(f"| {label} | {best:.3f} | {int(tr.num_steps)} ({int(tr.num_rejected)}) | {e[0]:.2g} | "
-                     f"{e[1]:.2g} | {e[2]:.1e} | {e[3]:.1e} |")
-        if k == MATCHED:
-            t_matched = best
-    lines += ["", f"At this N the matched-accuracy configuration ({CONFIGS[MATCHED][0]}) is "
-              f"{t_sp / t_matched:.1f}x the scipy baseline (same run).", ""]
-
-    # --- P3: N = 10, 50, 100 ------------------------------------------------------------
-    lines += ["### P3: one run at N = " + ", ".join(map(str, nodes_list)), "",
-              "| N | scipy (s) | scipy work | jaxstat config | jaxstat (s) | steps (rej) | compile (s) | speed-up | "
-              "peak T scipy / jaxstat (N) |", "|---|---|---|---|---|---|---|---|---|"]
+    summary = []
+    matched_kw = {}
     for N in nodes_list:
         model = dyn.make_model(v, nodes=N, tether_unit_mass=unit)
         nm = NumpyModel(v, N, model.rho, unit)
@@ -276,40 +256,95 @@ def main():
         d_np = nm.rhs(5.0, y_test)
         d_jx = np.asarray(eqx.filter_jit(lambda m, y: m.rhs(5.0, y, wind))(model, jnp.asarray(y_test)))
         assert np.allclose(d_np, d_jx, rtol=1e-9, atol=1e-9), np.abs(d_np - d_jx).max()
-        t_sp, sol = scipy_run(nm, y0)
-        T_sp = _outputs_np(nm, sol)["T"].max()
-        for label, kw in (CONFIGS[MATCHED], CONFIGS[2]) + ((CONFIGS[0],) if N <= 50 else ()):
-            tr, best, comp = _timed(lambda: dyn.simulate(model, wind, **kw), repeats=2)
-            lines.append(f"| {N} | {t_sp:.3f} | {sol.nfev} RHS, {sol.njev} Jac | {label} | {best:.3f} | "
-                         f"{int(tr.num_steps)} ({int(tr.num_rejected)}) | {comp:.1f} | {t_sp / best:.1f}x | "
-                         f"{T_sp:.1f} / {float(jnp.max(tr.outputs['tension_N'])):.1f} |")
+        t0 = time.perf_counter()
+        tr = dyn.simulate(model, wind, rtol=1e-10, atol=1e-10, max_steps=400_000)
+        ref = _outputs_jx(tr)
+        print(f"N = {N}: reference {time.perf_counter() - t0:.0f} s, {int(tr.num_steps)} steps, "
+              f"peak {ref['T'].max():.4f} N", flush=True)
+        t_sp = math.inf
+        for _ in range(5):
+            t, sol = scipy_run(nm, y0)
+            t_sp = min(t_sp, t)
+        e_sp = _errors(_outputs_np(nm, sol), ref)
+        lines += [f"### N = {N}", "",
+                  "| configuration | time (s) | steps (rejected) / work | compile (s) | peak T err (N) | "
+                  "T(t) max err (N) | final pitch err (deg) | final position err (m) | speed-up |",
+                  "|---|---|---|---|---|---|---|---|---|",
+                  f"| scipy Radau+sparsity rtol 1e-3 atol 1e-6 | {t_sp:.3f} | {sol.nfev} RHS, {sol.njev} Jac | - | "
+                  f"{e_sp[0]:.2g} | {e_sp[1]:.2g} | {e_sp[2]:.1e} | {e_sp[3]:.1e} | 1 |"]
+        rows = []
+        for label, kw in CONFIGS + ((DENSE,) if N <= 10 else ()):
+            out, best, comp = _timed(lambda: dyn.simulate(model, wind, **kw), repeats=5)
+            e = _errors(_outputs_jx(out), ref)
+            rows.append(dict(label=label, kw=kw, time=best, comp=comp, err=e, steps=int(out.num_steps)))
+            lines.append(f"| {label} | {best:.4f} | {int(out.num_steps)} ({int(out.num_rejected)}) | {comp:.1f} | "
+                         f"{e[0]:.2g} | {e[1]:.2g} | {e[2]:.1e} | {e[3]:.1e} | {t_sp / best:.1f}x |")
             print(lines[-1], flush=True)
+        best_row = _matched(rows, e_sp)
+        compile_s = max(r["comp"] for r in rows if r["kw"].get("solver", "rodas4") == "rodas4"
+                        and "pid" not in r["kw"] and "linear_solver" not in r["kw"])
+        if best_row is None:
+            lines += ["", "No configuration matched scipy's accuracy at this N.", ""]
+        else:
+            matched_kw[N] = best_row["kw"]
+            lines += ["", f"Matched at N = {N}: {best_row['label']}, {best_row['time']:.4f} s vs scipy {t_sp:.3f} s: "
+                      f"**{t_sp / best_row['time']:.1f}x**.", ""]
+            summary.append(f"| {N} | {t_sp:.3f} | {best_row['label']} | {best_row['time']:.4f} | {compile_s:.1f} | "
+                           f"{t_sp / best_row['time']:.1f}x |")
+    lines += ["### P3 summary (matched accuracy)", "",
+              "| N | scipy (s) | jaxstat configuration | jaxstat (s) | compile (s) | speed-up |",
+              "|---|---|---|---|---|---|"] + summary + [""]
+
     if not args.skip_batch:
         N = nodes_list[0]
+        kw = matched_kw.get(N, CONFIGS[3][1])
         model = dyn.make_model(v, nodes=N, tether_unit_mass=unit)
         nm = NumpyModel(v, N, model.rho, unit)
         y0 = np.asarray(dyn.initial_state(model))
-        amps = jnp.linspace(0.0, 10.0, args.batch)
-        winds = jax.vmap(lambda a: dyn.thesis_wind("thesis-sim4", a))(amps)
+        amps = np.linspace(0.0, 15.0, args.batch)
+        chunk = min(args.chunk, args.batch)
+
+        def run_all():
+            peaks, failed = [], 0
+            for start in range(0, args.batch, chunk):
+                a = jnp.asarray(amps[start:start + chunk])
+                winds = jax.vmap(lambda q: dyn.thesis_wind("thesis-sim4", q))(a)
+                traj, bad = simulate_batch(model, winds, duration=350.0, save_every=0.5, pad_to=chunk, mesh=None,
+                                           **kw)
+                peaks.append(np.asarray(jnp.max(traj.outputs["tension_N"], axis=-1)))
+                failed += int(np.sum(bad))
+            return np.concatenate(peaks), failed
+
         t0 = time.perf_counter()
-        traj, failed = simulate_batch(model, winds, duration=350.0, save_every=0.5, **CONFIGS[MATCHED][1])
-        traj.ys.block_until_ready()
+        winds = jax.vmap(lambda q: dyn.thesis_wind("thesis-sim4", q))(jnp.asarray(amps[:chunk]))
+        traj, _ = simulate_batch(model, winds, duration=350.0, save_every=0.5, pad_to=chunk, mesh=None, **kw)
+        traj.outputs["tension_N"].block_until_ready()
         t_first = time.perf_counter() - t0
         t0 = time.perf_counter()
-        traj, failed = simulate_batch(model, winds, duration=350.0, save_every=0.5, **CONFIGS[MATCHED][1])
-        traj.ys.block_until_ready()
+        peaks, failed = run_all()
         t_batch = time.perf_counter() - t0
-        n_sp = 3
-        t_sp = sum(scipy_run(nm, y0, amplitude=float(a))[0] for a in np.linspace(0, 10, n_sp))
-        lines += ["", f"P4, gust batch (N = {N}, {args.batch} amplitudes 0..10 m/s of simulation 4, one vmapped solve): "
-                  f"{args.batch / t_batch:.1f} runs/s (compile {t_first - t_batch:.1f} s, {int(np.sum(failed))} "
-                  f"failed) vs the scipy loop {n_sp / t_sp:.1f} runs/s: {(args.batch / t_batch) / (n_sp / t_sp):.1f}x."]
+        sp_amps = np.linspace(0.0, 15.0, args.scipy_cases)
+        t_sp, diffs = 0.0, []
+        for a in sp_amps:
+            t, sol = scipy_run(nm, y0, amplitude=float(a))
+            t_sp += t
+            j = int(np.argmin(np.abs(amps - a)))
+            if abs(amps[j] - a) < 1e-12:
+                diffs.append(abs(_outputs_np(nm, sol)["T"].max() - peaks[j]))
+        label = next((lab for lab, k in CONFIGS if k is kw), str(kw))
+        thr, thr_sp = args.batch / t_batch, args.scipy_cases / t_sp
+        lines += [f"### P4: {args.batch} gust cases (N = {N}, simulation 4 with Um = 0..15 m/s)", "",
+                  f"jaxstat: {label}, vmapped solves of {chunk} cases (`simulate_batch`, {args.batch // chunk} "
+                  f"chunks), {t_batch:.2f} s = {thr:.1f} cases/s (first chunk with compilation {t_first:.1f} s; "
+                  f"{failed} failed). scipy loop ({args.scipy_cases} of the cases): {t_sp:.2f} s = {thr_sp:.2f} "
+                  f"cases/s. Throughput ratio **{thr / thr_sp:.1f}x**. Peak tension jaxstat vs scipy on the shared "
+                  f"cases: max difference {max(diffs) if diffs else float('nan'):.2g} N.", ""]
+        print(lines[-2], flush=True)
 
         def peak(XC):
             vv = eqx.tree_at(lambda q: q.XC, model.vehicle, XC)
             m = eqx.tree_at(lambda q: q.vehicle, model, vv)
-            tr = dyn.simulate(m, dyn.thesis_wind("thesis-sim1"), duration=350.0, save_every=0.5,
-                              **CONFIGS[MATCHED][1])
+            tr = dyn.simulate(m, dyn.thesis_wind("thesis-sim1"), duration=350.0, save_every=0.5, **kw)
             return smooth_max(tr.outputs["tension_N"], 5.0)
 
         g = jax.jit(jax.grad(peak))
@@ -319,21 +354,27 @@ def main():
         g(XC).block_until_ready()
         t_gc = time.perf_counter() - t0
         f(XC).block_until_ready()
-        t0 = time.perf_counter()
-        g(XC).block_until_ready()
-        t_g = time.perf_counter() - t0
-        t0 = time.perf_counter()
-        f(XC).block_until_ready()
-        t_f = time.perf_counter() - t0
-        lines += ["", f"P5, gradient of a smooth peak tension w.r.t. XC through the 350 s run (reverse mode, "
-                  f"recursive checkpointing): {t_g:.3f} s vs forward {t_f:.3f} s = {t_g / t_f:.1f}x "
-                  f"(compile {t_gc - t_g:.1f} s)."]
-    lines += ["", "Targets of issue 6: P3 >= 10x the scipy baseline at N = 10, 50, 100 with compilation under 30 s; "
+        t_g = t_f = math.inf
+        for _ in range(3):
+            t0 = time.perf_counter()
+            g(XC).block_until_ready()
+            t_g = min(t_g, time.perf_counter() - t0)
+            t0 = time.perf_counter()
+            f(XC).block_until_ready()
+            t_f = min(t_f, time.perf_counter() - t0)
+        lines += ["### P5: gradient through the run", "",
+                  f"Gradient of a smooth peak tension w.r.t. XC through the 350 s run of simulation 1 (N = {N}, "
+                  f"{label}, reverse mode with recursive checkpointing): {t_g:.3f} s vs forward {t_f:.3f} s = "
+                  f"**{t_g / t_f:.1f}x** (compile {t_gc - t_g:.1f} s).", ""]
+    lines += ["Targets of issue 6: P3 >= 10x the scipy baseline at N = 10, 50, 100 with compilation under 30 s; "
               "P4 >= 100x throughput; P5 <= 10x.", ""]
     text = "\n".join(lines)
     print(text)
     out = pathlib.Path(__file__).resolve().parents[1] / "docs" / "benchmarks" / "dynamics.md"
     out.parent.mkdir(parents=True, exist_ok=True)
+    findings = out.parent / "notes" / "dynamics.md"  # hand-written findings, kept beside the measurement
+    if findings.exists():
+        text += "\n" + findings.read_text()
     out.write_text(text + "\n")
 
 

@@ -3,7 +3,8 @@
 #
 # The 6-DOF envelope (buoyancy, gravity, the same aerodynamic coefficients as the statics,
 # apparent mass with wind) on a 10-segment lumped-mass spring-damper tether, integrated by
-# diffrax with an implicit ESDIRK solver (Kvaerno5) and a PID step controller.
+# diffrax with the default solver, Rodas4 (a linearly implicit Rosenbrock method with an O(N)
+# structured linear solve of the tether's block-tridiagonal Jacobian), and a PID step controller.
 # The thesis's runs use Table 5.1's lumped mass mt = 29.4 kg per 100 m segment.
 
 # %%

@@ -366,8 +366,9 @@ class GustPeakTension(AbstractTerm):
     keep its speeds but shorten the gust to 10 s and start from equilibrium, so a 30 s window
     (``duration``) holds the response's peak. The tether has ``nodes`` segments (5; the
     thesis uses 10) and the solver is explicit (Tsit5, rtol = atol = ``tol``): its reverse
-    pass compiles in about 15 s here against minutes for the implicit Kvaerno5 (see
-    docs/benchmarks/dynamics.md); the coarse tether is not stiff enough to make it slow.
+    pass compiles in about 15 s here against about a minute for the default Rodas4 (measured
+    on the 350 s run of docs/benchmarks/dynamics.md, P5); the coarse tether is not stiff
+    enough to make the explicit solver slow.
     Tight tolerances (1e-8) keep the adaptive step sequence from adding noise to the
     objective, which matters to the line search and to finite-difference checks.
 

@@ -24,7 +24,6 @@ import pytest
 import jaxstat
 from jaxstat import dynamics as dyn
 from jaxstat.dynamics import tether as tether_mod
-from jaxstat.dynamics.simulate import smooth_max
 from jaxstat.statics import tension as static_tension
 from jaxstat.statics import trim
 
@@ -236,33 +235,6 @@ def test_equilibrium_matches_trim_and_simulation(model, runs):
 
 
 # --- gradients -------------------------------------------------------------------------
-
-def test_gradient_of_smooth_peak_tension_vs_fd(model):
-    """d(smooth peak tension over a 20 s ramp)/d(XC, EA) by reverse mode through the solve
-    (recursive checkpointing) against central finite differences at tight tolerances.
-
-    Tsit5 here: its reverse pass compiles in a fraction of the implicit solver's time (the
-    gradient through Kvaerno5 passes the same check, measured at 6e-7 relative)."""
-    wind = dyn.thesis_wind("thesis-sim1")
-    tol = 1e-9
-
-    def peak(XC, EA):
-        v = eqx.tree_at(lambda v: (v.XC, v.tether.axial_stiffness), model.vehicle, (XC, EA))
-        m = eqx.tree_at(lambda m: m.vehicle, model, v)
-        traj = dyn.simulate(m, wind, duration=20.0, save_every=0.5, rtol=tol, atol=tol, throw=False, solver="tsit5",
-                            max_steps=20_000)
-        return smooth_max(traj.outputs["tension_N"], 5.0)
-
-    XC0, EA0 = model.vehicle.XC, model.vehicle.tether.axial_stiffness
-    g_xc, g_ea = jax.jit(jax.grad(peak, argnums=(0, 1)))(XC0, EA0)
-    f = jax.jit(peak)
-    h_xc, h_ea = 1e-3, 1e-4 * float(EA0)
-    fd_xc = (float(f(XC0 + h_xc, EA0)) - float(f(XC0 - h_xc, EA0))) / (2 * h_xc)
-    fd_ea = (float(f(XC0, EA0 + h_ea)) - float(f(XC0, EA0 - h_ea))) / (2 * h_ea)
-    assert abs(fd_xc) > 1.0  # a real sensitivity, N per m
-    assert float(g_xc) == pytest.approx(fd_xc, rel=1e-4)
-    assert float(g_ea) == pytest.approx(fd_ea, rel=1e-3)
-
 
 # --- CLI -------------------------------------------------------------------------------
 

@@ -10,6 +10,7 @@ import subprocess
 import sys
 import textwrap
 
+import diffrax
 import equinox as eqx
 import jax
 import jax.numpy as jnp
@@ -108,17 +109,21 @@ def small_model(test_aerostat):
 
 
 def test_batch_gusts_with_a_failing_member(small_model):
-    """Ramps to 5, NaN and 10 m/s: the NaN member is reported as failed, the others equal
-    their single runs (one vmapped solve, per-member adaptive steps)."""
+    """Ramps to 5, NaN and 10 m/s with the default solver (Rodas4): the NaN member is
+    reported as failed (dt_min_reached after a few rejected steps, not a batch run to
+    max_steps), the others equal their single runs (one vmapped solve, per-member adaptive
+    steps)."""
     finals = jnp.array([5.0, jnp.nan, 10.0])
     winds = jax.vmap(lambda a: dyn.ramp(0.0, 10.0, 0.0, 1.0) + dyn.StepWind(time=2.0, velocity=jnp.stack(
         [a - 1.0, 0.0 * a, 0.0 * a])))(finals)
-    traj, failed = sim.simulate_batch(small_model, winds, pad_to=4, **BATCH)
-    assert traj.ys.shape[0] == 3
+    kw = dict(BATCH, solver=dyn.DEFAULT_SOLVER)
+    traj, failed = sim.simulate_batch(small_model, winds, pad_to=4, **kw)
+    assert traj.ys is None and traj.outputs["tension_N"].shape[0] == 3
     assert list(np.asarray(failed)) == [False, True, False]
+    assert int(traj.result[1]) == int(diffrax.RESULTS.dt_min_reached._value) and int(traj.num_steps[1]) < 50
     for i in (0, 2):
         w = dyn.ramp(0.0, 10.0, 0.0, 1.0) + dyn.StepWind(time=2.0, velocity=jnp.array([float(finals[i]) - 1.0, 0, 0]))
-        one = dyn.simulate(small_model, w, throw=False, **BATCH)
+        one = dyn.simulate(small_model, w, throw=False, **kw)
         assert int(one.result) == 0
         np.testing.assert_allclose(np.asarray(traj.outputs["tension_N"][i]), np.asarray(one.outputs["tension_N"]),
                                    rtol=1e-4)  # within the solver tolerance (rtol 1e-5): roundoff can change step choices
@@ -155,7 +160,7 @@ SHARDED = textwrap.dedent("""
     kw = dict(duration=6.0, save_every=0.5, solver="tsit5", rtol=1e-5, atol=1e-5, max_steps=20000)
     traj, failed = sim.simulate_batch(m, winds, **kw)
     ref, _ = sim.simulate_batch(m, winds, mesh=None, **kw)
-    print(json.dumps({"n": int(traj.ys.shape[0]), "failed": [bool(f) for f in failed],
+    print(json.dumps({"n": int(traj.outputs["tension_N"].shape[0]), "failed": [bool(f) for f in failed],
                       "diff": float(jnp.max(jnp.abs(traj.outputs["tension_N"] - ref.outputs["tension_N"]))),
                       "mesh": sim.batch_mesh().devices.size}))
 """)
@@ -193,10 +198,10 @@ def test_cli_montecarlo_json_keys_and_progress(capsys):
 
 def test_gradients_of_responses_vs_central_fd(small_model):
     """d(smooth peak tension, final CM blow-by x, smooth peak |pitch rate|) / d(XC, ZC, XG,
-    Ks, Cv, tether diameter): reverse mode (jax.jacrev) through a 20 s ramp to 10 m/s
-    (N = 3, recursive checkpointing) against central finite differences at tolerances
-    1e-10. Tsit5: its reverse pass compiles fastest (the implicit solvers pass the same
-    check; see test_dynamics.py)."""
+    Ks, Cv, tether diameter): reverse mode (jax.jacrev) through a 20 s ramp to 10 m/s with
+    the default solver (Rodas4 and its structured linear solve; N = 3, recursive
+    checkpointing) against central finite differences at tolerances 1e-10 (Tsit5 passes the
+    same kind of check in test_dynamics.py)."""
     from jaxstat.vehicle import with_combined_cg
 
     model = small_model
@@ -211,8 +216,8 @@ def test_gradients_of_responses_vs_central_fd(small_model):
         v = eqx.tree_at(lambda q: (q.XC, q.ZC, q.tether.axial_stiffness, q.tether.axial_damping, q.tether.diameter),
                         v, (p[0], p[1], p[3] * l0, p[4] * l0, p[5]))
         m = eqx.tree_at(lambda q: q.vehicle, model, v)
-        tr = dyn.simulate(m, wind, duration=20.0, save_every=0.5, rtol=1e-10, atol=1e-10, solver="tsit5",
-                          throw=False, max_steps=50_000, checkpoints=64)
+        tr = dyn.simulate(m, wind, duration=20.0, save_every=0.5, rtol=1e-10, atol=1e-10, throw=False,
+                          max_steps=50_000, checkpoints=64)
         o = tr.outputs
         q = o["Q_degs"]
         return jnp.stack([sim.smooth_max(o["tension_N"], 5.0), o["x_m"][-1],

@@ -205,7 +205,9 @@ def _montecarlo(args):
 def _common(p, duration="350"):
     p.add_argument("--duration", default=duration, help="simulated time, s")
     p.add_argument("--nodes", default="10", help="tether segments N")
-    p.add_argument("--solver", default="kvaerno5", help="kvaerno5 (default, implicit), kvaerno3, kvaerno4, tsit5, dopri5")
+    p.add_argument("--solver", default="rodas4",
+                   help="rodas4 (default; Rosenbrock, linearly implicit), kvaerno5, kvaerno3, kvaerno4 (implicit "
+                        "ESDIRK), tsit5, dopri5 (explicit)")
     p.add_argument("--rtol", default="1e-5", help="relative tolerance of the step controller")
     p.add_argument("--atol", default="1e-5", help="absolute tolerance of the step controller")
     p.add_argument("--gust-amplitude", default="10", help="gust amplitude Um, m/s (thesis-sim4..6; montecarlo gust: max)")

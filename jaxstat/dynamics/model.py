@@ -31,6 +31,7 @@ from ..statics.tension import dynamic_pressure
 from ..constants import G
 from ..vehicle import Aerostat
 from . import tether as tether_mod
+from .smallmat import inv3, mv
 from .tether import safe_norm
 from .winds import wind_and_rate
 
@@ -137,29 +138,33 @@ class DynamicsModel(eqx.Module):
         return jnp.concatenate([tet, envelope])
 
     # --- right-hand side ----------------------------------------------------------------
-    def forces(self, t, y, wind):
-        """Everything the RHS computes: a dict with 'dy' (the state derivative), 'tensions'
-        (N,) and the aerodynamic angles 'alpha', 'beta' (rad) and air speed 'VA' (m/s)."""
+    def tether_parameters(self):
+        """The keyword parameters of ``tether.chain_accelerations`` for this tether."""
+        v = self.vehicle
+        return dict(rho=self.rho, rest_length=self.rest_length, stiffness=self.stiffness, damping=self.damping,
+                    pretension=self.pretension, segment_mass=self.segment_mass, diameter=v.tether.diameter,
+                    drag_coefficient=v.tether.drag_coefficient, slack_width=self.slack_width)
+
+    def confluence_point(self, env):
+        """Earth-axes position and velocity (3,), (3,) of the confluence point (eqs 5.19-5.20)
+        from the envelope state (12,)."""
+        Vb, Om = env[0:3], env[3:6]
+        R = body_to_earth(env[6], env[7], env[8])  # T_B^E, eq 5.1
+        r_cp, _ = self.arms()
+        return env[9:12] + R @ r_cp, R @ (Vb + jnp.cross(Om, r_cp))
+
+    def envelope_rates(self, t, env, F_T, wind):
+        """d(envelope state)/dt (12,) given the top segment's force F_T (3,; earth axes, from
+        the top node up to the confluence point: the envelope is pulled by -F_T), with the
+        aerodynamic angles alpha, beta (rad) and the air speed VA (m/s)."""
         v = self.vehicle
         rho = self.rho
-        node_vel, node_pos, env = self.split(y)
         Vb, Om = env[0:3], env[3:6]
         psi, theta, phi = env[6], env[7], env[8]
-        pos = env[9:12]
         R = body_to_earth(psi, theta, phi)  # T_B^E, eq 5.1
         Rt = R.T  # T_E^B, eq 5.2
         w, wdot = wind_and_rate(wind, t)
         r_cp, r_cb = self.arms()
-
-        # Confluence point (eqs 5.19-5.20) and the tether (eqs 5.16-5.18, 5.26-5.27).
-        xc = pos + R @ r_cp
-        vc = R @ (Vb + jnp.cross(Om, r_cp))
-        acc, tensions, F_T = tether_mod.node_accelerations(
-            node_pos, node_vel, xc, vc, w, rho=rho, nodes=self.nodes, rest_length=self.rest_length,
-            stiffness=self.stiffness, damping=self.damping, pretension=self.pretension,
-            segment_mass=self.segment_mass, diameter=v.tether.diameter, drag_coefficient=v.tether.drag_coefficient,
-            slack_width=self.slack_width)
-        # F_T points from the top node up to the confluence point; the envelope is pulled by -F_T.
         F_T_body = Rt @ F_T
 
         # Buoyancy and gravity (eqs 5.4-5.5).
@@ -185,11 +190,22 @@ class DynamicsModel(eqx.Module):
         # Rotation (eq 5.22).
         J = self.inertia_matrix()
         rot = M_A + jnp.cross(r_cb, F_B) - jnp.cross(r_cp, F_T_body) - jnp.cross(Om, J @ Om)
-        Om_dot = jnp.linalg.solve(J, rot)
+        Om_dot = mv(inv3(J), rot)
 
         euler_dot = euler_rates(psi, theta, phi, Om)  # (psi, theta, phi) dots, eq 5.3
         pos_dot = R @ Vb  # eq 5.1
-        env_dot = jnp.concatenate([Vb_dot, Om_dot, euler_dot, pos_dot])
+        return jnp.concatenate([Vb_dot, Om_dot, euler_dot, pos_dot]), (alpha, beta, VA)
+
+    def forces(self, t, y, wind):
+        """Everything the RHS computes: a dict with 'dy' (the state derivative), 'tensions'
+        (N,) and the aerodynamic angles 'alpha', 'beta' (rad) and air speed 'VA' (m/s)."""
+        node_vel, node_pos, env = self.split(y)
+        w, _ = wind_and_rate(wind, t)
+        # Confluence point (eqs 5.19-5.20) and the tether (eqs 5.16-5.18, 5.26-5.27).
+        xc, vc = self.confluence_point(env)
+        acc, tensions, F_T = tether_mod.node_accelerations(node_pos, node_vel, xc, vc, w,
+                                                           **self.tether_parameters())
+        env_dot, (alpha, beta, VA) = self.envelope_rates(t, env, F_T, wind)
         dy = self.join(acc, node_vel, env_dot)
         return dict(dy=dy, tensions=tensions, alpha=alpha, beta=beta, VA=VA)
 

@@ -1,8 +1,9 @@
 """Integration of the chapter-5 model with diffrax, initial states and outputs.
 
 ``simulate(model, wind, duration=..., save_every=...)`` integrates adaptively (a PID step
-controller, stepping onto the wind's breakpoints) with an implicit ESDIRK solver by default
-(the tether is stiff: see docs/benchmarks/dynamics.md for the measurement that chose it) and
+controller, stepping onto the wind's breakpoints) with a linearly implicit Rosenbrock solver by
+default (``rosenbrock.Rodas4`` with the O(N) ``structured.TetherStageSolve``: the tether is
+stiff; docs/benchmarks/dynamics.md has the measurement that chose it) and
 returns a ``Trajectory`` sampled every ``save_every`` seconds. The whole solve is one
 ``eqx.filter_jit`` call: differentiable (reverse mode with recursive checkpointing) and
 vmappable (``throw=False`` in batches: read ``Trajectory.result``).
@@ -19,165 +20,41 @@ import jax.numpy as jnp
 import numpy as np
 import lineax as lx
 import optimistix as optx
-from jax import lax
 
 from ..errors import InputError
-from .model import ENVELOPE_STATES, NODE_STATES, DynamicsModel, body_to_earth
+from .model import DynamicsModel, body_to_earth
+from .rosenbrock import DenseStageSolve, Rodas4
+from .structured import BlockTridiagonal, TetherStageSolve
 from .winds import ConstantWind
 
 SOLVERS = {
+    "rodas4": Rodas4,
     "kvaerno3": diffrax.Kvaerno3,
     "kvaerno4": diffrax.Kvaerno4,
     "kvaerno5": diffrax.Kvaerno5,
     "tsit5": diffrax.Tsit5,
     "dopri5": diffrax.Dopri5,
 }
-DEFAULT_SOLVER = "kvaerno5"
-IMPLICIT = ("kvaerno3", "kvaerno4", "kvaerno5")
+DEFAULT_SOLVER = "rodas4"
+IMPLICIT = ("rodas4", "kvaerno3", "kvaerno4", "kvaerno5")
 
+
+DT_MIN = 1e-8  # s: far below the steps of any converging solve of this model
 
 OUTPUT_KEYS = ("t_s", "x_m", "y_m", "height_m", "U_ms", "V_ms", "W_ms", "P_degs", "Q_degs", "R_degs",
                "roll_deg", "pitch_deg", "yaw_deg", "tension_N")
 
 
-# ----------------------------------------------------------------------------------------
-# A structured linear solve for the implicit solvers' Newton iterations
-# ----------------------------------------------------------------------------------------
-
-class BlockTridiagonal(lx.AbstractLinearSolver):
-    """A lineax linear solver for the chapter-5 model's Newton matrices (I - h gamma J).
-
-    The state is ordered node by node (6 states each for the N - 1 moving nodes) with the
-    envelope's 12 states last; node k couples only to nodes k - 1 and k + 1 and the envelope
-    only to the top node, so J is block tridiagonal with a 12 x 12 last block. ``init``
-    extracts the blocks with 30 Jacobian-vector products whatever N is (the node columns
-    coloured by k mod 3, plus the 12 envelope columns) instead of materialising the dense
-    matrix (6 (N - 1) + 12 products), and factorises by block Gaussian elimination (block
-    Thomas algorithm; the 6 x 6 and 12 x 12 pivots inverted with partial pivoting): O(N)
-    work and memory instead of O(N^3). The vectors are the flat state arrays.
-    """
-
-    nodes: int = eqx.field(static=True)
-
-    def _blocks(self, operator):
-        n = self.nodes - 1
-        size = NODE_STATES * n + ENVELOPE_STATES
-        eye6 = jnp.eye(NODE_STATES)
-        seeds = []
-        for c in range(3):
-            mask = (jnp.arange(n) % 3 == c).astype(float)
-            for i in range(NODE_STATES):
-                node_part = (mask[:, None] * eye6[i][None, :]).reshape(-1)
-                seeds.append(jnp.concatenate([node_part, jnp.zeros(ENVELOPE_STATES)]))
-        for i in range(ENVELOPE_STATES):
-            seeds.append(jnp.zeros(size).at[NODE_STATES * n + i].set(1.0))
-        seeds = jnp.stack(seeds)
-        cols = jax.vmap(operator.mv)(seeds)  # (30, size): A @ seed
-        node_cols = cols[:18].reshape(3, NODE_STATES, size)  # [colour, component, row]
-        env_cols = cols[18:]  # [env component, row]
-        rows_nodes = node_cols[:, :, :NODE_STATES * n].reshape(3, NODE_STATES, n, NODE_STATES)
-        # block[k, j] = A[rows of node k, cols of node j] for j of colour j % 3: rows_nodes[j % 3, :, k, :].T
-        k = jnp.arange(n)
-        diag = jnp.transpose(rows_nodes[k % 3, :, k, :], (0, 2, 1))  # (n, 6, 6)
-        lower = jnp.transpose(rows_nodes[(k[1:] - 1) % 3, :, k[1:], :], (0, 2, 1))  # A[k, k-1], k = 1..n-1
-        upper = jnp.transpose(rows_nodes[(k[:-1] + 1) % 3, :, k[:-1], :], (0, 2, 1))  # A[k, k+1], k = 0..n-2
-        top = (n - 1) % 3
-        a_et = node_cols[top, :, NODE_STATES * n:].T  # (12, 6) A[env, top node]
-        a_te = env_cols[:, NODE_STATES * (n - 1):NODE_STATES * n].T  # (6, 12) A[top node, env]
-        a_ee = env_cols[:, NODE_STATES * n:].T  # (12, 12)
-        return diag, lower, upper, a_te, a_et, a_ee
-
-    @staticmethod
-    def _factor(blocks):
-        diag, lower, upper, a_te, a_et, a_ee = blocks
-        n = diag.shape[0]
-        inv0 = jnp.linalg.inv(diag[0])
-        if n > 1:
-            def fwd(carry, x):
-                c_prev = carry
-                d, lo, up = x
-                dinv = jnp.linalg.inv(d - lo @ c_prev)
-                return dinv @ up, (dinv, dinv @ up)
-
-            # nodes 1..n-2 have a node above them; the top node's upper block is a_te.
-            c0 = inv0 @ upper[0]
-            if n > 2:
-                _, (dinvs, cs) = lax.scan(fwd, c0, (diag[1:n - 1], lower[:n - 2], upper[1:]))
-                dinvs = jnp.concatenate([inv0[None], dinvs])
-                cs = jnp.concatenate([c0[None], cs])
-            else:
-                dinvs, cs = inv0[None], c0[None]
-            dinv_top = jnp.linalg.inv(diag[n - 1] - lower[n - 2] @ cs[-1])
-            dinvs = jnp.concatenate([dinvs, dinv_top[None]])
-        else:
-            dinv_top = inv0
-            dinvs, cs = inv0[None], jnp.zeros((0, NODE_STATES, NODE_STATES))
-        c_top = dinv_top @ a_te  # (6, 12)
-        env_inv = jnp.linalg.inv(a_ee - a_et @ c_top)
-        return dinvs, cs, c_top, env_inv
-
-    def init(self, operator, options):
-        del options
-        if self.nodes < 2:
-            raise ValueError("BlockTridiagonal needs nodes >= 2 (one moving tether node)")
-        blocks = self._blocks(operator)
-        return blocks, self._factor(blocks)
-
-    def compute(self, state, vector, options):
-        del options
-        (diag, lower, upper, a_te, a_et, a_ee), (dinvs, cs, c_top, env_inv) = state
-        n = self.nodes - 1
-        b = vector[:NODE_STATES * n].reshape(n, NODE_STATES)
-        b_env = vector[NODE_STATES * n:]
-        g0 = dinvs[0] @ b[0]
-        if n > 1:
-            def fwd(g_prev, x):
-                dinv, lo, bk = x
-                g = dinv @ (bk - lo @ g_prev)
-                return g, g
-
-            _, gs = lax.scan(fwd, g0, (dinvs[1:], lower, b[1:]))
-            gs = jnp.concatenate([g0[None], gs])
-        else:
-            gs = g0[None]
-        x_env = env_inv @ (b_env - a_et @ gs[-1])
-        x_top = gs[-1] - c_top @ x_env
-        if n > 1:
-            def bwd(x_next, x):
-                g, c = x
-                xk = g - c @ x_next
-                return xk, xk
-
-            _, xs = lax.scan(bwd, x_top, (gs[:-1], cs), reverse=True)
-            xs = jnp.concatenate([xs, x_top[None]])
-        else:
-            xs = x_top[None]
-        solution = jnp.concatenate([xs.reshape(-1), x_env])
-        ok = jnp.all(jnp.isfinite(solution))
-        return solution, lx.RESULTS.where(ok, lx.RESULTS.successful, lx.RESULTS.singular), {}
-
-    def transpose(self, state, options):
-        (diag, lower, upper, a_te, a_et, a_ee), _ = state
-        t = lambda a: jnp.swapaxes(a, -1, -2)  # noqa: E731
-        blocks = (t(diag), t(upper), t(lower), t(a_et), t(a_te), t(a_ee))
-        return (blocks, self._factor(blocks)), options
-
-    def conj(self, state, options):
-        return state, options
-
-    def assume_full_rank(self):
-        return True
-
-
 class Trajectory(eqx.Module):
-    """A solved run. ts (n,) s; ys (n, state) the states; outputs: a dict of (n,) arrays
+    """A solved run. ts (n,) s; ys (n, state) the states (None from a batch run without
+    ``save_states``); outputs: a dict of (n,) arrays
     with OUTPUT_KEYS (CM position relative to the anchor, height up, body-axis velocities
     m/s and rates deg/s, Euler angles deg in the thesis convention, yaw not wrapped, tension
     at the confluence point N); result: diffrax's RESULTS code (0 = successful); stats:
     number of steps and rejected steps."""
 
     ts: jnp.ndarray
-    ys: jnp.ndarray
+    ys: jnp.ndarray | None
     outputs: dict
     result: jnp.ndarray
     num_steps: jnp.ndarray
@@ -207,6 +84,9 @@ def initial_state(model: DynamicsModel, *, height=None, yaw=math.pi):
     return model.join(node_vel, node_pos, env)
 
 
+_initial_state_jit = eqx.filter_jit(initial_state)
+
+
 def state_outputs(model: DynamicsModel, t, y, wind):
     """The CLI's output quantities at one (t, y) (a dict of scalars, OUTPUT_KEYS)."""
     _, _, env = model.split(y)
@@ -233,17 +113,17 @@ def state_outputs(model: DynamicsModel, t, y, wind):
 LINEAR_SOLVERS = ("block", "dense")
 
 
-def _solver(name, rtol, atol, nodes=None, linear_solver="block", newton=None):
+def _solver(name, rtol, atol, model, linear_solver="block", newton=None):
     if name not in SOLVERS:
         raise InputError(f"--solver {name}: must be one of {', '.join(SOLVERS)}")
     if linear_solver not in LINEAR_SOLVERS:
         raise InputError(f"linear_solver {linear_solver}: must be one of {', '.join(LINEAR_SOLVERS)}")
+    structured = linear_solver == "block" and model.nodes >= 2
+    if name == "rodas4":
+        return Rodas4(stage_solve=TetherStageSolve(model) if structured else DenseStageSolve())
     cls = SOLVERS[name]
     if name in IMPLICIT:
-        if linear_solver == "block" and nodes is not None and nodes >= 2:
-            lin = BlockTridiagonal(nodes=nodes)
-        else:
-            lin = lx.AutoLinearSolver(well_posed=None)
+        lin = BlockTridiagonal(nodes=model.nodes) if structured else lx.AutoLinearSolver(well_posed=None)
         n_rtol, n_atol, kappa = (rtol, atol, 1e-2) if newton is None else newton
         root = diffrax.VeryChord(rtol=n_rtol, atol=n_atol, kappa=kappa, linear_solver=lin)
         return cls(root_finder=root)
@@ -266,20 +146,31 @@ def save_times(duration, save_every):
 
 @eqx.filter_jit
 def _solve(model, wind, y0, ts, solver_name, rtol, atol, max_steps, throw, dt0, adjoint, linear_solver="block",
-           pid=(0.3, 0.4, 0.0), newton=None):
+           pid=(0.3, 0.4, 0.0), newton=None, save_states=True):
     term = diffrax.ODETerm(lambda t, y, args: model.rhs(t, y, args))
-    solver = _solver(solver_name, rtol, atol, model.nodes, linear_solver, newton)
+    solver = _solver(solver_name, rtol, atol, model, linear_solver, newton)
     jumps = wind.breakpoints()
     jumps = jnp.where((jumps > ts[0]) & (jumps < ts[-1]), jumps, ts[-1])
+    # dtmin: a member whose steps keep failing (a non-finite state: the solvers return an
+    # infinite error estimate) stops with dt_min_reached after a few rejections instead of
+    # running to max_steps, which under vmap the whole batch would wait for.
     controller = diffrax.ClipStepSizeController(
-        diffrax.PIDController(rtol=rtol, atol=atol, pcoeff=pid[0], icoeff=pid[1], dcoeff=pid[2]), jump_ts=jumps)
+        diffrax.PIDController(rtol=rtol, atol=atol, pcoeff=pid[0], icoeff=pid[1], dcoeff=pid[2], dtmin=DT_MIN,
+                              force_dtmin=False), jump_ts=jumps)
+    # Without the states only the outputs are saved (SaveAt fn): in a vmapped batch, writing
+    # every member's full state at every sample costs more than a fifth of the solve.
+    outputs_at = lambda t, y, args: state_outputs(model, t, y, args)  # noqa: E731
+    saveat = diffrax.SaveAt(ts=ts) if save_states else diffrax.SaveAt(ts=ts, fn=outputs_at)
     sol = diffrax.diffeqsolve(
         term, solver, t0=ts[0], t1=ts[-1], dt0=dt0, y0=y0, args=wind,
-        saveat=diffrax.SaveAt(ts=ts), stepsize_controller=controller, max_steps=max_steps,
+        saveat=saveat, stepsize_controller=controller, max_steps=max_steps,
         throw=throw, adjoint=adjoint,
     )
-    outputs = jax.vmap(lambda t, y: state_outputs(model, t, y, wind))(sol.ts, sol.ys)
-    return Trajectory(ts=sol.ts, ys=sol.ys, outputs=outputs, result=sol.result._value,
+    if save_states:
+        ys, outputs = sol.ys, jax.vmap(lambda t, y: outputs_at(t, y, wind))(sol.ts, sol.ys)
+    else:
+        ys, outputs = None, sol.ys
+    return Trajectory(ts=sol.ts, ys=ys, outputs=outputs, result=sol.result._value,
                       num_steps=sol.stats["num_steps"], num_rejected=sol.stats["num_rejected_steps"])
 
 
@@ -289,22 +180,22 @@ def simulate(model: DynamicsModel, wind, *, duration=350.0, save_every=0.5, y0=N
     """Integrate the chapter-5 model from ``y0`` (default: the thesis's initial state) for
     ``duration`` s in ``wind``, sampled every ``save_every`` s.
 
-    solver: one of SOLVERS (default kvaerno5, implicit). rtol, atol: the PID controller's
-    tolerances (also the Newton tolerances of the implicit solvers). max_steps: default
-    20 000 for implicit solvers, 500 000 for explicit ones. throw: raise if the solve fails
-    (use False under vmap and read ``Trajectory.result``). checkpoints: the number of
-    checkpoints of reverse-mode differentiation (diffrax's RecursiveCheckpointAdjoint).
-    linear_solver: the implicit solvers' Newton linear solve: "block" (default,
-    ``BlockTridiagonal``: O(N)) or "dense" (lineax's LU of the materialised Jacobian).
-    pid: the PID controller's (pcoeff, icoeff, dcoeff). newton: None (the Newton
-    iteration's rtol, atol = the step tolerances, kappa 1e-2) or (rtol, atol, kappa) of
-    diffrax's VeryChord: at a tight atol the step size is held back by Newton failures
-    (rejected steps), not by the error estimate; docs/benchmarks/dynamics.md measures
-    e.g. rtol = atol = 1e-5 with newton = (1e-5, 1e-3, 1e-2).
+    solver: one of SOLVERS (default rodas4, linearly implicit; kvaerno3/4/5 implicit ESDIRK;
+    tsit5, dopri5 explicit). rtol, atol: the PID controller's tolerances (also the Newton
+    tolerances of the ESDIRK solvers). max_steps: default 20 000 for implicit solvers,
+    500 000 for explicit ones. throw: raise if the solve fails (use False under vmap and read
+    ``Trajectory.result``). checkpoints: the number of checkpoints of reverse-mode
+    differentiation (diffrax's RecursiveCheckpointAdjoint). linear_solver: the implicit
+    solvers' linear solve: "block" (default; O(N): ``TetherStageSolve`` for rodas4,
+    ``BlockTridiagonal`` for the Kvaerno solvers) or "dense" (the materialised Jacobian, LU).
+    pid: the PID controller's (pcoeff, icoeff, dcoeff). newton: for the Kvaerno solvers, None
+    (the Newton iteration's rtol, atol = the step tolerances, kappa 1e-2) or (rtol, atol,
+    kappa) of diffrax's VeryChord: at a tight atol their step size is held back by Newton
+    failures (rejected steps), not by the error estimate (docs/benchmarks/dynamics.md).
     """
     ts = jnp.asarray(save_times(duration, save_every))
     if y0 is None:
-        y0 = initial_state(model)
+        y0 = _initial_state_jit(model)
     if max_steps is None:
         max_steps = 20_000 if solver in IMPLICIT else 500_000
     adjoint = diffrax.RecursiveCheckpointAdjoint(checkpoints=checkpoints)
@@ -429,21 +320,25 @@ def batch_mesh(devices=None):
 
 @eqx.filter_jit
 def _solve_batch(models, winds, y0, ts, solver_name, rtol, atol, max_steps, dt0, batch_model, batch_wind,
-                 linear_solver="block", pid=(0.3, 0.4, 0.0), newton=None):
+                 linear_solver="block", pid=(0.3, 0.4, 0.0), newton=None, save_states=False):
     adjoint = diffrax.RecursiveCheckpointAdjoint()
 
     def one(m, w):
         y = initial_state(m) if y0 is None else y0
-        return _solve(m, w, y, ts, solver_name, rtol, atol, max_steps, False, dt0, adjoint, linear_solver, pid, newton)
+        return _solve(m, w, y, ts, solver_name, rtol, atol, max_steps, False, dt0, adjoint, linear_solver, pid, newton,
+                      save_states)
 
     traj = eqx.filter_vmap(one, in_axes=(0 if batch_model else None, 0 if batch_wind else None))(models, winds)
-    finite = jnp.all(jnp.isfinite(traj.outputs["tension_N"]), axis=-1) & jnp.all(jnp.isfinite(traj.ys), axis=(-2, -1))
+    finite = jnp.all(jnp.stack([jnp.all(jnp.isfinite(v), axis=-1) for v in traj.outputs.values()]), axis=0)
+    if save_states:
+        finite = finite & jnp.all(jnp.isfinite(traj.ys), axis=(-2, -1))
     return traj, (traj.result != 0) | ~finite
 
 
 def simulate_batch(model: DynamicsModel, winds, *, batch_model=False, batch_wind=True, duration=350.0,
                    save_every=0.5, y0=None, solver=DEFAULT_SOLVER, rtol=1e-6, atol=1e-6, max_steps=None, dt0=0.01,
-                   pad_to=None, mesh="auto", linear_solver="block", pid=(0.3, 0.4, 0.0), newton=None):
+                   pad_to=None, mesh="auto", linear_solver="block", pid=(0.3, 0.4, 0.0), newton=None,
+                   save_states=False):
     """``simulate`` over a batch, in one vmapped solve.
 
     winds: a wind Module whose leaves carry a leading batch axis (gust amplitudes:
@@ -459,7 +354,9 @@ def simulate_batch(model: DynamicsModel, winds, *, batch_model=False, batch_wind
     all JAX devices when there are several (``batch_mesh``; the batch is padded to a
     multiple of the device count); None keeps one device; or a 1-D Mesh named 'batch'.
 
-    linear_solver, pid, newton: as in ``simulate``.
+    linear_solver, pid, newton: as in ``simulate``. save_states: keep every member's state
+    history in ``Trajectory.ys`` (default False: ys is None and only the outputs are saved,
+    which is cheaper).
 
     Returns (Trajectory with a leading batch axis, failed (B,) bool).
     """
@@ -483,9 +380,10 @@ def simulate_batch(model: DynamicsModel, winds, *, batch_model=False, batch_wind
     y0 = None if y0 is None else jnp.asarray(y0, float)
     traj, failed = _solve_batch(model, winds, y0, ts, solver, jnp.asarray(rtol, float), jnp.asarray(atol, float),
                                 max_steps, jnp.asarray(dt0, float), bool(batch_model), bool(batch_wind), linear_solver,
-                                tuple(float(c) for c in pid), None if newton is None else tuple(float(c) for c in newton))
+                                tuple(float(c) for c in pid), None if newton is None else tuple(float(c) for c in newton),
+                                bool(save_states))
     if size != B:
-        traj = jax.tree.map(lambda x: x[:B] if eqx.is_array(x) and jnp.ndim(x) > 0 else x, traj)
+        traj = jax.tree.map(lambda x: x[:B] if eqx.is_array(x) and jnp.ndim(x) > 0 else x, traj)  # ys None stays
         failed = failed[:B]
     return traj, failed
 

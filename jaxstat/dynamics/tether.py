@@ -66,22 +66,36 @@ def node_drag(velocities, wind, unit, *, rho, diameter, drag_coefficient, rest_l
     return -per_unit_speed_sq * rest_length * speed[:, None] * vn
 
 
-def node_accelerations(node_pos, node_vel, top_pos, top_vel, wind, *, rho, nodes, rest_length, stiffness, damping,
-                       pretension, segment_mass, diameter, drag_coefficient, slack_width):
+def chain_accelerations(positions, velocities, wind, *, rho, rest_length, stiffness, damping, pretension,
+                        segment_mass, diameter, drag_coefficient, slack_width):
+    """Accelerations (M, 3) of the M interior nodes of a chain of M + 2 nodes (eq 5.26), the
+    tensions (M + 1,) and unit vectors (M + 1, 3) of its segments.
+
+    positions, velocities: (M + 2, 3), earth axes, from the bottom end to the top end (the
+    ends are held: the anchor, the confluence point); pretension: (M + 1,) of the segments.
+    The whole tether is one chain (M = N - 1); the implicit solvers' Jacobian evaluates the
+    same function on the three-node window around each node (M = 1).
+    """
+    tension, unit = segment_tensions(positions, velocities, rest_length=rest_length, stiffness=stiffness,
+                                     damping=damping, pretension=pretension, slack_width=slack_width)
+    force = tension[:, None] * unit  # F_Tj: pulls node j up towards node j + 1
+    drag = node_drag(velocities[1:-1], wind, unit[1:], rho=rho, diameter=diameter, drag_coefficient=drag_coefficient,
+                     rest_length=rest_length)
+    gravity = jnp.array([0.0, 0.0, 1.0]) * segment_mass * G  # earth z down
+    net = force[1:] - force[:-1] + gravity[None, :] + drag
+    return net / segment_mass, tension, unit
+
+
+def node_accelerations(node_pos, node_vel, top_pos, top_vel, wind, **params):
     """Accelerations (N - 1, 3) of the moving nodes (eq 5.26), segment tensions (N,) and
     the force vector F_T (3,) that segment N exerts at its top end on the confluence point's
     side, pointing down the tether from the envelope (the envelope feels -F_T; eq 5.21).
 
-    node_pos, node_vel: (N - 1, 3) for nodes 2..N; top_pos, top_vel: the confluence point.
+    node_pos, node_vel: (N - 1, 3) for nodes 2..N; top_pos, top_vel: the confluence point;
+    params: those of ``chain_accelerations``.
     """
     anchor = jnp.zeros((1, 3))
     positions = jnp.concatenate([anchor, node_pos, top_pos[None, :]], axis=0)
     velocities = jnp.concatenate([anchor, node_vel, top_vel[None, :]], axis=0)
-    tension, unit = segment_tensions(positions, velocities, rest_length=rest_length, stiffness=stiffness,
-                                     damping=damping, pretension=pretension, slack_width=slack_width)
-    force = tension[:, None] * unit  # F_Tj: pulls node j up towards node j + 1
-    drag = node_drag(node_vel, wind, unit[1:], rho=rho, diameter=diameter, drag_coefficient=drag_coefficient,
-                     rest_length=rest_length)
-    gravity = jnp.array([0.0, 0.0, 1.0]) * segment_mass * G  # earth z down
-    net = force[1:] - force[:-1] + gravity[None, :] + drag
-    return net / segment_mass, tension, force[-1]
+    acc, tension, unit = chain_accelerations(positions, velocities, wind, **params)
+    return acc, tension, tension[-1] * unit[-1]

@@ -1,0 +1,159 @@
+"""Rodas4: a linearly implicit (Rosenbrock) solver for diffrax, with a pluggable linear solve.
+
+The tether makes chapter 5's system stiff. An ESDIRK solver (diffrax's Kvaerno family) solves
+a nonlinear system at every stage by Newton iterations; under ``vmap`` its per-stage
+``cond``s (converged? recompute the Jacobian?) become ``select``s that every batch member
+pays for. A Rosenbrock method needs no iteration: one Jacobian J and one factorisation of
+(I - h gamma J) per step, then one linear solve per stage. Its work per step is fixed, which
+suits ``jit``, ``vmap`` and reverse-mode differentiation alike.
+
+The method is RODAS (Rodas4) of Hairer & Wanner, *Solving Ordinary Differential Equations
+II*, 2nd ed. (1996), section IV.7, in the transformed variables of their code ``rodas.f``:
+6 stages, order 4, an embedded order-3 solution for the error estimate, stiffly accurate and
+L-stable, with a dense output of order 3. For non-autonomous f the stages carry h d_i df/dt
+(one forward-mode derivative in t per step). Stage i solves
+
+    (I / (h gamma) - J) k_i = f(t0 + c_i h, y0 + sum_j a_ij k_j) + sum_j (C_ij / h) k_j + h d_i f_t,
+
+y1 = y0 + sum_j a_6j k_j + k_6 and the error estimate is k_6.
+
+The linear solve is a small protocol (``AbstractStageSolve``): ``factor(vf, t, y, args, c)``
+returns a state for the matrix (I - c J(t, y)), ``solve(state, b)`` applies its inverse.
+``DenseStageSolve`` materialises J with ``jax.jacfwd``; the chapter-5 model's block-structured
+solve is ``jaxstat.dynamics.structured.TetherStageSolve``.
+"""
+
+from __future__ import annotations
+
+from typing import ClassVar
+
+import diffrax
+import equinox as eqx
+import jax
+import jax.numpy as jnp
+import numpy as np
+
+# Hairer & Wanner's RODAS coefficients (rodas.f, METH = 1), transformed form.
+GAMMA = 0.25
+_A = np.array([
+    [0.0, 0.0, 0.0, 0.0, 0.0],
+    [1.544, 0.0, 0.0, 0.0, 0.0],
+    [0.9466785280815826, 0.2557011698983284, 0.0, 0.0, 0.0],
+    [3.314825187068521, 2.896124015972201, 0.9986419139977817, 0.0, 0.0],
+    [1.221224509226641, 6.019134481288629, 12.53708332932087, -0.687886036105895, 0.0],
+    [1.221224509226641, 6.019134481288629, 12.53708332932087, -0.687886036105895, 1.0],
+])
+_C = np.array([
+    [0.0, 0.0, 0.0, 0.0, 0.0],
+    [-5.6688, 0.0, 0.0, 0.0, 0.0],
+    [-2.430093356833875, -0.2063599157091915, 0.0, 0.0, 0.0],
+    [-0.1073529058151375, -9.594562251023355, -20.47028614809616, 0.0, 0.0],
+    [7.496443313967647, -10.24680431464352, -33.99990352819905, 11.7089089320616, 0.0],
+    [8.083246795921522, -7.981132988064893, -31.52159432874371, 16.31930543123136, -6.058818238834054],
+])
+_c = np.array([0.0, 0.386, 0.21, 0.63, 1.0, 1.0])
+_d = np.array([0.25, -0.1043, 0.1035, -0.0362, 0.0, 0.0])
+# Dense output: y(s) = (1 - s) y0 + s (y1 + (1 - s) (h1 + s h2)), h_i = sum_j H_ij k_j.
+_H = np.array([
+    [10.12623508344586, -7.487995877610167, -34.80091861555747, -7.992771707568823, 1.025137723295662, 0.0],
+    [-0.6762803392801253, 6.087714651680015, 16.43084320892478, 24.76722511418386, -6.594389125716872, 0.0],
+])
+
+
+def _combine(coeffs, ks):
+    """sum_j coeffs[j] ks[j] over the nonzero coefficients (Python floats: unrolled)."""
+    out = None
+    for a, k in zip(coeffs, ks):
+        if a != 0.0:
+            out = a * k if out is None else out + a * k
+    return out
+
+
+class AbstractStageSolve(eqx.Module):
+    """Factorise (I - c J) with J = df/dy at (t, y) once per step; solve with it per stage."""
+
+    def factor(self, vf, t, y, args, c):
+        raise NotImplementedError
+
+    def solve(self, state, b):
+        raise NotImplementedError
+
+
+class DenseStageSolve(AbstractStageSolve):
+    """J materialised by ``jax.jacfwd`` and LU-factorised: O(n^3), for any vector field."""
+
+    def factor(self, vf, t, y, args, c):
+        J = jax.jacfwd(lambda z: vf(t, z, args))(y)
+        return jax.scipy.linalg.lu_factor(jnp.eye(y.size) - c * J)
+
+    def solve(self, state, b):
+        return jax.scipy.linalg.lu_solve(state, b)
+
+
+class RodasInterpolation(diffrax.AbstractLocalInterpolation):
+    """Rodas4's order-3 dense output over one step [t0, t1]."""
+
+    t0: jnp.ndarray
+    t1: jnp.ndarray
+    y0: jnp.ndarray
+    y1: jnp.ndarray
+    h1: jnp.ndarray
+    h2: jnp.ndarray
+
+    def evaluate(self, t0, t1=None, left=True):
+        del left
+        if t1 is not None:
+            return self.evaluate(t1) - self.evaluate(t0)
+        s = (t0 - self.t0) / (self.t1 - self.t0)
+        return (1 - s) * self.y0 + s * (self.y1 + (1 - s) * (self.h1 + s * self.h2))
+
+
+class Rodas4(diffrax.AbstractAdaptiveSolver):
+    """Hairer & Wanner's RODAS (order 4(3), L-stable) for ODEs y' = f(t, y) given as one
+    ``diffrax.ODETerm``. stage_solve: the linear solve of (I - h gamma J) (default
+    ``DenseStageSolve``). Use with ``diffrax.PIDController``."""
+
+    stage_solve: AbstractStageSolve = eqx.field(default_factory=DenseStageSolve)
+
+    term_structure: ClassVar = diffrax.AbstractTerm
+    interpolation_cls: ClassVar = RodasInterpolation
+
+    def order(self, terms):
+        return 4
+
+    def error_order(self, terms):
+        return 4  # the embedded solution is order 3: its local error is O(h^4)
+
+    def init(self, terms, t0, t1, y0, args):
+        return None
+
+    def func(self, terms, t0, y0, args):
+        return terms.vf(t0, y0, args)
+
+    def step(self, terms, t0, t1, y0, args, solver_state, made_jump):
+        del solver_state, made_jump
+        h = t1 - t0
+        c = GAMMA * h
+        vf = terms.vf
+        f0, f_t = jax.jvp(lambda t: vf(t, y0, args), (t0,), (jnp.ones_like(t0),))
+        lin = self.stage_solve.factor(vf, t0, y0, args, c)
+        ks = []
+        for i in range(6):
+            if i == 0:
+                fi = f0
+            else:
+                fi = vf(t0 + _c[i] * h, y0 + _combine(_A[i, :i], ks), args)
+            rhs = fi
+            coupling = _combine(_C[i, :i], ks)
+            if coupling is not None:
+                rhs = rhs + coupling / h
+            if _d[i] != 0.0:
+                rhs = rhs + (_d[i] * h) * f_t
+            # (I / c - J) k = rhs  <=>  (I - c J) k = c rhs
+            ks.append(self.stage_solve.solve(lin, c * rhs))
+        y1 = y0 + _combine(_A[5], ks) + ks[5]
+        dense_info = dict(y0=y0, y1=y1, h1=_combine(_H[0], ks), h2=_combine(_H[1], ks))
+        # A non-finite step (a singular matrix, an overflow) is rejected like a failed Newton
+        # iteration of the implicit RK solvers: an infinite error estimate shrinks the step.
+        y_error = jnp.where(jnp.all(jnp.isfinite(y1)), ks[5], jnp.inf)
+        return y1, y_error, dense_info, None, diffrax.RESULTS.successful
