@@ -239,7 +239,7 @@ def main():
              f"Machine: {platform.processor() or platform.machine()}, {jax.device_count()} JAX device(s) "
              f"({jax.devices()[0].platform}), 2 cores, timings noisy (up to ~1.5x between runs). Output every 0.5 s. "
              "scipy baseline: solve_ivp Radau with jac_sparsity on a plain numpy RHS, rtol 1e-3, atol 1e-6 "
-             "(the best scipy configuration of issue 6), best of 5. jaxstat: diffrax, best of 5 after compilation; "
+             "(the best scipy configuration of issue 6), best of 5. jaxstat: diffrax, best of 10 after compilation; "
              "'compile' is the first call minus the steady-state time. Errors are against a tight reference "
              "at the same N (rodas4 at rtol = atol = 1e-10): the peak tension, the tension time series (max over "
              "the 0.5 s samples), the final pitch and the final CM position. 'matched' is the fastest jaxstat "
@@ -274,7 +274,7 @@ def main():
                   f"{e_sp[0]:.2g} | {e_sp[1]:.2g} | {e_sp[2]:.1e} | {e_sp[3]:.1e} | 1 |"]
         rows = []
         for label, kw in CONFIGS + ((DENSE,) if N <= 10 else ()):
-            out, best, comp = _timed(lambda: dyn.simulate(model, wind, **kw), repeats=5)
+            out, best, comp = _timed(lambda: dyn.simulate(model, wind, **kw), repeats=10)
             e = _errors(_outputs_jx(out), ref)
             rows.append(dict(label=label, kw=kw, time=best, comp=comp, err=e, steps=int(out.num_steps)))
             lines.append(f"| {label} | {best:.4f} | {int(out.num_steps)} ({int(out.num_rejected)}) | {comp:.1f} | "
