@@ -201,7 +201,7 @@ def test_gradients_of_responses_vs_central_fd(small_model):
     Ks, Cv, tether diameter): reverse mode (jax.jacrev) through a 20 s ramp to 10 m/s with
     the default solver (Rodas4 and its structured linear solve; N = 3, recursive
     checkpointing) against central finite differences at tolerances 1e-10 (Tsit5 passes the
-    same kind of check in test_dynamics.py)."""
+    same kind of check in test_optimize.py, through the gust-peak-tension objective)."""
     from jaxstat.vehicle import with_combined_cg
 
     model = small_model

@@ -381,7 +381,7 @@ def test_gust_peak_tension_gradient_matches_fd(vehicle):
 
     Defaults of the term: N = 5 tether segments, 10 m/s steady wind, a 10 m/s 1-cosine gust
     of 10 s along the wind from t = 2 s, 30 s simulated, explicit Tsit5 at rtol = atol = 1e-8
-    (its reverse pass compiles in about 15 s here; Kvaerno5's takes minutes)."""
+    (its reverse pass compiles in about 15 s here; the default Rodas4's in about a minute)."""
     with pytest.raises(jaxstat.InputError, match="after the simulated window"):
         optimize.design_problem(vehicle, {"XC": (5, 25)}, speeds=[10.0],
                                 objective=optimize.GustPeakTension(gust_duration=40.0))
