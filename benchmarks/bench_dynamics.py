@@ -222,8 +222,11 @@ def main():
 
     import jaxstat
     from jaxstat import dynamics as dyn
-    from jaxstat.dynamics.simulate import simulate_batch, smooth_max
+    from jaxstat.dynamics.simulate import simulate_batch, smooth_max, use_cpu_devices
 
+    # One JAX device per core (before the first computation), so P4 can shard its batches.
+    # The single runs of P3 and P5 stay on device 0 (measured: no slower than with one device).
+    use_cpu_devices()
     p = argparse.ArgumentParser()
     p.add_argument("--nodes", default="10,50,100")
     p.add_argument("--batch", type=int, default=1000, help="P4: gust cases")
@@ -239,7 +242,7 @@ def main():
              f"Machine: {platform.processor() or platform.machine()}, {jax.device_count()} JAX device(s) "
              f"({jax.devices()[0].platform}), 2 cores, timings noisy (up to ~1.5x between runs). Output every 0.5 s. "
              "scipy baseline: solve_ivp Radau with jac_sparsity on a plain numpy RHS, rtol 1e-3, atol 1e-6 "
-             "(the best scipy configuration of issue 6), best of 5. jaxstat: diffrax, best of 10 after compilation; "
+             "(the best scipy configuration of issue 6), best of 5. jaxstat: diffrax, best of 20 after compilation; "
              "'compile' is the first call minus the steady-state time. Errors are against a tight reference "
              "at the same N (rodas4 at rtol = atol = 1e-10): the peak tension, the tension time series (max over "
              "the 0.5 s samples), the final pitch and the final CM position. 'matched' is the fastest jaxstat "
@@ -274,7 +277,7 @@ def main():
                   f"{e_sp[0]:.2g} | {e_sp[1]:.2g} | {e_sp[2]:.1e} | {e_sp[3]:.1e} | 1 |"]
         rows = []
         for label, kw in CONFIGS + ((DENSE,) if N <= 10 else ()):
-            out, best, comp = _timed(lambda: dyn.simulate(model, wind, **kw), repeats=10)
+            out, best, comp = _timed(lambda: dyn.simulate(model, wind, **kw), repeats=20)
             e = _errors(_outputs_jx(out), ref)
             rows.append(dict(label=label, kw=kw, time=best, comp=comp, err=e, steps=int(out.num_steps)))
             lines.append(f"| {label} | {best:.4f} | {int(out.num_steps)} ({int(out.num_rejected)}) | {comp:.1f} | "
@@ -297,49 +300,95 @@ def main():
 
     if not args.skip_batch:
         N = nodes_list[0]
-        kw = matched_kw.get(N, CONFIGS[3][1])
         model = dyn.make_model(v, nodes=N, tether_unit_mass=unit)
         nm = NumpyModel(v, N, model.rho, unit)
         y0 = np.asarray(dyn.initial_state(model))
         amps = np.linspace(0.0, 15.0, args.batch)
         chunk = min(args.chunk, args.batch)
+        gust = lambda q: dyn.thesis_wind("thesis-sim4", q)  # noqa: E731
 
-        def run_all():
+        # The batch reports peak tensions, so its tolerance is matched on them: on the
+        # cases the scipy loop runs, the loosest configuration whose largest peak-tension
+        # error (against rodas4 at 1e-10) is at most scipy's largest.
+        sp_amps = np.linspace(0.0, 15.0, args.scipy_cases)
+        t_sp, sp_peaks, ref_peaks = 0.0, [], []
+        for a in sp_amps:
+            t, sol = scipy_run(nm, y0, amplitude=float(a))
+            t_sp += t
+            sp_peaks.append(_outputs_np(nm, sol)["T"].max())
+            tr = dyn.simulate(model, gust(float(a)), rtol=1e-10, atol=1e-10, max_steps=400_000)
+            ref_peaks.append(float(np.max(np.asarray(tr.outputs["tension_N"]))))
+        sp_err = np.abs(np.array(sp_peaks) - ref_peaks)
+        rodas_configs = [(lab, k) for lab, k in CONFIGS if k.get("solver", "rodas4") == "rodas4" and "pid" not in k]
+        acc_rows, (label, kw) = [], rodas_configs[-1]
+        for lab, k in rodas_configs:
+            peaks = [float(np.max(np.asarray(dyn.simulate(model, gust(float(a)), **k).outputs["tension_N"])))
+                     for a in sp_amps]
+            err = np.abs(np.array(peaks) - ref_peaks)
+            ok = err.max() <= sp_err.max()
+            acc_rows.append(f"| {lab} | " + " | ".join(f"{e:.2g}" for e in err) + f" | {err.max():.2g} | "
+                            f"{'yes' if ok else 'no'} |")
+            if ok:
+                label, kw = lab, k
+                break
+
+        def run_all(mesh):
             peaks, failed = [], 0
             for start in range(0, args.batch, chunk):
-                a = jnp.asarray(amps[start:start + chunk])
-                winds = jax.vmap(lambda q: dyn.thesis_wind("thesis-sim4", q))(a)
-                traj, bad = simulate_batch(model, winds, duration=350.0, save_every=0.5, pad_to=chunk, mesh=None,
-                                           **kw)
+                winds = jax.vmap(gust)(jnp.asarray(amps[start:start + chunk]))
+                traj, bad = simulate_batch(model, winds, duration=350.0, save_every=0.5, pad_to=chunk, mesh=mesh,
+                                           outputs=("tension_N",), **kw)
                 peaks.append(np.asarray(jnp.max(traj.outputs["tension_N"], axis=-1)))
                 failed += int(np.sum(bad))
             return np.concatenate(peaks), failed
 
-        t0 = time.perf_counter()
-        winds = jax.vmap(lambda q: dyn.thesis_wind("thesis-sim4", q))(jnp.asarray(amps[:chunk]))
-        traj, _ = simulate_batch(model, winds, duration=350.0, save_every=0.5, pad_to=chunk, mesh=None, **kw)
-        traj.outputs["tension_N"].block_until_ready()
-        t_first = time.perf_counter() - t0
-        t0 = time.perf_counter()
-        peaks, failed = run_all()
-        t_batch = time.perf_counter() - t0
-        sp_amps = np.linspace(0.0, 15.0, args.scipy_cases)
-        t_sp, diffs = 0.0, []
-        for a in sp_amps:
-            t, sol = scipy_run(nm, y0, amplitude=float(a))
-            t_sp += t
-            j = int(np.argmin(np.abs(amps - a)))
-            if abs(amps[j] - a) < 1e-12:
-                diffs.append(abs(_outputs_np(nm, sol)["T"].max() - peaks[j]))
-        label = next((lab for lab, k in CONFIGS if k is kw), str(kw))
-        thr, thr_sp = args.batch / t_batch, args.scipy_cases / t_sp
+        batch_runs = {}  # devices -> (first chunk with compilation, best of 2 passes, peaks, failed)
+        for mesh in ((None, "auto") if jax.device_count() > 1 else (None,)):
+            n_dev = jax.device_count() if mesh == "auto" else 1
+            t0 = time.perf_counter()
+            traj, _ = simulate_batch(model, jax.vmap(gust)(jnp.asarray(amps[:chunk])), duration=350.0,
+                                     save_every=0.5, pad_to=chunk, mesh=mesh, outputs=("tension_N",), **kw)
+            traj.outputs["tension_N"].block_until_ready()
+            t_first = time.perf_counter() - t0
+            t_best = math.inf
+            for _ in range(2):
+                t0 = time.perf_counter()
+                peaks, failed = run_all(mesh)
+                t_best = min(t_best, time.perf_counter() - t0)
+            batch_runs[n_dev] = (t_first, t_best, peaks, failed)
+            print(f"P4 on {n_dev} device(s): {t_best:.2f} s", flush=True)
+        shared = [int(np.argmin(np.abs(amps - a))) for a in sp_amps]
+        diffs = [abs(sp_peaks[i] - batch_runs[1][2][j]) for i, j in enumerate(shared) if abs(amps[j] - sp_amps[i]) < 1e-12]
+        thr_sp = args.scipy_cases / t_sp
         lines += [f"### P4: {args.batch} gust cases (N = {N}, simulation 4 with Um = 0..15 m/s)", "",
-                  f"jaxstat: {label}, vmapped solves of {chunk} cases (`simulate_batch`, {args.batch // chunk} "
-                  f"chunks), {t_batch:.2f} s = {thr:.1f} cases/s (first chunk with compilation {t_first:.1f} s; "
-                  f"{failed} failed). scipy loop ({args.scipy_cases} of the cases): {t_sp:.2f} s = {thr_sp:.2f} "
-                  f"cases/s. Throughput ratio **{thr / thr_sp:.1f}x**. Peak tension jaxstat vs scipy on the shared "
-                  f"cases: max difference {max(diffs) if diffs else float('nan'):.2g} N.", ""]
-        print(lines[-2], flush=True)
+                  f"Tolerance matched on the peak tension (what the batch reports) over the {args.scipy_cases} "
+                  f"cases of the scipy loop (Um = {', '.join(f'{a:g}' for a in sp_amps)} m/s), against rodas4 "
+                  "at rtol = atol = 1e-10; the loosest rodas4 configuration whose largest error is at most "
+                  "scipy's largest is used.", "",
+                  "| configuration | " + " | ".join(f"peak T err, Um = {a:g} (N)" for a in sp_amps)
+                  + " | largest (N) | at most scipy's |", "|---" * (len(sp_amps) + 3) + "|",
+                  "| scipy Radau+sparsity rtol 1e-3 atol 1e-6 | " + " | ".join(f"{e:.2g}" for e in sp_err)
+                  + f" | {sp_err.max():.2g} | - |"]
+        lines += acc_rows + [""]
+        lines += [f"jaxstat: {label}, vmapped solves of {chunk} cases (`simulate_batch`, {args.batch // chunk} "
+                  f"chunks; best of 2 passes). scipy loop ({args.scipy_cases} of the cases, one process): "
+                  f"{t_sp:.2f} s = {thr_sp:.2f} cases/s. Peak tension jaxstat vs scipy on the shared cases: max "
+                  f"difference {max(diffs) if diffs else float('nan'):.2g} N.", "",
+                  f"| JAX devices | {args.batch} cases (s) | cases/s | first chunk with compilation (s) | failed | "
+                  "throughput vs the scipy loop |", "|---|---|---|---|---|---|"]
+        for n_dev, (t_first, t_batch, _, failed) in batch_runs.items():
+            how = "1 (no sharding)" if n_dev == 1 else f"{n_dev} CPU devices, one per core (`--devices auto`)"
+            lines.append(f"| {how} | {t_batch:.2f} | {args.batch / t_batch:.1f} | {t_first:.1f} | {failed} | "
+                         f"**{args.batch / t_batch / thr_sp:.1f}x** |")
+        if len(batch_runs) > 1:
+            spread = max(float(np.max(np.abs(r[2] - batch_runs[1][2]))) for r in batch_runs.values())
+            lines.append(f"\nSharded and single-device peak tensions differ by at most {spread:.2g} N.")
+        lines.append("")
+        print("\n".join(lines[-(12 + len(acc_rows) + len(batch_runs)):]), flush=True)
+
+        # P5 runs the configuration matched at this N in P3.
+        kw = matched_kw.get(N, CONFIGS[3][1])
+        label = next((lab for lab, k in CONFIGS if k is kw), str(kw))
 
         def peak(XC):
             vv = eqx.tree_at(lambda q: q.XC, model.vehicle, XC)

@@ -17,6 +17,7 @@ import jax.numpy as jnp
 import numpy as np
 import pytest
 
+import jaxstat
 from jaxstat import dynamics as dyn
 from jaxstat import linear
 from jaxstat.constants import G
@@ -140,8 +141,11 @@ def test_batch_turbulence_seeds_and_stacked_vehicles(small_model, test_aerostat)
     models = sim.stack_models([small_model, eqx.tree_at(lambda m: m.vehicle.XC, small_model,
                                                         small_model.vehicle.XC + 1.0)])
     wind = dyn.ramp(0.0, 10.0, 0.0, 10.0)
-    traj, failed = sim.simulate_batch(models, wind, batch_model=True, batch_wind=False, **BATCH)
-    assert not np.any(np.asarray(failed))
+    traj, failed = sim.simulate_batch(models, wind, batch_model=True, batch_wind=False, outputs=("pitch_deg",),
+                                      **BATCH)
+    assert not np.any(np.asarray(failed)) and list(traj.outputs) == ["pitch_deg"]  # only what was asked for
+    with pytest.raises(jaxstat.InputError, match="tension"):
+        sim.simulate_batch(models, wind, batch_model=True, batch_wind=False, outputs=("tension",), **BATCH)
     second = dyn.simulate(eqx.tree_at(lambda m: m.vehicle.XC, small_model, small_model.vehicle.XC + 1.0), wind,
                           throw=False, **BATCH)
     np.testing.assert_allclose(np.asarray(traj.outputs["pitch_deg"][1]), np.asarray(second.outputs["pitch_deg"]),
@@ -149,10 +153,17 @@ def test_batch_turbulence_seeds_and_stacked_vehicles(small_model, test_aerostat)
 
 
 SHARDED = textwrap.dedent("""
-    import json, jax, jax.numpy as jnp, numpy as np, importlib
+    import contextlib, io, json, jax, jax.numpy as jnp, numpy as np, importlib
     import jaxstat
-    from jaxstat import dynamics as dyn
+    from jaxstat import cli, dynamics as dyn
     sim = importlib.import_module("jaxstat.dynamics.simulate")
+    # The CLI's --devices splits the CPU into JAX devices before its first computation.
+    out = io.StringIO()
+    with contextlib.redirect_stdout(out):
+        rc = cli.main(["montecarlo", "--scenario", "gust", "--runs", "3", "--chunk", "3", "--duration", "6",
+                       "--nodes", "3", "--solver", "tsit5", "--devices", "2", "--json"])
+    assert rc == 0
+    mc = json.loads(out.getvalue())
     assert jax.device_count() == 2, jax.devices()
     m = dyn.make_model(jaxstat.load_vehicle("test-aerostat"), nodes=3)
     amps = jnp.array([4.0, 6.0, 8.0])
@@ -162,19 +173,21 @@ SHARDED = textwrap.dedent("""
     ref, _ = sim.simulate_batch(m, winds, mesh=None, **kw)
     print(json.dumps({"n": int(traj.outputs["tension_N"].shape[0]), "failed": [bool(f) for f in failed],
                       "diff": float(jnp.max(jnp.abs(traj.outputs["tension_N"] - ref.outputs["tension_N"]))),
-                      "mesh": sim.batch_mesh().devices.size}))
+                      "mesh": sim.batch_mesh().devices.size, "mc_failed": mc["failed_runs"]}))
 """)
 
 
 def test_batch_sharded_over_two_host_devices():
-    """In a fresh process with two CPU devices: the batch (3, padded to 4) is sharded over a
-    1-D mesh and gives the single-device answer."""
-    env = dict(os.environ, XLA_FLAGS="--xla_force_host_platform_device_count=2", JAX_PLATFORMS="cpu")
+    """In a fresh process whose CLI asked for two CPU devices (montecarlo --devices 2): the
+    Monte Carlo runs, and a batch (3, padded to 4) is sharded over a 1-D mesh and gives the
+    single-device answer."""
+    env = dict(os.environ, JAX_PLATFORMS="cpu")
+    env.pop("XLA_FLAGS", None)
     r = subprocess.run([sys.executable, "-c", SHARDED], capture_output=True, text=True, env=env, cwd=ROOT,
                        timeout=240)
     assert r.returncode == 0, r.stderr[-2000:]
     out = json.loads(r.stdout.strip().splitlines()[-1])
-    assert out == {"n": 3, "failed": [False, False, False], "diff": out["diff"], "mesh": 2}
+    assert out == {"n": 3, "failed": [False, False, False], "diff": out["diff"], "mesh": 2, "mc_failed": 0}
     assert out["diff"] < 1e-6
 
 

@@ -71,12 +71,13 @@ def gust_state(test_aerostat):
     return model, wind, y
 
 
-def test_structured_jacobian_blocks_equal_jacfwd_of_the_rhs(gust_state):
+@pytest.mark.parametrize("batched", [False, True])
+def test_structured_jacobian_blocks_equal_jacfwd_of_the_rhs(gust_state, batched):
     model, wind, y = gust_state
     t = 190.0
     J = np.asarray(eqx.filter_jit(lambda m, z: jax.jacfwd(lambda q: m.rhs(t, q, wind))(z))(model, y))
-    blocks = eqx.filter_jit(lambda m, z: TetherStageSolve(m).jacobian_blocks(t, z, wind))(model, y)
-    Jx, Jv, J_ee, J_ex, J_ev, J_ve = (np.asarray(b) for b in blocks)
+    blocks = eqx.filter_jit(lambda m, z: TetherStageSolve(m, batched=batched).jacobian_blocks(t, z, wind))(model, y)
+    Jx, Jv, J_ee, J_ex, J_ev, J_ve = jax.tree.map(np.asarray, blocks)
     n = model.nodes - 1
     tol = 1e-9 * np.abs(J).max()
     rebuilt = np.zeros_like(J)
@@ -84,8 +85,8 @@ def test_structured_jacobian_blocks_equal_jacfwd_of_the_rhs(gust_state):
         rebuilt[6 * k + 3:6 * k + 6, 6 * k:6 * k + 3] = np.eye(3)  # position rate = velocity
         for j, other in enumerate((k - 1, k, k + 1)):
             if 0 <= other < n:
-                rebuilt[6 * k:6 * k + 3, 6 * other + 3:6 * other + 6] = Jx[k, :, j, :]
-                rebuilt[6 * k:6 * k + 3, 6 * other:6 * other + 3] = Jv[k, :, j, :]
+                rebuilt[6 * k:6 * k + 3, 6 * other + 3:6 * other + 6] = Jx[j, k]
+                rebuilt[6 * k:6 * k + 3, 6 * other:6 * other + 3] = Jv[j, k]
     top = 6 * (n - 1)
     rebuilt[top:top + 3, 6 * n:] = J_ve
     rebuilt[6 * n:, 6 * n:] = J_ee
@@ -104,9 +105,13 @@ def test_structured_solve_equals_dense_solve(test_aerostat, nodes):
     @eqx.filter_jit
     def both(m, c):
         vf = lambda t, z, args: m.rhs(t, z, args)  # noqa: E731
-        ts, ds = TetherStageSolve(m), DenseStageSolve()
-        return ts.solve(ts.factor(vf, 20.0, y, wind, c), b), ds.solve(ds.factor(vf, 20.0, y, wind, c), b)
+        ds = DenseStageSolve()
+        dense = ds.solve(ds.factor(vf, 20.0, y, wind, c), b)
+        variants = (TetherStageSolve(m),) + ((TetherStageSolve(m, batched=True),) if nodes == 3 else ())
+        structured = [ts.solve(ts.factor(vf, 20.0, y, wind, c), b) for ts in variants]
+        return structured, dense
 
     for c in (0.01, 0.5, 3.0):
-        x_s, x_d = both(model, jnp.asarray(c))
-        assert float(jnp.max(jnp.abs(x_s - x_d)) / jnp.max(jnp.abs(x_d))) < 1e-12
+        xs, x_d = both(model, jnp.asarray(c))
+        for x_s in xs:  # one run's way (and at N = 3 a batch's)
+            assert float(jnp.max(jnp.abs(x_s - x_d)) / jnp.max(jnp.abs(x_d))) < 1e-12

@@ -7,6 +7,7 @@ from .simulate import (
     OUTPUT_KEYS,
     SOLVERS,
     Trajectory,
+    available_cores,
     batch_mesh,
     equilibrium_state,
     family_eigenvalues,
@@ -18,6 +19,7 @@ from .simulate import (
     smooth_max,
     stack_models,
     state_outputs,
+    use_cpu_devices,
 )
 from .winds import (
     SCENARIOS,
@@ -41,5 +43,5 @@ __all__ = [
     "WindSum", "aerodynamic_loads", "body_to_earth", "equilibrium_state", "euler_rates", "initial_state",
     "make_model", "ramp", "read_wind_csv", "simulate", "state_outputs", "state_size", "thesis_wind",
     "wind_and_rate", "batch_mesh", "family_eigenvalues", "linearise", "quasi_static_envelope_matrix",
-    "simulate_batch", "smooth_max", "stack_models",
+    "simulate_batch", "smooth_max", "stack_models", "available_cores", "use_cpu_devices",
 ]

@@ -149,6 +149,11 @@ def _montecarlo(args):
     sim = _sim_module()
     from . import winds
 
+    # Before the first computation: the chunks are sharded over the CPU's cores as JAX devices.
+    devices = None if args.devices == "auto" else _int(args.devices, "devices", 1)
+    if not sim.use_cpu_devices(devices) and devices is not None and devices != jax.local_device_count():
+        sys.stderr.write(f"jaxstat montecarlo: note: JAX already runs on {jax.local_device_count()} device(s); "
+                         f"--devices {devices} takes effect in a fresh process\n")
     model = _model(args)
     runs = _int(args.runs, "runs", 1)
     chunk = _int(args.chunk, "chunk", 1)
@@ -174,7 +179,7 @@ def _montecarlo(args):
         batch = keys[start:start + chunk]
         ws = jax.vmap(make_wind)(batch)
         traj, bad = sim.simulate_batch(model, ws, duration=duration, save_every=args.save_every_mc, solver=args.solver,
-                                       rtol=rtol, atol=atol, pad_to=chunk)
+                                       rtol=rtol, atol=atol, pad_to=chunk, outputs=("tension_N",))
         peaks.append(np.asarray(jnp.max(traj.outputs["tension_N"], axis=-1)))
         failed.append(np.asarray(bad))
         done += batch.shape[0]
@@ -235,6 +240,8 @@ def register(subparsers):
     p.add_argument("--scenario", default="turbulence", choices=["turbulence", "gust"])
     p.add_argument("--runs", default="100", help="number of runs")
     p.add_argument("--chunk", default="100", help="runs per vmapped batch")
+    p.add_argument("--devices", default="auto",
+                   help="CPU devices to shard each chunk over (default auto: one per core; 1: no sharding)")
     p.add_argument("--progress", action="store_true", help="show the progress bar with --json too")
     p.set_defaults(save_every_mc=1.0)
     _common(p, duration="350")

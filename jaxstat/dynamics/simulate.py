@@ -12,6 +12,7 @@ vmappable (``throw=False`` in batches: read ``Trajectory.result``).
 from __future__ import annotations
 
 import math
+import os
 
 import diffrax
 import equinox as eqx
@@ -113,14 +114,15 @@ def state_outputs(model: DynamicsModel, t, y, wind):
 LINEAR_SOLVERS = ("block", "dense")
 
 
-def _solver(name, rtol, atol, model, linear_solver="block", newton=None):
+def _solver(name, rtol, atol, model, linear_solver="block", newton=None, batched=False):
     if name not in SOLVERS:
         raise InputError(f"--solver {name}: must be one of {', '.join(SOLVERS)}")
     if linear_solver not in LINEAR_SOLVERS:
         raise InputError(f"linear_solver {linear_solver}: must be one of {', '.join(LINEAR_SOLVERS)}")
     structured = linear_solver == "block" and model.nodes >= 2
     if name == "rodas4":
-        return Rodas4(stage_solve=TetherStageSolve(model) if structured else DenseStageSolve())
+        stage_solve = TetherStageSolve(model, batched=batched) if structured else DenseStageSolve()
+        return Rodas4(stage_solve=stage_solve)
     cls = SOLVERS[name]
     if name in IMPLICIT:
         lin = BlockTridiagonal(nodes=model.nodes) if structured else lx.AutoLinearSolver(well_posed=None)
@@ -146,9 +148,9 @@ def save_times(duration, save_every):
 
 @eqx.filter_jit
 def _solve(model, wind, y0, ts, solver_name, rtol, atol, max_steps, throw, dt0, adjoint, linear_solver="block",
-           pid=(0.3, 0.4, 0.0), newton=None, save_states=True):
+           pid=(0.3, 0.4, 0.0), newton=None, save_states=True, outputs=OUTPUT_KEYS, batched=False):
     term = diffrax.ODETerm(lambda t, y, args: model.rhs(t, y, args))
-    solver = _solver(solver_name, rtol, atol, model, linear_solver, newton)
+    solver = _solver(solver_name, rtol, atol, model, linear_solver, newton, batched)
     jumps = wind.breakpoints()
     jumps = jnp.where((jumps > ts[0]) & (jumps < ts[-1]), jumps, ts[-1])
     # dtmin: a member whose steps keep failing (a non-finite state: the solvers return an
@@ -159,7 +161,10 @@ def _solve(model, wind, y0, ts, solver_name, rtol, atol, max_steps, throw, dt0, 
                               force_dtmin=False), jump_ts=jumps)
     # Without the states only the outputs are saved (SaveAt fn): in a vmapped batch, writing
     # every member's full state at every sample costs more than a fifth of the solve.
-    outputs_at = lambda t, y, args: state_outputs(model, t, y, args)  # noqa: E731
+    def outputs_at(t, y, args):
+        values = state_outputs(model, t, y, args)
+        return {k: values[k] for k in outputs}
+
     saveat = diffrax.SaveAt(ts=ts) if save_states else diffrax.SaveAt(ts=ts, fn=outputs_at)
     sol = diffrax.diffeqsolve(
         term, solver, t0=ts[0], t1=ts[-1], dt0=dt0, y0=y0, args=wind,
@@ -167,10 +172,10 @@ def _solve(model, wind, y0, ts, solver_name, rtol, atol, max_steps, throw, dt0, 
         throw=throw, adjoint=adjoint,
     )
     if save_states:
-        ys, outputs = sol.ys, jax.vmap(lambda t, y: outputs_at(t, y, wind))(sol.ts, sol.ys)
+        ys, saved = sol.ys, jax.vmap(lambda t, y: outputs_at(t, y, wind))(sol.ts, sol.ys)
     else:
-        ys, outputs = None, sol.ys
-    return Trajectory(ts=sol.ts, ys=ys, outputs=outputs, result=sol.result._value,
+        ys, saved = None, sol.ys
+    return Trajectory(ts=sol.ts, ys=ys, outputs=saved, result=sol.result._value,
                       num_steps=sol.stats["num_steps"], num_rejected=sol.stats["num_rejected_steps"])
 
 
@@ -318,15 +323,45 @@ def batch_mesh(devices=None):
     return jax.sharding.Mesh(np.asarray(devices), ("batch",))
 
 
+def available_cores():
+    """The CPU cores this process may run on."""
+    try:
+        return len(os.sched_getaffinity(0))
+    except AttributeError:  # not on Linux
+        return os.cpu_count() or 1
+
+
+def use_cpu_devices(count=None):
+    """Expose the host CPU as ``count`` JAX devices (default: ``available_cores()``), so that
+    ``simulate_batch`` (mesh='auto') shards a batch over them.
+
+    XLA runs one device's computation of a vmapped solve on about one core. Split into
+    several devices, the shards run in parallel: on the 2-core benchmark VM, 2 devices ran
+    gust batches 1.0-2.4x faster than one, varying with the VM's load (docs/benchmarks.md).
+    This sets JAX's
+    ``jax_num_cpu_devices``, which only takes effect before JAX starts its backends (before
+    the first computation of the process). Returns True if it was set, False if the backends
+    had already started (the devices then stay as they are).
+    """
+    count = available_cores() if count is None else int(count)
+    if count < 1:
+        raise InputError(f"--devices {count}: must be at least 1")
+    try:
+        jax.config.update("jax_num_cpu_devices", count)
+    except RuntimeError:  # the backends already run
+        return False
+    return True
+
+
 @eqx.filter_jit
 def _solve_batch(models, winds, y0, ts, solver_name, rtol, atol, max_steps, dt0, batch_model, batch_wind,
-                 linear_solver="block", pid=(0.3, 0.4, 0.0), newton=None, save_states=False):
+                 linear_solver="block", pid=(0.3, 0.4, 0.0), newton=None, save_states=False, outputs=OUTPUT_KEYS):
     adjoint = diffrax.RecursiveCheckpointAdjoint()
 
     def one(m, w):
         y = initial_state(m) if y0 is None else y0
         return _solve(m, w, y, ts, solver_name, rtol, atol, max_steps, False, dt0, adjoint, linear_solver, pid, newton,
-                      save_states)
+                      save_states, outputs, True)
 
     traj = eqx.filter_vmap(one, in_axes=(0 if batch_model else None, 0 if batch_wind else None))(models, winds)
     finite = jnp.all(jnp.stack([jnp.all(jnp.isfinite(v), axis=-1) for v in traj.outputs.values()]), axis=0)
@@ -338,7 +373,7 @@ def _solve_batch(models, winds, y0, ts, solver_name, rtol, atol, max_steps, dt0,
 def simulate_batch(model: DynamicsModel, winds, *, batch_model=False, batch_wind=True, duration=350.0,
                    save_every=0.5, y0=None, solver=DEFAULT_SOLVER, rtol=1e-6, atol=1e-6, max_steps=None, dt0=0.01,
                    pad_to=None, mesh="auto", linear_solver="block", pid=(0.3, 0.4, 0.0), newton=None,
-                   save_states=False):
+                   save_states=False, outputs=OUTPUT_KEYS):
     """``simulate`` over a batch, in one vmapped solve.
 
     winds: a wind Module whose leaves carry a leading batch axis (gust amplitudes:
@@ -356,13 +391,18 @@ def simulate_batch(model: DynamicsModel, winds, *, batch_model=False, batch_wind
 
     linear_solver, pid, newton: as in ``simulate``. save_states: keep every member's state
     history in ``Trajectory.ys`` (default False: ys is None and only the outputs are saved,
-    which is cheaper).
+    which is cheaper). outputs: the OUTPUT_KEYS to save (default all; a Monte Carlo of peak
+    tensions saves only "tension_N", which makes each sample cheaper under vmap).
 
     Returns (Trajectory with a leading batch axis, failed (B,) bool).
     """
     if not (batch_model or batch_wind):
         raise InputError("simulate_batch: batch over the winds, the models or both")
     ts = jnp.asarray(save_times(duration, save_every))
+    outputs = tuple(outputs)
+    unknown = [k for k in outputs if k not in OUTPUT_KEYS]
+    if unknown or not outputs:
+        raise InputError(f"simulate_batch outputs {unknown or list(outputs)}: choose from {', '.join(OUTPUT_KEYS)}")
     max_steps = (20_000 if solver in IMPLICIT else 500_000) if max_steps is None else int(max_steps)
     B = _batch_size(winds if batch_wind else model)
     if batch_model and batch_wind and _batch_size(model) != B:
@@ -381,7 +421,7 @@ def simulate_batch(model: DynamicsModel, winds, *, batch_model=False, batch_wind
     traj, failed = _solve_batch(model, winds, y0, ts, solver, jnp.asarray(rtol, float), jnp.asarray(atol, float),
                                 max_steps, jnp.asarray(dt0, float), bool(batch_model), bool(batch_wind), linear_solver,
                                 tuple(float(c) for c in pid), None if newton is None else tuple(float(c) for c in newton),
-                                bool(save_states))
+                                bool(save_states), outputs)
     if size != B:
         traj = jax.tree.map(lambda x: x[:B] if eqx.is_array(x) and jnp.ndim(x) > 0 else x, traj)  # ys None stays
         failed = failed[:B]

@@ -1,6 +1,6 @@
-"""3 x 3 linear algebra written elementwise, so that XLA fuses it into the surrounding
-kernel (inside scans and the right-hand side a LAPACK call or a dot per 3 x 3 block costs more
-than the arithmetic)."""
+"""Small-matrix linear algebra written elementwise, so that XLA fuses it into the surrounding
+kernel (inside scans and the right-hand side a LAPACK call, a dot or a reduction per 3 x 3
+block costs more than the arithmetic)."""
 
 import jax.numpy as jnp
 
@@ -29,3 +29,17 @@ def mm(a, b):
 def mv(a, x):
     """a @ x over the last axes, elementwise (fusible)."""
     return jnp.sum(a * x[..., None, :], axis=-1)
+
+
+def mv_unrolled(a, x):
+    """``mv`` as a sum of k products instead of a reduction. Outside the node scans of a
+    vmapped batch, XLA's CPU backend hands each small reduction to a library kernel of its own
+    (a quarter of a batch step's kernel time, measured); written as products and adds it fuses
+    with its neighbours. Inside scans and in reverse mode the reduction is cheaper."""
+    return sum(a[..., j] * x[..., None, j] for j in range(a.shape[-1]))
+
+
+def dot(a, b):
+    """Sum over the last axis of a * b (row-wise dot products), as a sum of products (see
+    ``mv_unrolled``)."""
+    return sum(a[..., j] * b[..., j] for j in range(a.shape[-1]))

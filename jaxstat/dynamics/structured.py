@@ -6,10 +6,12 @@ nodes k - 1, k, k + 1 (the two segments it joins) and the top node's on the enve
 the confluence point; a node's position rate is its velocity. So J is block tridiagonal
 with a bordered 12 x 12 envelope block, and (I - c J) can be factorised in O(N).
 
-``TetherStageSolve`` (for ``rosenbrock.Rodas4``) builds the blocks directly: ``jax.jacfwd`` of
-the SAME chain function as the right-hand side (``tether.chain_accelerations``) on the
-three-node window around each node (vmapped over the nodes), and of the envelope's rates
-(``DynamicsModel.envelope_rates``) with respect to the envelope and the top node. With
+``TetherStageSolve`` (for ``rosenbrock.Rodas4``) builds the blocks directly from the SAME
+functions as the right-hand side: ``jax.jacrev`` of ``tether.chain_accelerations`` on the
+three-node window around each node (vmapped over the nodes), or in a vmapped batch, where it
+runs faster, Jacobian-vector products of the segment forces and node drags that function is
+made of; and ``jax.jacfwd`` of the envelope's rates (``DynamicsModel.envelope_rates``) with
+respect to the envelope and the top segment's force (``tether.segment_forces``). With
 dx_k = b2_k + c dv_k the node position unknowns are eliminated, leaving a block-tridiagonal
 system in the node velocities with 3 x 3 blocks
 
@@ -34,43 +36,40 @@ from jax import lax
 from . import tether as tether_mod
 from .model import ENVELOPE_STATES, NODE_STATES, DynamicsModel
 from .rosenbrock import AbstractStageSolve
-from .smallmat import inv3, mm as _mm, mv as _mv
+from .smallmat import inv3, mm as _mm, mv as _mv, mv_unrolled as _mvu
 from .winds import wind_and_rate
 
 
 class TetherStageSolve(AbstractStageSolve):
     """The Rosenbrock stage solve (I - c J) x = b for the chapter-5 model, in O(N).
 
-    model: the DynamicsModel whose ``rhs`` is the vector field (N >= 2). unroll: the
-    unrolling of the node scans (static).
+    model: the DynamicsModel whose ``rhs`` is the vector field (N >= 2). batched (static):
+    tune the computation for a vmapped batch (``simulate_batch``) instead of one run; both
+    compute the same blocks and the same solve, from the right-hand side's own functions:
+    - one run (False): the tether's blocks by ``jax.jacrev`` of ``tether.chain_accelerations``
+      on the three-node window around each node, small products as reductions;
+    - a batch (True): the blocks by Jacobian-vector products of the vectorised
+      ``tether.segment_forces`` and ``tether.node_drag`` (each segment's force depends on that
+      segment alone, each node's drag on that node and the segment above, so 3 products per
+      argument give every segment's 3 x 3 block at once), and the solve's products outside
+      the node scans written out (``smallmat.mv_unrolled``).
+    Each is the faster one where it is used, measured on this project's CPU (a batch step 1.3x
+    faster; a single run's gradient 1.8x slower the batch's way; docs/benchmarks/dynamics.md).
+    unroll: the unrolling of the node scans (static).
     """
 
     model: DynamicsModel
+    batched: bool = eqx.field(static=True, default=False)
     unroll: int = eqx.field(static=True, default=1)
 
     def __check_init__(self):
         if self.model.nodes < 2:
             raise ValueError("TetherStageSolve needs nodes >= 2 (one moving tether node); use DenseStageSolve")
 
-    def jacobian_blocks(self, t, y, wind):
-        """(Jx, Jv, J_ee, J_ex, J_ev, J_ve): the nonzero blocks of J = d(rhs)/dy at (t, y).
-
-        Jx, Jv: (N - 1, 3, 3, 3) [node k, acceleration component, window node j, component]:
-        d acc_k / d x and d acc_k / d v of window node j = k - 1, k, k + 1 (j = 0 is the
-        anchor for k = 0, j = 2 the confluence point for the top node). J_ee (12, 12), J_ex,
-        J_ev (12, 3): the envelope's rates w.r.t. the envelope and the top node's position and
-        velocity; J_ve (3, 12): the top node's acceleration w.r.t. the envelope.
-        """
-        m = self.model
-        n = m.nodes - 1
-        node_vel, node_pos, env = m.split(y)
-        w, _ = wind_and_rate(wind, t)
-        params = m.tether_parameters()
-        pretension = params.pop("pretension")
-        xc, vc = m.confluence_point(env)
-        zero = jnp.zeros((1, 3))
-        P = jnp.concatenate([zero, node_pos, xc[None]])
-        V = jnp.concatenate([zero, node_vel, vc[None]])
+    def _window_blocks(self, P, V, w, params, pretension):
+        """(Jx, Jv) by reverse mode over the three-node window around each node (3 outputs,
+        18 inputs), vmapped over the nodes."""
+        n = self.model.nodes - 1
         window = jnp.arange(n)[:, None] + jnp.arange(3)[None, :]
         segments = jnp.arange(n)[:, None] + jnp.arange(2)[None, :]
 
@@ -79,22 +78,77 @@ class TetherStageSolve(AbstractStageSolve):
             return acc[0]
 
         Jx, Jv = jax.vmap(jax.jacrev(middle, argnums=(0, 1)))(P[window], V[window], pretension[segments])
+        return jnp.transpose(Jx, (2, 0, 1, 3)), jnp.transpose(Jv, (2, 0, 1, 3))  # [window j, node k, out, in]
+
+    def _segment_blocks(self, P, V, w, params, pretension):
+        """(Jx, Jv) from the 3 x 3 derivatives of every segment's force and every node's drag.
+
+        ``tether.chain_accelerations`` moves node k (P[k + 1]) by (F_{k+1} - F_k + D_k +
+        weight) / mt, with F_j = F(s_j, ds_j) of segment j (s_j = P[j + 1] - P[j]) and
+        D_k = D(v_k, s_{k+1})."""
+        seg_params = {k: params[k] for k in ("rest_length", "stiffness", "damping", "slack_width")}
+        drag_params = {k: params[k] for k in ("rho", "diameter", "drag_coefficient", "rest_length")}
+        s, ds = P[1:] - P[:-1], V[1:] - V[:-1]
+
+        def forces(sj, dsj):
+            return tether_mod.segment_forces(sj, dsj, pretension=pretension, **seg_params)[0]
+
+        def drag(vk, s_up):
+            _, _, unit = tether_mod.segment_forces(s_up, jnp.zeros_like(s_up), pretension=pretension[1:],
+                                                   **seg_params)
+            return tether_mod.node_drag(vk, w, unit, **drag_params)
+
+        def blocks(f, x, argnum):
+            """d f_j / d x_j (M, 3, 3) of a function acting segment by segment (node by node)."""
+            def column(e):
+                tangents = [jnp.zeros_like(a) for a in x]
+                tangents[argnum] = jnp.broadcast_to(e, x[argnum].shape)
+                return jax.jvp(f, x, tuple(tangents))[1]
+            return jnp.transpose(jax.vmap(column)(jnp.eye(3)), (1, 2, 0))  # [segment, out, in]
+
+        dF_ds, dF_dds = blocks(forces, (s, ds), 0), blocks(forces, (s, ds), 1)  # (N, 3, 3)
+        dD_dv, dD_ds = blocks(drag, (V[1:-1], s[1:]), 0), blocks(drag, (V[1:-1], s[1:]), 1)  # (N - 1, 3, 3)
+        Fb_s, Fa_s, Fb_v, Fa_v = dF_ds[:-1], dF_ds[1:], dF_dds[:-1], dF_dds[1:]  # segments below, above
+        inv_mass = 1.0 / params["segment_mass"]
+        Jx = jnp.stack([Fb_s, -(Fa_s + Fb_s + dD_ds), Fa_s + dD_ds]) * inv_mass  # j = k-1, k, k+1
+        Jv = jnp.stack([Fb_v, dD_dv - Fa_v - Fb_v, Fa_v]) * inv_mass
+        return Jx, Jv
+
+    def jacobian_blocks(self, t, y, wind):
+        """(Jx, Jv, J_ee, J_ex, J_ev, J_ve): the nonzero blocks of J = d(rhs)/dy at (t, y).
+
+        Jx, Jv: (3, N - 1, 3, 3) [window node j, node k, acceleration component, component]:
+        d acc_k / d x_j and d acc_k / d v_j of the window nodes j = k - 1, k, k + 1 (j = k - 1
+        is the anchor for k = 0, j = k + 1 the confluence point for the top node). J_ee
+        (12, 12), J_ex, J_ev (12, 3): the envelope's rates w.r.t. the envelope and the top
+        node's position and velocity; J_ve (3, 12): the top node's acceleration w.r.t. the
+        envelope.
+        """
+        m = self.model
+        node_vel, node_pos, env = m.split(y)
+        w, _ = wind_and_rate(wind, t)
+        params = m.tether_parameters()
+        pretension = params.pop("pretension")
+        seg_params = {k: params[k] for k in ("rest_length", "stiffness", "damping", "slack_width")}
+        xc, vc = m.confluence_point(env)
+        zero = jnp.zeros((1, 3))
+        P = jnp.concatenate([zero, node_pos, xc[None]])  # (N + 1, 3): anchor, nodes, confluence point
+        V = jnp.concatenate([zero, node_vel, vc[None]])
+        tether_blocks = self._segment_blocks if self.batched else self._window_blocks
+        Jx, Jv = tether_blocks(P, V, w, params, pretension)
 
         # The envelope feels the tether only through the top segment's force F_T, which
         # depends on s = x_c - x_top and its rate; its rates depend on the envelope's
         # velocities, rates and angles (the first 9 states) and on F_T, not on its position
         # (the wind is uniform): 12 tangents instead of 18.
-        seg_params = {k: params[k] for k in ("rest_length", "stiffness", "damping", "slack_width")}
-        zero3 = jnp.zeros(3)
+        def top_force(s_top, ds_top):
+            force, _, _ = tether_mod.segment_forces(s_top[None], ds_top[None], pretension=pretension[-1:],
+                                                    **seg_params)
+            return force[0]
 
-        def top_force(s, ds):
-            tension, unit = tether_mod.segment_tensions(jnp.stack([zero3, s]), jnp.stack([zero3, ds]),
-                                                        pretension=pretension[-1:], **seg_params)
-            return tension[0] * unit[0]
-
-        x_top, v_top = node_pos[-1], node_vel[-1]
-        F_T = top_force(xc - x_top, vc - v_top)
-        dF_ds, dF_dds = jax.jacrev(top_force, argnums=(0, 1))(xc - x_top, vc - v_top)
+        s_top, ds_top = xc - node_pos[-1], vc - node_vel[-1]
+        F_T = top_force(s_top, ds_top)
+        dF_ds, dF_dds = jax.jacrev(top_force, argnums=(0, 1))(s_top, ds_top)
         pos = env[9:12]
         dE_de, dE_dF = jax.jacfwd(lambda e9, F: m.envelope_rates(t, jnp.concatenate([e9, pos]), F, wind)[0],
                                   argnums=(0, 1))(env[0:9], F_T)
@@ -102,17 +156,16 @@ class TetherStageSolve(AbstractStageSolve):
         J_ee = jnp.concatenate([dE_de, jnp.zeros((ENVELOPE_STATES, 3))], axis=1) + dE_dF @ (dF_ds @ dxc + dF_dds @ dvc)
         J_ex = -dE_dF @ dF_ds
         J_ev = -dE_dF @ dF_dds
-        J_ve = Jx[-1, :, 2, :] @ dxc + Jv[-1, :, 2, :] @ dvc
+        J_ve = Jx[2, -1] @ dxc + Jv[2, -1] @ dvc
         return Jx, Jv, J_ee, J_ex, J_ev, J_ve
 
     def factor(self, vf, t, y, args, c):
         del vf  # the vector field is self.model.rhs (tests check the blocks against jacfwd of it)
         Jx, Jv, J_ee, J_ex, J_ev, J_ve = self.jacobian_blocks(t, y, args)
-        Jxw = jnp.transpose(Jx, (0, 2, 1, 3))  # [k, window j, out, in]
-        Tw = -c * jnp.transpose(Jv, (0, 2, 1, 3)) - (c * c) * Jxw
-        D = jnp.eye(3) + Tw[:, 1]
-        L = Tw[:, 0]  # L[0] couples to the anchor: multiplied by zero below
-        U = Tw[:, 2].at[-1].set(0.0)  # the top node's upper neighbour is the envelope (bordered)
+        Tw = -c * Jv - (c * c) * Jx
+        D = jnp.eye(3) + Tw[1]
+        L = Tw[0]  # L[0] couples to the anchor: multiplied by zero below
+        U = Tw[2].at[-1].set(0.0)  # the top node's upper neighbour is the envelope (bordered)
 
         def fwd(c_prev, x):
             d, lo, up = x
@@ -126,10 +179,10 @@ class TetherStageSolve(AbstractStageSolve):
         z_top = _mm(Dinv[-1], c * J_ve)
         Q = c * J_ev + (c * c) * J_ex
         schur = jnp.eye(ENVELOPE_STATES) - c * J_ee - Q @ z_top
-        return c, Jxw, L, Dinv, Cs, z_top, Q, J_ex, jnp.linalg.inv(schur)
+        return c, Jx, L, Dinv, Cs, z_top, Q, J_ex, jnp.linalg.inv(schur)
 
     def solve(self, state, b):
-        c, Jxw, L, Dinv, Cs, z_top, Q, J_ex, schur_inv = state
+        c, Jx, L, Dinv, Cs, z_top, Q, J_ex, schur_inv = state
         n = self.model.nodes - 1
         bn = b[:NODE_STATES * n].reshape(n, NODE_STATES)
         b1, b2 = bn[:, 0:3], bn[:, 3:6]
@@ -137,7 +190,8 @@ class TetherStageSolve(AbstractStageSolve):
         zero = jnp.zeros((1, 3))
         b2_lo = jnp.concatenate([zero, b2[:-1]])
         b2_hi = jnp.concatenate([b2[1:], zero])
-        r = b1 + c * (_mv(Jxw[:, 0], b2_lo) + _mv(Jxw[:, 1], b2) + _mv(Jxw[:, 2], b2_hi))
+        mv = _mvu if self.batched else _mv
+        r = b1 + c * (mv(Jx[0], b2_lo) + mv(Jx[1], b2) + mv(Jx[2], b2_hi))
 
         def fwd(g_prev, x):
             dinv, lo, rk = x
@@ -145,8 +199,8 @@ class TetherStageSolve(AbstractStageSolve):
             return g, g
 
         _, g = lax.scan(fwd, jnp.zeros(3), (Dinv, L, r), unroll=self.unroll)
-        de = _mv(schur_inv, f + c * _mv(J_ex, b2[-1]) + _mv(Q, g[-1]))
-        dv_top = g[-1] + _mv(z_top, de)
+        de = mv(schur_inv, f + c * mv(J_ex, b2[-1]) + mv(Q, g[-1]))
+        dv_top = g[-1] + mv(z_top, de)
 
         def bwd(v_next, x):
             gk, ck = x

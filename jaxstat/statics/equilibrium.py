@@ -11,6 +11,8 @@ Cmg = Mg / (q0 S c) (eq 3.16) is reported where q0 > 0.
 
 from __future__ import annotations
 
+import math
+
 import equinox as eqx
 import jax
 import jax.numpy as jnp
@@ -21,7 +23,7 @@ from ..atmosphere import purity_from_gross_lift
 from ..vehicle import Aerostat, with_combined_cg
 from .tension import aerodynamic_forces, dynamic_pressure, tension
 
-TRIM_BRACKET = jnp.deg2rad(30.0)
+TRIM_BRACKET = math.radians(30.0)
 
 RESULT_OK = 0
 RESULT_NO_TRIM = 1
