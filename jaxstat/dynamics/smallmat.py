@@ -1,6 +1,8 @@
 """Small-matrix linear algebra written elementwise, so that XLA fuses it into the surrounding
-kernel (inside scans and the right-hand side a LAPACK call, a dot or a reduction per 3 x 3
-block costs more than the arithmetic)."""
+kernel (inside scans and the right-hand side a LAPACK call or a dot per 3 x 3 block costs more
+than the arithmetic). ``mm`` and ``mv`` keep a small reduction, cheaper inside the node scans and
+in reverse mode; ``dot`` and ``mv_unrolled`` write it out as products and adds, cheaper in the
+vmapped batch outside the scans (measured; docs/benchmarks/dynamics.md)."""
 
 import jax.numpy as jnp
 
@@ -22,24 +24,23 @@ def inv3(a):
 
 
 def mm(a, b):
-    """a @ b over the last two axes, elementwise (fusible)."""
+    """a @ b over the last two axes, as a broadcast product and a reduction."""
     return jnp.sum(a[..., :, :, None] * b[..., None, :, :], axis=-2)
 
 
 def mv(a, x):
-    """a @ x over the last axes, elementwise (fusible)."""
+    """a @ x over the last axes, as a broadcast product and a reduction."""
     return jnp.sum(a * x[..., None, :], axis=-1)
 
 
-def mv_unrolled(a, x):
-    """``mv`` as a sum of k products instead of a reduction. Outside the node scans of a
-    vmapped batch, XLA's CPU backend hands each small reduction to a library kernel of its own
-    (a quarter of a batch step's kernel time, measured); written as products and adds it fuses
-    with its neighbours. Inside scans and in reverse mode the reduction is cheaper."""
-    return sum(a[..., j] * x[..., None, j] for j in range(a.shape[-1]))
-
-
 def dot(a, b):
-    """Sum over the last axis of a * b (row-wise dot products), as a sum of products (see
-    ``mv_unrolled``)."""
+    """Sum over the last axis of a * b (row-wise dot products) as a sum of k products, not a
+    reduction. Outside the node scans of a vmapped batch, XLA's CPU backend hands each small
+    reduction to a library kernel of its own (a quarter of a batch step's kernel time,
+    measured); written as products and adds it fuses with its neighbours."""
     return sum(a[..., j] * b[..., j] for j in range(a.shape[-1]))
+
+
+def mv_unrolled(a, x):
+    """``mv`` written out as ``dot`` (for the vmapped batch outside the node scans)."""
+    return dot(a, x[..., None, :])
