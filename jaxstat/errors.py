@@ -1,8 +1,74 @@
-"""The one exception type for bad input, raised before any tracing happens."""
+"""jaxstat's one convention for bad input and failed solves.
+
+- ``InputError``: bad input, raised before any tracing where the quantity enters the library. It
+  names the argument (or vehicle-file field) in the library's own terms -- ``speed``,
+  ``delta_T``, ``tether.length_m`` -- and says what is allowed. The CLI maps the argument to
+  its flag (``jaxstat.cli``) and prints one line; it never parses the message.
+- ``SolveError``: a solve that did not succeed, raised on the host from the result code that a
+  compiled function carried out (``raise_if_failed``). Its message is the result
+  enumeration's message.
+- Every solve reports its outcome as an ``eqx.Enumeration`` (as diffrax and optimistix do):
+  ``TrimResults``, ``HoldResults``, ... live beside the solve; their first item is
+  ``successful``. Under ``jit``/``vmap`` use ``throw=False`` and read ``result``.
+"""
+
+from __future__ import annotations
+
+import jax
+import numpy as np
 
 
 class InputError(ValueError):
-    """Bad input: names the field, the value and what is allowed.
+    """Bad input: ``argument`` names the library argument or vehicle-file field, ``message``
+    says what is wrong and what is allowed. ``str(error)`` is ``"argument: message"``."""
 
-    The CLI turns it into one line on stderr and exit status 2.
+    def __init__(self, argument: str, message: str):
+        self.argument = argument
+        self.message = message
+        super().__init__(f"{argument}: {message}")
+
+
+class SolveError(RuntimeError):
+    """A solve that did not succeed. ``what`` names the solve ("trim", "cable", ...),
+    ``message`` is its result's message (with the condition that failed, where known)."""
+
+    def __init__(self, what: str, message: str):
+        self.what = what
+        self.message = message
+        super().__init__(f"{what}: {message}")
+
+
+def succeeded(result) -> np.ndarray:
+    """Host-side: a numpy bool array, True where the concrete ``result`` (an Enumeration item,
+    scalar or batched) is its enumeration's ``successful``."""
+    enum = result._enumeration
+    return np.asarray(result == enum.successful)
+
+
+def result_message(result, index=None) -> str:
+    """Host-side: the message of a concrete result (the ``index``-th of a batched one)."""
+    enum = result._enumeration
+    if index is not None:
+        result = jax.tree.map(lambda v: np.asarray(np.asarray(v)[index]), result)
+    return enum[result]
+
+
+def raise_if_failed(result, what: str, describe=None):
+    """Host-side: raise ``SolveError`` if any member of the concrete ``result`` failed.
+
+    ``describe(i)`` (optional) names the condition of the first failed member i (a flat index
+    into the batch), e.g. ``"at speed 5 m/s"``; it is appended to the result's message.
     """
+    ok = succeeded(result)
+    if np.all(ok):
+        return
+    flat = np.flatnonzero(~ok.reshape(-1))
+    i = int(flat[0])
+    index = np.unravel_index(i, ok.shape) if ok.ndim else None
+    message = result_message(result, index)
+    if describe is not None:
+        message = f"{message} ({describe(i)})"
+    raise SolveError(what, message)
+
+
+__all__ = ["InputError", "SolveError", "raise_if_failed", "result_message", "succeeded"]
