@@ -14,7 +14,7 @@ from hypothesis import strategies as st
 import jaxstat
 from jaxstat import cli
 from jaxstat.errors import InputError
-from jaxstat.vehicle import _flatten, build_vehicle, validate
+from jaxstat.vehicle import build_vehicle, validate
 
 BUILTIN = {n: tomllib.loads(resources.files("jaxstat").joinpath("vehicles", f"{n}.toml").read_text())
            for n in jaxstat.vehicle_names()}
@@ -75,11 +75,20 @@ def test_loader_errors_name_the_field(tmp_path, mutation, match):
 def test_missing_key():
     data = json.loads(json.dumps(BUILTIN["test-aerostat"]))
     del data["confluence"]["XC_m"]
-    with pytest.raises(InputError, match="missing required key 'confluence.XC_m'"):
+    with pytest.raises(InputError, match="missing") as e:
         validate(data)
+    assert e.value.argument == "confluence.XC_m"
 
 
-_numeric_keys = [(k, v) for k, v in _flatten(BUILTIN["test-aerostat"]).items() if isinstance(v, (int, float))]
+def _flat_items(data, prefix=""):
+    for key, value in data.items():
+        if isinstance(value, dict):
+            yield from _flat_items(value, f"{prefix}{key}.")
+        else:
+            yield f"{prefix}{key}", value
+
+
+_numeric_keys = [(k, v) for k, v in _flat_items(BUILTIN["test-aerostat"]) if isinstance(v, (int, float))]
 
 
 @settings(max_examples=60, deadline=None, suppress_health_check=[HealthCheck.too_slow])
@@ -100,7 +109,7 @@ def test_hypothesis_mutations_give_input_error_or_a_valid_vehicle(item, value):
     try:
         v = build_vehicle(validate(data))
     except InputError as e:
-        assert str(e)
+        assert e.argument == key or key in e.message, (key, str(e))
         return
     rho = v.air_density()
     assert np.isfinite(float(v.gross_lift(rho)))

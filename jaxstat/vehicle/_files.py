@@ -1,135 +1,26 @@
-"""The aerostat as an ``eqx.Module`` pytree, and its TOML vehicle files.
+"""Vehicle files: the TOML schema, reading, validation, and building an ``Aerostat``.
 
-Every physical number is an array leaf (differentiable, vmappable); only choices (which
-aerodynamic source, which hull shape) are static. Derived quantities are computed from
-the stated ones and never stored: reference area S = Vh^(2/3), buoyancy, gas weight and
-gross lift from the gas volume, air density and helium purity, and the combined centre
-of mass from the structure (XS, ZS) and the gas weight at the centre of buoyancy (XB, ZB).
-
-Axes: X aft from the nose, Z down from the hull axis (thesis Fig 3.1).
+``load_vehicle`` is the one place a vehicle file becomes an ``Aerostat`` (and the one place
+its aerodynamic model is built, whichever source is asked for).
 """
 
 from __future__ import annotations
 
 import copy
+import dataclasses
 import difflib
 import math
 import tomllib
 from importlib import resources
 from pathlib import Path
 
-import equinox as eqx
-import jax.numpy as jnp
 import numpy as np
 
-from . import aero as aero_mod
-from . import geometry
-from .atmosphere import Atmosphere, air_density, helium_density, purity_from_gross_lift
-from .constants import G
-from .errors import InputError
-
-from ._arrays import as_float as _asarray
-
-
-class Envelope(eqx.Module):
-    """Hull shape and volumes. hull_volume (Vh, m^3) sets the reference area S = Vh^(2/3);
-    gas_volume (Vg, m^3) is hull plus gas-filled fins; reference_length (c, m);
-    fin_start (lh, m from the nose) bounds the semi-empirical integrals."""
-
-    hull: geometry.AbstractHull
-    hull_volume: jnp.ndarray = eqx.field(converter=_asarray)
-    gas_volume: jnp.ndarray = eqx.field(converter=_asarray)
-    reference_length: jnp.ndarray = eqx.field(converter=_asarray)
-    fin_start: jnp.ndarray = eqx.field(converter=_asarray)
-
-    @property
-    def reference_area(self):
-        return self.hull_volume ** (2.0 / 3.0)
-
-
-class MassProperties(eqx.Module):
-    """Structural weight WS (N) at (XS, ZS) (m from the nose), centre of buoyancy (XB, ZB),
-    body-axis inertia (Ixx, Iyy, Izz, Ixz) about the CM (kg m^2, structure + gas + apparent,
-    as Table 4.1), and the body-axis apparent masses (mx, my, mz) (kg)."""
-
-    structural_weight: jnp.ndarray = eqx.field(converter=_asarray)
-    XS: jnp.ndarray = eqx.field(converter=_asarray)
-    ZS: jnp.ndarray = eqx.field(converter=_asarray)
-    XB: jnp.ndarray = eqx.field(converter=_asarray)
-    ZB: jnp.ndarray = eqx.field(converter=_asarray)
-    inertia: jnp.ndarray = eqx.field(converter=_asarray)
-    apparent_mass: jnp.ndarray = eqx.field(converter=_asarray)
-    apparent_pitch_inertia: jnp.ndarray = eqx.field(converter=_asarray)
-
-
-class Tether(eqx.Module):
-    """Tether diameter dc (m), mass per length (kg/m), length l (m), normal drag
-    coefficient CDc, axial stiffness EA (N), axial damping per unit length c*l (N s), and the
-    mass per length lumped into the nonlinear model's nodes (kg/m; the thesis's chapter 5 uses
-    Table 5.1's 29.4 kg per 100 m segment, 0.294 kg/m, where Table 3.4 says 0.3 kg/m)."""
-
-    diameter: jnp.ndarray = eqx.field(converter=_asarray)
-    unit_mass: jnp.ndarray = eqx.field(converter=_asarray)
-    length: jnp.ndarray = eqx.field(converter=_asarray)
-    drag_coefficient: jnp.ndarray = eqx.field(converter=_asarray)
-    axial_stiffness: jnp.ndarray = eqx.field(converter=_asarray)
-    axial_damping: jnp.ndarray = eqx.field(converter=_asarray)
-    lumped_unit_mass: jnp.ndarray = eqx.field(converter=_asarray)
-
-    @property
-    def unit_weight(self):
-        """wc, N/m."""
-        return self.unit_mass * G
-
-
-class Aerostat(eqx.Module):
-    """One tethered aerostat. ``operating`` is the condition the vehicle file describes
-    (pressure height of the confluence point, ISA offset)."""
-
-    envelope: Envelope
-    mass: MassProperties
-    purity: jnp.ndarray = eqx.field(converter=_asarray)
-    XC: jnp.ndarray = eqx.field(converter=_asarray)
-    ZC: jnp.ndarray = eqx.field(converter=_asarray)
-    aero: aero_mod.AeroModel
-    tether: Tether
-    operating: Atmosphere
-    name: str = eqx.field(static=True, default="aerostat")
-
-    # --- derived quantities at air density rho (kg/m^3) -------------------------------
-    def buoyancy(self, rho):
-        """B = Vg rho g (N), eq 1.2."""
-        return self.envelope.gas_volume * rho * G
-
-    def gas_weight(self, rho):
-        """WG = Vg rho_g g (N)."""
-        return self.envelope.gas_volume * helium_density(rho, self.purity) * G
-
-    def gross_lift(self, rho):
-        """Bg = B - WG (N), eq 1.3."""
-        return self.buoyancy(rho) - self.gas_weight(rho)
-
-    def total_weight(self, rho):
-        """WB = WS + WG (N)."""
-        return self.mass.structural_weight + self.gas_weight(rho)
-
-    def total_mass(self, rho):
-        """mb = WB / g (kg): structure and gas."""
-        return self.total_weight(rho) / G
-
-    def centre_of_mass(self, rho):
-        """(XG, ZG) (m from the nose): structure at (XS, ZS), gas weight at (XB, ZB)."""
-        WS, WG = self.mass.structural_weight, self.gas_weight(rho)
-        m = self.mass
-        XG = (WS * m.XS + WG * m.XB) / (WS + WG)
-        ZG = (WS * m.ZS + WG * m.ZB) / (WS + WG)
-        return XG, ZG
-
-    def air_density(self, delta_T=None, height_m=None):
-        h = self.operating.height_m if height_m is None else height_m
-        dT = self.operating.delta_T if delta_T is None else delta_T
-        return air_density(h, dT)
-
+from .. import aero as aero_mod
+from .. import apparent_mass, geometry
+from ..atmosphere import Atmosphere, air_density, purity_from_gross_lift
+from ..errors import InputError
+from ._model import Aerostat, Envelope, MassProperties, Tether, with_combined_cg
 
 # ----------------------------------------------------------------------------------------
 # Vehicle files
@@ -137,6 +28,10 @@ class Aerostat(eqx.Module):
 
 _POS = "a positive number"
 _ANY = "a number"
+
+AERO_SOURCES = ("fit", "cfd", "wind-tunnel", "semi-empirical")
+"""The static aerodynamic sources a vehicle file (``aero.source``) or ``load_vehicle``'s
+``aero_source`` may name."""
 
 # section -> key -> (kind, constraint, default or REQUIRED); kind: "num", "vec", "str", "bool"
 REQUIRED = object()
@@ -172,7 +67,7 @@ SCHEMA = {
     },
     "confluence": {"XC_m": ("num", _ANY, REQUIRED), "ZC_m": ("num", _ANY, REQUIRED)},
     "aero": {
-        "source": ("str", ("fit", "cfd", "wind-tunnel", "semi-empirical"), "fit"),
+        "source": ("str", AERO_SOURCES, "fit"),
         "CL": ("vec", None, REQUIRED),
         "CD": ("vec", None, REQUIRED),
         "Cmn": ("vec", None, REQUIRED),
@@ -209,7 +104,7 @@ SYMBOLS = {
     "Bg": "gas.gross_lift_N",
     "dc": "tether.diameter_m",
 }
-"""Thesis symbols accepted by --set/--scale, mapped to their TOML keys (XG, ZG and the
+"""Thesis symbols accepted by ``load_vehicle``'s set/scale, mapped to their TOML keys (XG, ZG and the
 coefficient scales CL, CD, Cmn are handled apart)."""
 
 COMBINED_CG = ("XG", "ZG")
@@ -244,15 +139,16 @@ def read_vehicle_file(name_or_path):
         p = Path(name_or_path)
         if not p.is_file():
             raise InputError(
-                f"vehicle: '{name_or_path}' is neither a built-in vehicle ({', '.join(vehicle_names())}) "
-                "nor a readable TOML file"
+                "vehicle",
+                f"'{name_or_path}' is neither a built-in vehicle ({', '.join(vehicle_names())}) "
+                "nor a readable TOML file",
             )
         text = p.read_text()
         source = str(p)
     try:
         data = tomllib.loads(text)
     except tomllib.TOMLDecodeError as e:
-        raise InputError(f"vehicle file {source}: not valid TOML ({e})") from None
+        raise InputError("vehicle", f"{source}: not valid TOML ({e})") from None
     return data
 
 
@@ -274,23 +170,23 @@ def _flatten(data):
 def _check_value(key, value, kind, constraint):
     if kind == "num":
         if isinstance(value, bool) or not isinstance(value, (int, float)):
-            raise InputError(f"{key} = {value!r}: must be a number")
+            raise InputError(key, f"must be a number, got {value!r}")
         if not math.isfinite(value):
-            raise InputError(f"{key} = {value!r}: must be a finite number")
+            raise InputError(key, f"must be a finite number, got {value!r}")
         if constraint == _POS and value <= 0:
-            raise InputError(f"{key} = {value!r}: must be a positive number")
+            raise InputError(key, f"must be a positive number, got {value!r}")
         if constraint == "purity" and not (0.0 < value <= 1.0):
-            raise InputError(f"{key} = {value!r}: helium purity must be in (0, 1]")
+            raise InputError(key, f"helium purity must be in (0, 1], got {value!r}")
     elif kind == "vec":
         if not isinstance(value, list) or not value or any(
             isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v) for v in value
         ):
-            raise InputError(f"{key} = {value!r}: must be a non-empty list of finite numbers")
+            raise InputError(key, f"must be a non-empty list of finite numbers, got {value!r}")
     elif kind == "str":
         if not isinstance(value, str):
-            raise InputError(f"{key} = {value!r}: must be a string")
+            raise InputError(key, f"must be a string, got {value!r}")
         if constraint and value not in constraint:
-            raise InputError(f"{key} = {value!r}: must be one of {', '.join(constraint)}")
+            raise InputError(key, f"must be one of {', '.join(constraint)}, got {value!r}")
 
 
 def validate(data):
@@ -302,7 +198,7 @@ def validate(data):
     valid = _all_keys()
     for key in flat:
         if key not in valid:
-            raise InputError(f"vehicle: unknown key '{key}'; did you mean '{_nearest(key, valid)}'?")
+            raise InputError(key, f"unknown key in the vehicle file; did you mean '{_nearest(key, valid)}'?")
     out = {}
     for section, fields in SCHEMA.items():
         for k, (kind, constraint, default) in fields.items():
@@ -311,15 +207,15 @@ def validate(data):
                 _check_value(key, flat[key], kind, constraint)
                 out[key] = flat[key]
             elif default is REQUIRED:
-                raise InputError(f"vehicle: missing required key '{key}'")
+                raise InputError(key, "required key missing from the vehicle file")
             else:
                 out[key] = default
     if out["gas.purity"] is None and out["gas.gross_lift_N"] is None:
-        raise InputError("vehicle: give either gas.purity or gas.gross_lift_N")
+        raise InputError("gas.purity", "give either gas.purity or gas.gross_lift_N")
     if out["gas.purity"] is not None and out["gas.gross_lift_N"] is not None:
-        raise InputError("vehicle: give gas.purity or gas.gross_lift_N, not both (one is derived from the other)")
+        raise InputError("gas.purity", "give gas.purity or gas.gross_lift_N, not both (one is derived from the other)")
     if out["envelope.hull"] == "table" and (out["envelope.hull_stations_m"] is None or out["envelope.hull_radii_m"] is None):
-        raise InputError("vehicle: envelope.hull = 'table' needs envelope.hull_stations_m and envelope.hull_radii_m")
+        raise InputError("envelope.hull", "'table' needs envelope.hull_stations_m and envelope.hull_radii_m")
     return out
 
 
@@ -340,7 +236,7 @@ def _get_flat(data, dotted):
     return d
 
 
-def _resolve_key(key):
+def _resolve_key(key, argument):
     if key in SYMBOLS:
         return SYMBOLS[key]
     if key in COMBINED_CG or key in CURVE_SCALES:
@@ -348,7 +244,7 @@ def _resolve_key(key):
     valid = _all_keys()
     if key not in valid:
         options = valid + list(SYMBOLS) + list(COMBINED_CG) + list(CURVE_SCALES)
-        raise InputError(f"--set/--scale: unknown key '{key}'; did you mean '{_nearest(key, options)}'?")
+        raise InputError(argument, f"unknown key '{key}'; did you mean '{_nearest(key, options)}'?")
     return key
 
 
@@ -364,7 +260,7 @@ def load_vehicle(name_or_path="test-aerostat", *, set=None, scale=None) -> Aeros
     scale = dict(scale or {})
     late_set, late_scale, curve = {}, {}, {}
     for key, value in set.items():
-        k = _resolve_key(key)
+        k = _resolve_key(key, "set")
         if k in COMBINED_CG:
             late_set[k] = float(value)
         elif k in CURVE_SCALES:
@@ -373,7 +269,7 @@ def load_vehicle(name_or_path="test-aerostat", *, set=None, scale=None) -> Aeros
             _set_flat(data, k, value)
     flat0 = validate(data)
     for key, factor in scale.items():
-        k = _resolve_key(key)
+        k = _resolve_key(key, "scale")
         if k in COMBINED_CG:
             late_scale[k] = float(factor)
         elif k in CURVE_SCALES:
@@ -385,7 +281,7 @@ def load_vehicle(name_or_path="test-aerostat", *, set=None, scale=None) -> Aeros
             elif isinstance(value, (int, float)) and value is not None:
                 _set_flat(data, k, float(factor) * value)
             else:
-                raise InputError(f"--scale {key}: that field has no numeric value to scale")
+                raise InputError("scale", f"{key}: that field has no numeric value to scale")
     flat = validate(data)
     vehicle = build_vehicle(flat, curve_scales=curve)
     if late_set or late_scale:
@@ -395,16 +291,6 @@ def load_vehicle(name_or_path="test-aerostat", *, set=None, scale=None) -> Aeros
         target = {k: v * late_scale.get(k, 1.0) for k, v in target.items()}
         vehicle = with_combined_cg(vehicle, target["XG"], target["ZG"])
     return vehicle
-
-
-def with_combined_cg(vehicle: Aerostat, XG, ZG, rho=None) -> Aerostat:
-    """Move the structural CM so that the combined CM is (XG, ZG) at air density rho
-    (default: the operating condition). Differentiable in XG, ZG."""
-    rho = vehicle.air_density() if rho is None else rho
-    WS, WG = vehicle.mass.structural_weight, vehicle.gas_weight(rho)
-    XS = (XG * (WS + WG) - WG * vehicle.mass.XB) / WS
-    ZS = (ZG * (WS + WG) - WG * vehicle.mass.ZB) / WS
-    return eqx.tree_at(lambda v: (v.mass.XS, v.mass.ZS), vehicle, (jnp.asarray(XS, float), jnp.asarray(ZS, float)))
 
 
 def _build_aero(flat, curve_scales):
@@ -418,7 +304,7 @@ def _build_aero(flat, curve_scales):
         params = {k: flat[f"aero.semi_empirical.{k}"] for k in SCHEMA["aero.semi_empirical"]}
         missing = [k for k, v in params.items() if v is None and k not in ("Ct_f", "axial_sin2")]
         if missing:
-            raise InputError(f"vehicle: aero.source = 'semi-empirical' needs aero.semi_empirical.{missing[0]}")
+            raise InputError(f"aero.semi_empirical.{missing[0]}", "needed by aero.source = 'semi-empirical'")
         params = {k: (0.0 if v is None else v) for k, v in params.items()}
         static = aero_mod.SemiEmpiricalAero(**params)
     return aero_mod.AeroModel(
@@ -431,16 +317,18 @@ def _build_aero(flat, curve_scales):
 
 
 def build_vehicle(flat, curve_scales=None) -> Aerostat:
-    """Build an Aerostat from a validated flat dict (see ``validate``)."""
-    from . import apparent_mass
+    """Build an Aerostat from a validated flat dict (see ``validate``).
 
+    Gross lift and the combined CM are the ``Aerostat`` methods (the one formula each),
+    evaluated at the operating condition.
+    """
     curve_scales = curve_scales or {}
     if flat["envelope.hull"] == "thesis":
         hull = geometry.ThesisHull(flat["envelope.max_diameter_m"])
     else:
         st, rad = np.asarray(flat["envelope.hull_stations_m"]), np.asarray(flat["envelope.hull_radii_m"])
         if st.shape != rad.shape or np.any(np.diff(st) <= 0) or np.any(rad < 0):
-            raise InputError("envelope.hull_stations_m must increase and match envelope.hull_radii_m (radii >= 0)")
+            raise InputError("envelope.hull_stations_m", "must increase and match envelope.hull_radii_m (radii >= 0)")
         hull = geometry.TabulatedHull(st, rad)
     Vh = flat["envelope.hull_volume_m3"]
     Vh = float(geometry.volume(hull)) if Vh is None else Vh
@@ -452,39 +340,25 @@ def build_vehicle(flat, curve_scales=None) -> Aerostat:
                         reference_length=cbar, fin_start=lh)
 
     operating = Atmosphere(height_m=float(flat["operating.height_m"]), delta_T=float(flat["operating.delta_T_K"]))
-    rho = float(air_density(operating.height_m, operating.delta_T))
+    rho = air_density(operating.height_m, operating.delta_T)
     if flat["gas.purity"] is not None:
         purity = flat["gas.purity"]
     else:
         purity = float(purity_from_gross_lift(flat["gas.gross_lift_N"], envelope.gas_volume, rho))
         if not (0.0 < purity <= 1.0):
             raise InputError(
-                f"gas.gross_lift_N = {flat['gas.gross_lift_N']}: implies helium purity {purity:.3f}, outside (0, 1]; "
-                "check the gas volume and the operating height"
+                "gas.gross_lift_N",
+                f"{flat['gas.gross_lift_N']} N implies helium purity {purity:.3f}, outside (0, 1], with "
+                f"envelope.gas_volume_m3 = {flat['envelope.gas_volume_m3']} at operating.height_m = "
+                f"{flat['operating.height_m']}, operating.delta_T_K = {flat['operating.delta_T_K']}",
             )
     WS = flat["mass.structural_weight_N"]
-    Bg = float(envelope.gas_volume * (rho - helium_density(rho, purity)) * G)
-    if Bg <= WS:
-        raise InputError(
-            f"mass.structural_weight_N = {WS}: at or above the gross lift {Bg:.1f} N at the operating condition; "
-            "the aerostat cannot fly (lower the weight or raise the gas volume or purity)"
-        )
-    mb = (WS + float(envelope.gas_volume * helium_density(rho, purity) * G)) / G
-    WG = mb * G - WS
-    XG = (WS * flat["mass.XS_m"] + WG * flat["mass.XB_m"]) / (WS + WG)
-    masses = flat["mass.apparent_mass_kg"]
-    method = flat["mass.apparent_mass_method"]
-    computed_m, computed_I = apparent_mass.apparent_mass_matrices(hull, rho, Vh, XG, method=method)
-    if masses is None:
-        masses = computed_m
-    elif len(masses) != 3 or any(m < 0 for m in masses):
-        raise InputError(f"mass.apparent_mass_kg = {masses}: must be three non-negative masses (mx, my, mz)")
-    Iat = flat["mass.apparent_pitch_inertia_kgm2"]
-    Iat = computed_I[1] if Iat is None else Iat
+    inertia = [flat["mass.Ixx_kgm2"], flat["mass.Iyy_kgm2"], flat["mass.Izz_kgm2"], flat["mass.Ixz_kgm2"]]
+    # The apparent masses depend on the combined CM, which the Aerostat computes: build it
+    # with placeholders first, then put them in.
     mass = MassProperties(
         structural_weight=WS, XS=flat["mass.XS_m"], ZS=flat["mass.ZS_m"], XB=flat["mass.XB_m"], ZB=flat["mass.ZB_m"],
-        inertia=[flat["mass.Ixx_kgm2"], flat["mass.Iyy_kgm2"], flat["mass.Izz_kgm2"], flat["mass.Ixz_kgm2"]],
-        apparent_mass=masses, apparent_pitch_inertia=Iat,
+        inertia=inertia, apparent_mass=[0.0, 0.0, 0.0], apparent_pitch_inertia=0.0,
     )
     tether = Tether(
         diameter=flat["tether.diameter_m"], unit_mass=flat["tether.unit_mass_kgm"], length=flat["tether.length_m"],
@@ -493,7 +367,28 @@ def build_vehicle(flat, curve_scales=None) -> Aerostat:
         lumped_unit_mass=(flat["tether.unit_mass_kgm"] if flat["tether.lumped_unit_mass_kgm"] is None
                           else flat["tether.lumped_unit_mass_kgm"]),
     )
-    return Aerostat(
+    vehicle = Aerostat(
         envelope=envelope, mass=mass, purity=purity, XC=flat["confluence.XC_m"], ZC=flat["confluence.ZC_m"],
         aero=_build_aero(flat, curve_scales), tether=tether, operating=operating, name=flat["name"],
     )
+    Bg = float(vehicle.gross_lift(rho))
+    if not Bg > WS:
+        lift_key = "gas.purity" if flat["gas.purity"] is not None else "gas.gross_lift_N"
+        raise InputError(
+            "mass.structural_weight_N",
+            f"{WS} N is at or above the gross lift {Bg:.1f} N at the operating condition "
+            f"({lift_key}, envelope.gas_volume_m3, operating.height_m, operating.delta_T_K): "
+            "the aerostat cannot fly (lower the weight or raise the gas volume or purity)",
+        )
+    XG, _ = vehicle.centre_of_mass(rho)
+    masses = flat["mass.apparent_mass_kg"]
+    method = flat["mass.apparent_mass_method"]
+    computed_m, computed_I = apparent_mass.apparent_mass_matrices(hull, rho, Vh, XG, method=method)
+    if masses is None:
+        masses = computed_m
+    elif len(masses) != 3 or any(m < 0 for m in masses):
+        raise InputError("mass.apparent_mass_kg", f"must be three non-negative masses (mx, my, mz), got {masses}")
+    Iat = flat["mass.apparent_pitch_inertia_kgm2"]
+    Iat = computed_I[1] if Iat is None else Iat
+    mass = dataclasses.replace(mass, apparent_mass=masses, apparent_pitch_inertia=Iat)
+    return dataclasses.replace(vehicle, mass=mass)
