@@ -11,7 +11,6 @@ import numpy as np
 
 import jaxstat
 from jaxstat import apparent_mass, geometry, plotting
-from jaxstat.cli import aero_source
 
 FIG = pathlib.Path("docs/figures")
 FIG.mkdir(parents=True, exist_ok=True)
@@ -37,7 +36,7 @@ ax.set_xlabel("distance from the nose (m)")
 fig.savefig(FIG / "01_inputs_hull.png", dpi=100)
 
 # %% Figs 2.25-2.27: three sources (and the Table 3.2 fit)
-models = {m: aero_source(m, "test-aerostat") for m in ("semi-empirical", "cfd", "wind-tunnel", "fit")}
+models = {m: jaxstat.load_vehicle("test-aerostat", aero_source=m).aero for m in ("semi-empirical", "cfd", "wind-tunnel", "fit")}
 fig = plotting.aero_comparison(models, np.arange(-20.0, 20.1, 1.0))
 fig.savefig(FIG / "01_inputs_aero.png", dpi=100)
 

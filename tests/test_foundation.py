@@ -174,9 +174,7 @@ def test_lamb_limits_and_gradient():
 
 # --- aerodynamics (Tables 2.4-2.6, 3.2) -------------------------------------------------
 def _semi(test_vehicle_file="test-aerostat"):
-    from jaxstat.cli import aero_source
-
-    return aero_source("semi-empirical", test_vehicle_file)
+    return jaxstat.load_vehicle(test_vehicle_file, aero_source="semi-empirical").aero.static
 
 
 def test_table_2_4_moment_all_angles():

@@ -51,6 +51,38 @@ def test_scale_keys():
     assert float(v.mass.structural_weight) == pytest.approx(1.05 * 11248.0)
 
 
+@pytest.mark.parametrize("source,kind", [("fit", "PolynomialAero"), ("cfd", "TableAero"),
+                                         ("wind-tunnel", "TableAero"), ("semi-empirical", "SemiEmpiricalAero")])
+def test_aero_source_overrides_the_file_and_keeps_the_curve_scales(source, kind):
+    v = jaxstat.load_vehicle("test-aerostat", aero_source=source, scale={"CL": 1.1})
+    assert type(v.aero.static).__name__ == kind
+    CL0 = v.aero.static.coefficients(0.1)[0]
+    assert float(v.aero.coefficients(0.1)[0]) == pytest.approx(1.1 * float(CL0), rel=1e-15)
+    # the rest of the vehicle is the file's
+    assert float(v.XC) == float(jaxstat.load_vehicle("test-aerostat").XC)
+
+
+def test_aero_source_errors_name_the_argument_or_the_missing_key():
+    with pytest.raises(InputError) as e:
+        jaxstat.load_vehicle("test-aerostat", aero_source="lookup")
+    assert e.value.argument == "aero_source" and "semi-empirical" in e.value.message
+    with pytest.raises(InputError) as e:  # the small aerostat has no [aero.semi_empirical] table
+        jaxstat.load_vehicle("small-aerostat", aero_source="semi-empirical")
+    assert e.value.argument.startswith("aero.semi_empirical.")
+
+
+def test_set_scale_errors_name_set_or_scale():
+    with pytest.raises(InputError, match="did you mean") as e:
+        jaxstat.load_vehicle("test-aerostat", set={"XQ": 3.0})
+    assert e.value.argument == "set"
+    with pytest.raises(InputError) as e:
+        jaxstat.load_vehicle("test-aerostat", scale={"XG": "big"})
+    assert e.value.argument == "scale" and "XG" in e.value.message
+    with pytest.raises(InputError) as e:
+        jaxstat.load_vehicle("no-such-vehicle")
+    assert e.value.argument == "vehicle"
+
+
 @pytest.mark.parametrize(
     "mutation,match",
     [

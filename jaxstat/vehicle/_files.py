@@ -248,13 +248,27 @@ def _resolve_key(key, argument):
     return key
 
 
-def load_vehicle(name_or_path="test-aerostat", *, set=None, scale=None) -> Aerostat:
+def _number(argument, key, value):
+    if isinstance(value, bool) or not isinstance(value, (int, float, np.floating, np.integer)):
+        raise InputError(argument, f"{key}: must be a number, got {value!r}")
+    if not math.isfinite(value):
+        raise InputError(argument, f"{key}: must be a finite number, got {value!r}")
+    return float(value)
+
+
+def load_vehicle(name_or_path="test-aerostat", *, set=None, scale=None, aero_source=None) -> Aerostat:
     """Load a vehicle, apply ``set`` {key: value} then ``scale`` {key: factor}.
 
     Keys are TOML keys ("mass.XS_m") or thesis symbols (XC ZC XB ZB XS ZS WS Bg dc); XG
     and ZG move the structural CM so that the combined CM lands there at the operating
-    condition; CL, CD, Cmn scale whole coefficient curves.
+    condition; CL, CD, Cmn scale whole coefficient curves (of whichever aerodynamic source).
+
+    ``aero_source`` (one of AERO_SOURCES) overrides the file's ``aero.source``: "fit" uses
+    the file's aero.CL/CD/Cmn polynomials, "cfd" and "wind-tunnel" the built-in tables
+    (Tables 2.5, 2.6), "semi-empirical" the file's [aero.semi_empirical] parameters.
     """
+    if aero_source is not None and aero_source not in AERO_SOURCES:
+        raise InputError("aero_source", f"must be one of {', '.join(AERO_SOURCES)}, got {aero_source!r}")
     data = copy.deepcopy(read_vehicle_file(name_or_path))
     set = dict(set or {})
     scale = dict(scale or {})
@@ -262,18 +276,19 @@ def load_vehicle(name_or_path="test-aerostat", *, set=None, scale=None) -> Aeros
     for key, value in set.items():
         k = _resolve_key(key, "set")
         if k in COMBINED_CG:
-            late_set[k] = float(value)
+            late_set[k] = _number("set", key, value)
         elif k in CURVE_SCALES:
-            curve[k] = float(value)
+            curve[k] = _number("set", key, value)
         else:
             _set_flat(data, k, value)
     flat0 = validate(data)
     for key, factor in scale.items():
         k = _resolve_key(key, "scale")
+        factor = _number("scale", key, factor)
         if k in COMBINED_CG:
-            late_scale[k] = float(factor)
+            late_scale[k] = factor
         elif k in CURVE_SCALES:
-            curve[k] = curve.get(k, 1.0) * float(factor)
+            curve[k] = curve.get(k, 1.0) * factor
         else:
             value = flat0[k]
             if isinstance(value, list):
@@ -283,6 +298,8 @@ def load_vehicle(name_or_path="test-aerostat", *, set=None, scale=None) -> Aeros
             else:
                 raise InputError("scale", f"{key}: that field has no numeric value to scale")
     flat = validate(data)
+    if aero_source is not None:
+        flat["aero.source"] = aero_source
     vehicle = build_vehicle(flat, curve_scales=curve)
     if late_set or late_scale:
         rho = vehicle.air_density()
@@ -304,7 +321,7 @@ def _build_aero(flat, curve_scales):
         params = {k: flat[f"aero.semi_empirical.{k}"] for k in SCHEMA["aero.semi_empirical"]}
         missing = [k for k, v in params.items() if v is None and k not in ("Ct_f", "axial_sin2")]
         if missing:
-            raise InputError(f"aero.semi_empirical.{missing[0]}", "needed by aero.source = 'semi-empirical'")
+            raise InputError(f"aero.semi_empirical.{missing[0]}", "needed by the semi-empirical aerodynamic source (the [aero.semi_empirical] table of the vehicle file)")
         params = {k: (0.0 if v is None else v) for k, v in params.items()}
         static = aero_mod.SemiEmpiricalAero(**params)
     return aero_mod.AeroModel(
