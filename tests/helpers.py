@@ -1,4 +1,4 @@
-"""Test helpers: central finite differences with the step sqrt(eps)-scaled under x64."""
+"""Test helpers: central finite differences (step sqrt(eps) max(1, |x|) under x64) and the thesis data."""
 
 import json
 import pathlib
@@ -8,10 +8,17 @@ import numpy as np
 DATA = pathlib.Path(__file__).parent / "data"
 
 
-def central_fd(f, x, rel_step=1e-6, abs_step=1e-7):
-    """Central finite difference of scalar f at scalar x."""
+SQRT_EPS = float(np.sqrt(np.finfo(float).eps))
+
+
+def central_fd(f, x, rel_step=None):
+    """Central finite difference of scalar f at scalar x, with the step
+    h = rel_step * max(1, |x|); rel_step defaults to sqrt(eps) (float64: 1.49e-8).
+
+    Pass a larger rel_step where f is itself the result of an iterative solve, whose
+    tolerance makes sqrt(eps) too small a step."""
     x = float(x)
-    h = max(abs(x) * rel_step, abs_step)
+    h = (SQRT_EPS if rel_step is None else rel_step) * max(1.0, abs(x))
     return (float(f(x + h)) - float(f(x - h))) / (2.0 * h)
 
 

@@ -8,6 +8,8 @@ import pytest
 
 import jaxstat
 from jaxstat import statics
+from jaxstat.errors import succeeded
+from jaxstat.statics import TrimResults
 
 from .helpers import central_fd, thesis_results
 
@@ -16,7 +18,7 @@ R = thesis_results()
 
 def _trim_deg(v, V, dT=15.0):
     t = statics.trim(v, V, delta_T=dT)
-    assert int(t.result) == 0
+    assert t.result == TrimResults.successful
     return float(np.rad2deg(t.alpha))
 
 
@@ -41,7 +43,7 @@ def test_temperature_ranges(test_aerostat):
 
 def test_statically_stable_1_to_25(test_aerostat):
     res = statics.trim_sweep(test_aerostat, jnp.linspace(1.0, 25.0, 25), jnp.array([0.0, 15.0, 30.0]))
-    assert np.all(np.asarray(res.result) == 0)
+    assert np.all(succeeded(res.result))
     assert np.all(np.asarray(res.dCmg_dalpha) < 0) and np.all(np.asarray(res.stable))
 
 
@@ -110,6 +112,7 @@ def test_confluence_point_sensitivity_ranges(test_aerostat):
 def test_aero_sensitivity_range_is_not_the_thesis_one(test_aerostat):
     """The thesis's +-10% aerodynamic range at 25 m/s is 3.0..6.35 deg; scaling CL, CD, Cmn by
     0.9/1.1 (8 cases) gives about 3.04..6.78 deg (ERRATA: the thesis's scheme is unknown)."""
+    thesis_hi = R["sensitivity_trim_deg"]["aero_CL_CD_Cmn_x0.9_x1.1"]["V25"][1]
     v, rho = test_aerostat, test_aerostat.air_density()
     vals = []
     for a in (0.9, 1.1):
@@ -118,22 +121,55 @@ def test_aero_sensitivity_range_is_not_the_thesis_one(test_aerostat):
                 vals.append(_trim_deg(statics.apply_parameters(v, {"CL": a, "CD": b, "Cmn": c}, rho), 25.0))
     assert min(vals) == pytest.approx(3.04, abs=0.05)
     assert max(vals) == pytest.approx(6.78, abs=0.05)
-    assert abs(max(vals) - 6.35) > 0.3  # documented difference, not a match
+    assert abs(max(vals) - thesis_hi) > 0.3  # documented difference, not a match
 
 
 def test_spurious_root_is_excluded_by_the_bracket(test_aerostat):
     # with the CG moved forward a second root near -53 deg exists; trim finds the physical one
     v = jaxstat.load_vehicle("test-aerostat", scale={"XG": 0.9})
     t = statics.trim(v, 0.0)
-    assert abs(float(np.rad2deg(t.alpha))) < 30.0 and int(t.result) == 0
+    assert abs(float(np.rad2deg(t.alpha))) < 30.0 and t.result == TrimResults.successful
 
 
-def test_no_trim_gives_a_result_code_under_vmap_and_an_error_eagerly():
+def test_no_trim_gives_a_result_under_vmap_and_an_error_eagerly():
     v = jaxstat.load_vehicle("test-aerostat", scale={"XG": 1.5})
     res = statics.trim_sweep(v, jnp.array([0.0, 5.0]), jnp.array([15.0]))
-    assert np.all(np.asarray(res.result) != 0)
-    with pytest.raises(Exception, match="no trim found"):
+    assert np.all(np.asarray(res.result == TrimResults.no_trim))
+    assert not np.any(succeeded(res.result))
+    with pytest.raises(eqx.EquinoxRuntimeError, match="no stable trim angle inside the bracket"):
         statics.trim(v, 0.0)
+    with pytest.raises(eqx.EquinoxRuntimeError, match="no stable trim angle inside the bracket"):
+        eqx.filter_jit(lambda vv: statics.trim(vv, 0.0).alpha)(v)
+
+
+def test_trim_residual_scale_is_buoyancy_times_length(test_aerostat):
+    v, rho = test_aerostat, test_aerostat.air_density()
+    scale = statics.trim_residual_scale(v, rho)
+    assert float(scale) == float(v.buoyancy(rho) * v.envelope.reference_length)
+    t = statics.trim(v, 17.0)
+    # the solve's residual Mg / (B c) is zero at trim to the solver's tolerance
+    assert abs(float(statics.moment_about_cg(v, t.alpha, 17.0, rho) / scale)) < 1e-12
+
+
+def test_perturbed_trims_are_the_trims_of_the_scaled_vehicles(test_aerostat):
+    v = test_aerostat
+    speeds = jnp.array([0.0, 25.0])
+    out = statics.perturbed_trims(v, speeds, factor=0.1, delta_T=15.0)
+    assert set(out) == set(statics.SENSITIVITY_PARAMETERS)
+    rho = v.air_density(delta_T=15.0)
+    p0 = {k: float(x) for k, x in statics.nominal_parameters(v, rho).items()}
+    for name in ("XG", "Cmn", "WS"):
+        lo, hi = out[name]
+        for got, f in ((lo, 0.9), (hi, 1.1)):
+            moved = statics.apply_parameters(v, {name: f * p0[name]}, rho)
+            want = [float(statics.trim(moved, s, rho=rho).alpha) for s in speeds]
+            np.testing.assert_allclose(got, want, rtol=1e-12, atol=1e-15)
+    # the CG range of the thesis at 0 m/s (XG alone, x0.9/x1.1) brackets the nominal trim
+    nominal = np.asarray(statics.trim_sweep(v, speeds, jnp.array([15.0])).alpha[0])
+    lo, hi = out["XG"]
+    assert np.all(np.minimum(lo, hi) < nominal) and np.all(nominal < np.maximum(lo, hi))
+    only = statics.perturbed_trims(v, speeds, parameters=("ZC",))
+    assert set(only) == {"ZC"}
 
 
 @pytest.mark.parametrize("name", ["XC", "ZC", "XG", "ZG", "XB", "ZB", "CL", "CD", "Cmn", "Bg", "WS"])

@@ -27,7 +27,7 @@ import equinox as eqx
 import jax.numpy as jnp
 
 from ..aero import transfer_to_cm
-from ..statics.tension import dynamic_pressure
+from ..statics import dynamic_pressure
 from ..constants import G
 from ..vehicle import Aerostat
 from . import tether as tether_mod

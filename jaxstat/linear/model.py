@@ -31,7 +31,7 @@ import numpy as np
 from ..aero import coefficient_slopes, transfer_to_cm
 from ..statics import tension, trim
 from ..tether import ConstantProfile, ISADensityProfile, pa2
-from ..statics.tension import dynamic_pressure
+from ..statics import dynamic_pressure
 from ..tether.polygonal import normal_drag_per_length
 
 LONGITUDINAL_STATES = ("us", "ws", "qs", "xs", "zs", "theta_s")

@@ -1,23 +1,35 @@
-"""Equilibrium of the aerostat: tether tension at the confluence point, trim, static stability."""
+"""Equilibrium of the aerostat: tether tension at the confluence point, trim, static stability,
+and the sensitivities of the trim."""
 
-from .tension import aerodynamic_forces, dynamic_pressure, tension
-from .equilibrium import (
+from ._tension import aerodynamic_forces, dynamic_pressure, tension
+from ._equilibrium import (
+    TRIM_BRACKET,
     TrimResult,
+    TrimResults,
     moment_about_cg,
     moment_coefficient,
-    moment_slope_closed_form,
     moment_slope_approximate,
+    moment_slope_closed_form,
     trim,
+    trim_alpha,
+    trim_residual_scale,
     trim_sweep,
-    sensitivities,
+)
+from ._sensitivity import (
     SENSITIVITY_PARAMETERS,
+    SENSITIVITY_UNITS,
     apply_parameters,
     nominal_parameters,
+    perturbed_trims,
+    sensitivities,
 )
 
 __all__ = [
     "SENSITIVITY_PARAMETERS",
+    "SENSITIVITY_UNITS",
+    "TRIM_BRACKET",
     "TrimResult",
+    "TrimResults",
     "aerodynamic_forces",
     "apply_parameters",
     "dynamic_pressure",
@@ -26,8 +38,11 @@ __all__ = [
     "moment_slope_approximate",
     "moment_slope_closed_form",
     "nominal_parameters",
+    "perturbed_trims",
     "sensitivities",
     "tension",
     "trim",
+    "trim_alpha",
+    "trim_residual_scale",
     "trim_sweep",
 ]

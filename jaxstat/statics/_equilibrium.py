@@ -19,20 +19,18 @@ import jax.numpy as jnp
 import optimistix as optx
 
 from ..aero import coefficient_slopes, transfer_to_cm
-from ..atmosphere import purity_from_gross_lift
-from ..vehicle import Aerostat, with_combined_cg
-from .tension import aerodynamic_forces, dynamic_pressure, tension
+from ..vehicle import Aerostat
+from ._tension import aerodynamic_forces, dynamic_pressure, tension
 
 TRIM_BRACKET = math.radians(30.0)
 
-RESULT_OK = 0
-RESULT_NO_TRIM = 1
-RESULT_NOT_CONVERGED = 2
-RESULT_MESSAGES = {
-    RESULT_OK: "trimmed",
-    RESULT_NO_TRIM: "no stable trim angle inside the bracket (the moment does not change sign from + to -)",
-    RESULT_NOT_CONVERGED: "the trim solve did not converge",
-}
+
+class TrimResults(eqx.Enumeration):
+    """The outcome of a trim solve (``TrimResult.result``)."""
+
+    successful = ""
+    no_trim = "no stable trim angle inside the bracket (the moment does not change sign from + to -)"
+    not_converged = "the trim solve did not converge"
 
 
 def moment_about_cg(vehicle: Aerostat, alpha, speed, rho, *, approximate=False):
@@ -112,8 +110,8 @@ def moment_slope_approximate(vehicle, alpha, speed, rho):
 
 class TrimResult(eqx.Module):
     """Trim at one condition. alpha (rad); dMg_dalpha (N m/rad); dCmg_dalpha (per rad, inf
-    at zero wind); stable (dMg/dalpha < 0, eq 3.17); T1 (N), gamma1 (rad) at trim; result:
-    RESULT_OK, RESULT_NO_TRIM or RESULT_NOT_CONVERGED."""
+    at zero wind); stable (dMg/dalpha < 0, eq 3.17); T1 (N), gamma1 (rad) at trim; result: a
+    ``TrimResults`` item (``TrimResults.successful`` where trimmed)."""
 
     alpha: jnp.ndarray
     dMg_dalpha: jnp.ndarray
@@ -121,12 +119,18 @@ class TrimResult(eqx.Module):
     stable: jnp.ndarray
     T1: jnp.ndarray
     gamma1: jnp.ndarray
-    result: jnp.ndarray
+    result: TrimResults
+
+
+def trim_residual_scale(vehicle: Aerostat, rho):
+    """B c (N m): the scale of the trim residual Mg / (B c), which is dimensionless and
+    regular at zero wind (B the buoyancy at air density rho, c the reference length)."""
+    return vehicle.buoyancy(rho) * vehicle.envelope.reference_length
 
 
 def _residual(alpha, args):
     vehicle, speed, rho, approximate = args
-    scale = vehicle.buoyancy(rho) * vehicle.envelope.reference_length
+    scale = trim_residual_scale(vehicle, rho)
     return moment_about_cg(vehicle, alpha, speed, rho, approximate=approximate) / scale
 
 
@@ -144,7 +148,7 @@ def _bracketing_start(args, lo, hi, steps=12):
 
 
 def trim_alpha(vehicle: Aerostat, speed, rho, *, approximate=False, bracket=TRIM_BRACKET):
-    """Trim angle (rad) and a result code; differentiable (implicit function theorem).
+    """Trim angle (rad) and its ``TrimResults`` item; differentiable (implicit function theorem).
 
     Twelve bisection steps on [-bracket, bracket] locate the stable root (Mg changing from +
     to -) to 0.03 deg; Newton's method (optimistix, implicit adjoint) then converges it.
@@ -158,7 +162,9 @@ def trim_alpha(vehicle: Aerostat, speed, rho, *, approximate=False, bracket=TRIM
     sol = optx.root_find(_residual, solver, y0, args=args, throw=False, max_steps=32,
                          adjoint=optx.ImplicitAdjoint())
     converged = (sol.result == optx.RESULTS.successful) & (jnp.abs(sol.value) <= bracket)
-    result = jnp.where(bracketed, jnp.where(converged, RESULT_OK, RESULT_NOT_CONVERGED), RESULT_NO_TRIM)
+    result = TrimResults.where(
+        bracketed, TrimResults.where(converged, TrimResults.successful, TrimResults.not_converged), TrimResults.no_trim
+    )
     return sol.value, result
 
 
@@ -166,14 +172,14 @@ def trim(vehicle: Aerostat, speed, *, delta_T=None, rho=None, approximate=False,
     """Trim at wind speed ``speed`` (m/s) and ISA+``delta_T`` (K, default the vehicle's).
 
     Returns a ``TrimResult``. With ``throw`` (the default) a case without trim raises
-    inside jit (``equinox.error_if``); under vmap use ``throw=False`` and read ``result``.
+    (inside jit too) with its ``TrimResults`` message; under vmap use ``throw=False`` and
+    read ``result``.
     """
     speed = jnp.asarray(speed, dtype=float)
     rho = vehicle.air_density(delta_T=delta_T) if rho is None else rho
     alpha, result = trim_alpha(vehicle, speed, rho, approximate=approximate)
     if throw:
-        alpha = eqx.error_if(alpha, result != RESULT_OK, "no trim found: the moment about the CG has no stable "
-                             "root with |alpha| < 30 deg; check XG, ZG, XC, ZC and the coefficients")
+        alpha = result.error_if(alpha, result != TrimResults.successful)
     dMg = jax.grad(lambda a: moment_about_cg(vehicle, a, speed, rho, approximate=approximate))(alpha)
     qSc = dynamic_pressure(rho, speed) * vehicle.envelope.reference_area * vehicle.envelope.reference_length
     if approximate:
@@ -191,7 +197,8 @@ def trim_sweep(vehicle: Aerostat, speeds, delta_Ts, *, approximate=False):
     """Trim over a grid of speeds (m/s) x temperatures (ISA + K) in one jitted call.
 
     Returns a TrimResult whose leaves have shape (len(delta_Ts), len(speeds)); cases that
-    do not trim carry result != 0 instead of stopping the batch.
+    do not trim carry a ``result`` other than ``TrimResults.successful`` instead of
+    stopping the batch.
     """
     speeds = jnp.asarray(speeds, dtype=float)
     delta_Ts = jnp.asarray(delta_Ts, dtype=float)
@@ -200,70 +207,3 @@ def trim_sweep(vehicle: Aerostat, speeds, delta_Ts, *, approximate=False):
         return trim(vehicle, v, delta_T=dT, approximate=approximate, throw=False)
 
     return jax.vmap(lambda dT: jax.vmap(lambda v: one(v, dT))(speeds))(delta_Ts)
-
-
-# ----------------------------------------------------------------------------------------
-# Sensitivities: exact derivatives in place of the thesis's ±10% studies
-# ----------------------------------------------------------------------------------------
-
-SENSITIVITY_PARAMETERS = ("XC", "ZC", "XG", "ZG", "XB", "ZB", "CL", "CD", "Cmn", "Bg", "WS")
-SENSITIVITY_UNITS = {
-    "XC": "m", "ZC": "m", "XG": "m", "ZG": "m", "XB": "m", "ZB": "m",
-    "CL": "1", "CD": "1", "Cmn": "1", "Bg": "N", "WS": "N",
-}
-
-
-def nominal_parameters(vehicle: Aerostat, rho):
-    """The design parameters of SENSITIVITY_PARAMETERS at air density rho, as a dict of arrays.
-
-    CL, CD, Cmn are the curve scale factors; Bg the gross lift (N) at rho; WS the structural
-    weight (N). XG, ZG are the combined CM at rho.
-    """
-    XG, ZG = vehicle.centre_of_mass(rho)
-    return {
-        "XC": vehicle.XC, "ZC": vehicle.ZC, "XG": XG, "ZG": ZG, "XB": vehicle.mass.XB, "ZB": vehicle.mass.ZB,
-        "CL": vehicle.aero.CL_scale, "CD": vehicle.aero.CD_scale, "Cmn": vehicle.aero.Cmn_scale,
-        "Bg": vehicle.gross_lift(rho), "WS": vehicle.mass.structural_weight,
-    }
-
-
-def apply_parameters(vehicle: Aerostat, params, rho):
-    """A vehicle with the given parameters (any subset of SENSITIVITY_PARAMETERS) set.
-
-    Order matters and is fixed: weights and gas first, then the centre of buoyancy, then
-    the combined CM (XG, ZG move the structural CM at rho, holding the combined CM).
-    """
-    nominal = nominal_parameters(vehicle, rho)
-    p = {**nominal, **params}
-    v = eqx.tree_at(lambda a: a.mass.structural_weight, vehicle, jnp.asarray(p["WS"], float))
-    purity = purity_from_gross_lift(p["Bg"], v.envelope.gas_volume, rho)
-    v = eqx.tree_at(lambda a: a.purity, v, jnp.asarray(purity, float))
-    v = eqx.tree_at(lambda a: (a.mass.XB, a.mass.ZB, a.XC, a.ZC), v,
-                    tuple(jnp.asarray(p[k], float) for k in ("XB", "ZB", "XC", "ZC")))
-    v = eqx.tree_at(lambda a: (a.aero.CL_scale, a.aero.CD_scale, a.aero.Cmn_scale), v,
-                    tuple(jnp.asarray(p[k], float) for k in ("CL", "CD", "Cmn")))
-    return with_combined_cg(v, p["XG"], p["ZG"], rho)
-
-
-@eqx.filter_jit
-def sensitivities(vehicle: Aerostat, speeds, *, delta_T=None):
-    """d(alpha_t)/dp (rad per unit of p) and d(dCmg/dalpha)/dp for every parameter p of
-    SENSITIVITY_PARAMETERS, at each speed (m/s), by reverse mode through the implicit trim.
-
-    Returns (dalpha, dslope): dicts of arrays over speeds.
-    """
-    speeds = jnp.asarray(speeds, dtype=float)
-    rho = vehicle.air_density(delta_T=delta_T)
-    p0 = nominal_parameters(vehicle, rho)
-
-    def outputs(p, speed):
-        v = apply_parameters(vehicle, p, rho)
-        t = trim(v, speed, rho=rho, throw=False)
-        return t.alpha, t.dCmg_dalpha
-
-    def one(speed):
-        da = jax.grad(lambda p: outputs(p, speed)[0])(p0)
-        ds = jax.grad(lambda p: outputs(p, speed)[1])(p0)
-        return da, ds
-
-    return jax.vmap(one)(speeds)

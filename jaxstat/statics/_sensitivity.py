@@ -1,0 +1,103 @@
+"""Sensitivities of the trim: exact derivatives in place of the thesis's +-10% studies, and the
++-10% studies themselves (thesis §3.3.4, Figs 3.10-3.17)."""
+
+from __future__ import annotations
+
+import equinox as eqx
+import jax
+import jax.numpy as jnp
+import numpy as np
+
+from ..atmosphere import purity_from_gross_lift
+from ..vehicle import Aerostat, with_combined_cg
+from ._equilibrium import trim, trim_sweep
+
+
+SENSITIVITY_PARAMETERS = ("XC", "ZC", "XG", "ZG", "XB", "ZB", "CL", "CD", "Cmn", "Bg", "WS")
+SENSITIVITY_UNITS = {
+    "XC": "m", "ZC": "m", "XG": "m", "ZG": "m", "XB": "m", "ZB": "m",
+    "CL": "1", "CD": "1", "Cmn": "1", "Bg": "N", "WS": "N",
+}
+
+
+def nominal_parameters(vehicle: Aerostat, rho):
+    """The design parameters of SENSITIVITY_PARAMETERS at air density rho, as a dict of arrays.
+
+    CL, CD, Cmn are the curve scale factors; Bg the gross lift (N) at rho; WS the structural
+    weight (N). XG, ZG are the combined CM at rho.
+    """
+    XG, ZG = vehicle.centre_of_mass(rho)
+    return {
+        "XC": vehicle.XC, "ZC": vehicle.ZC, "XG": XG, "ZG": ZG, "XB": vehicle.mass.XB, "ZB": vehicle.mass.ZB,
+        "CL": vehicle.aero.CL_scale, "CD": vehicle.aero.CD_scale, "Cmn": vehicle.aero.Cmn_scale,
+        "Bg": vehicle.gross_lift(rho), "WS": vehicle.mass.structural_weight,
+    }
+
+
+def apply_parameters(vehicle: Aerostat, params, rho):
+    """A vehicle with the given parameters (any subset of SENSITIVITY_PARAMETERS) set.
+
+    Order matters and is fixed: weights and gas first, then the centre of buoyancy, then
+    the combined CM (XG, ZG move the structural CM at rho, holding the combined CM).
+    """
+    nominal = nominal_parameters(vehicle, rho)
+    p = {**nominal, **params}
+    v = eqx.tree_at(lambda a: a.mass.structural_weight, vehicle, jnp.asarray(p["WS"], float))
+    purity = purity_from_gross_lift(p["Bg"], v.envelope.gas_volume, rho)
+    v = eqx.tree_at(lambda a: a.purity, v, jnp.asarray(purity, float))
+    v = eqx.tree_at(lambda a: (a.mass.XB, a.mass.ZB, a.XC, a.ZC), v,
+                    tuple(jnp.asarray(p[k], float) for k in ("XB", "ZB", "XC", "ZC")))
+    v = eqx.tree_at(lambda a: (a.aero.CL_scale, a.aero.CD_scale, a.aero.Cmn_scale), v,
+                    tuple(jnp.asarray(p[k], float) for k in ("CL", "CD", "Cmn")))
+    return with_combined_cg(v, p["XG"], p["ZG"], rho)
+
+
+@eqx.filter_jit
+def sensitivities(vehicle: Aerostat, speeds, *, delta_T=None):
+    """d(alpha_t)/dp (rad per unit of p) and d(dCmg/dalpha)/dp for every parameter p of
+    SENSITIVITY_PARAMETERS, at each speed (m/s), by reverse mode through the implicit trim.
+
+    Returns (dalpha, dslope): dicts of arrays over speeds.
+    """
+    speeds = jnp.asarray(speeds, dtype=float)
+    rho = vehicle.air_density(delta_T=delta_T)
+    p0 = nominal_parameters(vehicle, rho)
+
+    def outputs(p, speed):
+        v = apply_parameters(vehicle, p, rho)
+        t = trim(v, speed, rho=rho, throw=False)
+        return t.alpha, t.dCmg_dalpha
+
+    def one(speed):
+        da = jax.grad(lambda p: outputs(p, speed)[0])(p0)
+        ds = jax.grad(lambda p: outputs(p, speed)[1])(p0)
+        return da, ds
+
+    return jax.vmap(one)(speeds)
+
+
+def perturbed_trims(vehicle: Aerostat, speeds, *, factor=0.1, delta_T=None, parameters=SENSITIVITY_PARAMETERS):
+    """The thesis's +-10% study (§3.3.4, Figs 3.10-3.17): for each parameter of
+    ``parameters`` (default SENSITIVITY_PARAMETERS), the trim angle (rad) over ``speeds`` (m/s)
+    with that parameter alone scaled by (1 - factor) and by (1 + factor), at ISA + ``delta_T``
+    (K, default the vehicle's operating offset).
+
+    Returns {name: (alpha at (1 - factor) p, alpha at (1 + factor) p)}, numpy arrays over
+    ``speeds``. The parameters are moved as ``apply_parameters`` moves them (the combined CM
+    held for XG, ZG) at the air density of ISA + ``delta_T``. Cases that do not trim carry
+    the solver's last iterate (``trim_sweep``'s result says which).
+    """
+    speeds = jnp.asarray(speeds, dtype=float)
+    dT = vehicle.operating.delta_T if delta_T is None else delta_T
+    dTs = jnp.reshape(jnp.asarray(dT, dtype=float), (1,))
+    rho = vehicle.air_density(delta_T=delta_T)
+    p0 = {k: float(v) for k, v in nominal_parameters(vehicle, rho).items()}
+    out = {}
+    for name in parameters:
+        alphas = []
+        for sign in (-1, +1):
+            value = p0[name] + sign * factor * p0[name]
+            perturbed = apply_parameters(vehicle, {name: value}, rho)
+            alphas.append(np.asarray(trim_sweep(perturbed, speeds, dTs).alpha[0]))
+        out[name] = tuple(alphas)
+    return out
