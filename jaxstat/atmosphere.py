@@ -19,10 +19,9 @@ from .constants import (
     ISA_RHO0,
     ISA_T0,
     R_AIR,
-    TROPOPAUSE_M,
 )
 
-from ._arrays import as_float as _as_float
+from ._arrays import as_float
 
 _PRESSURE_EXPONENT = G / (R_AIR * ISA_LAPSE)  # 5.2577; printed "5.3" in eq 1.6
 _DENSITY_EXPONENT = _PRESSURE_EXPONENT - 1.0  # 4.2577; printed "4.3" in eq 1.5
@@ -87,8 +86,8 @@ class Atmosphere(eqx.Module):
     delta_T: temperature offset from ISA, K (the thesis's default is ISA+15).
     """
 
-    height_m: jnp.ndarray = eqx.field(converter=_as_float)
-    delta_T: jnp.ndarray = eqx.field(converter=_as_float)
+    height_m: jnp.ndarray = eqx.field(converter=as_float)
+    delta_T: jnp.ndarray = eqx.field(converter=as_float)
 
     @property
     def density(self):
@@ -101,16 +100,6 @@ class Atmosphere(eqx.Module):
     @property
     def pressure(self):
         return isa_pressure(self.height_m)
-
-
-def check_height(height_m):
-    """Inside jit: error if a height is outside the ISA troposphere model."""
-    height_m = jnp.asarray(height_m)
-    return eqx.error_if(
-        height_m,
-        (height_m < -500.0) | (height_m > TROPOPAUSE_M),
-        "height outside the ISA troposphere model (-500 m to 11000 m)",
-    )
 
 
 def envelope_volume_for_payload(

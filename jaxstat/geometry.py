@@ -20,7 +20,8 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
-from ._arrays import as_float as _as_float
+from ._arrays import as_float
+from .errors import InputError
 
 _GL_ORDER = 48
 _GL_NODES, _GL_WEIGHTS = np.polynomial.legendre.leggauss(_GL_ORDER)
@@ -164,7 +165,7 @@ class ThesisHull(AbstractHull):
     [1.625 Dh, 1.8 Dh]; length 3.05 Dh.
     """
 
-    diameter: jnp.ndarray = eqx.field(converter=_as_float)
+    diameter: jnp.ndarray = eqx.field(converter=as_float)
 
     NOSE: ClassVar[float] = 1.25
     MID: ClassVar[float] = 1.625
@@ -172,8 +173,9 @@ class ThesisHull(AbstractHull):
     PARABOLA: ClassVar[float] = 0.1378
 
     def __check_init__(self):
-        if isinstance(self.diameter, (float, int, np.ndarray)) and np.any(np.asarray(self.diameter) <= 0):
-            raise ValueError(f"hull diameter must be positive, got {self.diameter}")
+        # concrete input is checked; a traced diameter (inside jit, grad, vmap) cannot be
+        if not isinstance(self.diameter, jax.core.Tracer) and not np.all(np.asarray(self.diameter) > 0):
+            raise InputError("diameter", f"the maximum hull diameter must be positive (m), got {self.diameter}")
 
     @property
     def breakpoints(self):
@@ -197,13 +199,12 @@ class TabulatedHull(AbstractHull):
     represented well); each interval is one quadrature piece.
     """
 
-    stations: jnp.ndarray = eqx.field(converter=_as_float)
-    radii: jnp.ndarray = eqx.field(converter=_as_float)
+    stations: jnp.ndarray = eqx.field(converter=as_float)
+    radii: jnp.ndarray = eqx.field(converter=as_float)
 
     def __check_init__(self):
-        s = np.asarray(self.stations)
-        if not isinstance(self.stations, jax.core.Tracer) and np.any(np.diff(s) <= 0):
-            raise ValueError("hull table stations must be strictly increasing from the nose")
+        if not isinstance(self.stations, jax.core.Tracer) and not np.all(np.diff(np.asarray(self.stations)) > 0):
+            raise InputError("stations", f"hull table stations must be strictly increasing from the nose, got {self.stations}")
 
     @property
     def breakpoints(self):
@@ -221,7 +222,7 @@ class FunctionHull(AbstractHull):
 
     fn: Callable = eqx.field(static=True)
     params: object
-    knots: jnp.ndarray = eqx.field(converter=_as_float)
+    knots: jnp.ndarray = eqx.field(converter=as_float)
 
     @property
     def breakpoints(self):

@@ -7,6 +7,7 @@ import pytest
 
 import jaxstat
 from jaxstat import aero, apparent_mass, atmosphere, geometry, statics
+from jaxstat.errors import InputError
 
 from .helpers import central_fd, read_csv, thesis_results, thesis_tables
 
@@ -144,6 +145,74 @@ def test_semi_empirical_integrals_against_table_2_3(test_aerostat):
     assert abs(float(ints.J1) - t["J1"]) / t["J1"] < 5e-4
     assert abs(float(ints.J2) - t["J2"]) / t["J2"] < 5e-4
     assert float(ints.I3) == pytest.approx(-530.5, abs=0.5)  # stated difference from Table 2.3
+
+
+def _numpy_thesis_radius(xi, D):
+    """Eqs 2.1-2.3 written again in numpy (x from the maximum section), for an independent check."""
+    x = xi - 1.25 * D
+    if x < 0.0:
+        return np.sqrt(max((0.5 * D) ** 2 * (1.0 - x**2 / (1.25 * D) ** 2), 0.0))
+    if x < 1.625 * D:
+        return -3.5 * D + np.sqrt(16.0 * D**2 - x**2)
+    return np.sqrt(max(0.1378 * D * (1.8 * D - x), 0.0))
+
+
+def test_semi_empirical_parameters_against_table_2_3_and_numpy_quadrature(test_aerostat):
+    """The hull hats of eqs 2.36-2.37: I1, J1, J2 per S (or S c) reproduce Table 2.3's hats
+    within the tolerance of the integrals; I3_hat follows the I3 that Table 2.3 does not reproduce (see
+    test_semi_empirical_integrals_against_table_2_3), so all four are also checked against an
+    independent adaptive quadrature (scipy) of the profile written again in numpy."""
+    from scipy.integrate import quad
+
+    t = thesis_tables()["table_2_3_semi_empirical"]
+    env = test_aerostat.envelope
+    S, c, lh = float(env.reference_area), float(env.reference_length), float(env.fin_start)
+    hats = aero.semi_empirical_parameters(HULL, lh, S, c)
+    # the tolerances of the integrals themselves (test_semi_empirical_integrals_against_table_2_3)
+    for k, rel in (("I1_hat", 1e-4), ("J1_hat", 5e-4), ("J2_hat", 5e-4)):
+        assert abs(float(hats[k]) - t[k]) / t[k] < rel, k
+    D = 11.1
+    r = lambda s: _numpy_thesis_radius(s, D)  # noqa: E731
+    breaks = [1.25 * D, (1.25 + 1.625) * D]
+    area = lambda s: np.pi * r(s) ** 2  # noqa: E731
+    I1 = area(lh)
+    I3 = lh * I1 - quad(area, 0.0, lh, points=breaks, limit=200, epsabs=1e-12)[0]
+    J1 = quad(lambda s: 2.0 * r(s), 0.0, lh, points=breaks, limit=200, epsabs=1e-12)[0]
+    J2 = quad(lambda s: 2.0 * r(s) * s, 0.0, lh, points=breaks, limit=200, epsabs=1e-12)[0]
+    expected = {"I1_hat": I1 / S, "I3_hat": I3 / (S * c), "J1_hat": J1 / S, "J2_hat": J2 / (S * c)}
+    for k, v in expected.items():
+        assert float(hats[k]) == pytest.approx(v, rel=1e-8), k
+    # differentiable in the fin start
+    g = jax.grad(lambda x: aero.semi_empirical_parameters(HULL, x, S, c)["J1_hat"])(lh)
+    assert float(g) == pytest.approx(2.0 * r(lh) / S, rel=1e-8)
+
+
+@pytest.mark.parametrize("bad", [-1.0, 0.0, float("nan")])
+def test_thesis_hull_rejects_a_bad_concrete_diameter(bad):
+    with pytest.raises(InputError) as e:
+        geometry.ThesisHull(bad)
+    assert e.value.argument == "diameter"
+
+
+def test_hull_and_table_checks_fire_on_concrete_input_only():
+    with pytest.raises(InputError) as e:
+        geometry.TabulatedHull([0.0, 2.0, 1.0], [0.0, 1.0, 1.0])
+    assert e.value.argument == "stations"
+    for alpha in ([0.0, 0.1], [0.0, 0.2, 0.1]):
+        with pytest.raises(InputError) as e:
+            aero.TableAero(alpha=alpha, CL=np.zeros(len(alpha)), CD=np.zeros(len(alpha)), Cmn=np.zeros(len(alpha)))
+        assert e.value.argument == "alpha"
+    with pytest.raises(InputError) as e:
+        aero.TableAero(alpha=[0.0, 0.1, 0.2], CL=[0.0, 0.1, 0.2], CD=[0.0, 0.1], Cmn=[0.0, 0.0, 0.0])
+    assert e.value.argument == "CD"
+    # traced values are not checked (and not rejected): inside grad, vmap and jit
+    g = jax.grad(lambda d: geometry.volume(geometry.ThesisHull(d)))(11.1)
+    assert np.isfinite(float(g))
+    vols = jax.vmap(lambda d: geometry.volume(geometry.ThesisHull(d)))(jnp.array([1.0, 2.0]))
+    assert float(vols[1]) == pytest.approx(8.0 * float(vols[0]), rel=1e-12)
+    t = aero.table_aero("cfd")
+    CL = jax.jit(lambda a, y: aero.TableAero(alpha=a, CL=y, CD=y, Cmn=y).coefficients(0.1)[0])(t.alpha, t.CL)
+    assert float(CL) == pytest.approx(float(t.coefficients(0.1)[0]), rel=1e-14)
 
 
 # --- apparent mass (Table 4.1, §2.3) ----------------------------------------------------

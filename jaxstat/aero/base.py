@@ -10,7 +10,7 @@ import jax.numpy as jnp
 
 from .tail import DynamicDerivatives
 
-from .._arrays import as_float as _as_float
+from .._arrays import as_float
 
 
 class AbstractAero(eqx.Module):
@@ -46,9 +46,9 @@ class AeroModel(eqx.Module):
 
     static: AbstractAero
     derivatives: DynamicDerivatives
-    CL_scale: jnp.ndarray = eqx.field(converter=_as_float, default=1.0)
-    CD_scale: jnp.ndarray = eqx.field(converter=_as_float, default=1.0)
-    Cmn_scale: jnp.ndarray = eqx.field(converter=_as_float, default=1.0)
+    CL_scale: jnp.ndarray = eqx.field(converter=as_float, default=1.0)
+    CD_scale: jnp.ndarray = eqx.field(converter=as_float, default=1.0)
+    Cmn_scale: jnp.ndarray = eqx.field(converter=as_float, default=1.0)
 
     def coefficients(self, alpha):
         CL, CD, Cmn = self.static.coefficients(alpha)

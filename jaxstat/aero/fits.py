@@ -7,7 +7,7 @@ import jax.numpy as jnp
 
 from .base import AbstractAero
 
-from .._arrays import as_float as _as_float
+from .._arrays import as_float
 
 
 def _polyval_ascending(coeffs, x):
@@ -25,9 +25,9 @@ class PolynomialAero(AbstractAero):
     Cmn = 0.0214 - 0.8782 a.
     """
 
-    CL: jnp.ndarray = eqx.field(converter=_as_float)
-    CD: jnp.ndarray = eqx.field(converter=_as_float)
-    Cmn: jnp.ndarray = eqx.field(converter=_as_float)
+    CL: jnp.ndarray = eqx.field(converter=as_float)
+    CD: jnp.ndarray = eqx.field(converter=as_float)
+    Cmn: jnp.ndarray = eqx.field(converter=as_float)
 
     def coefficients(self, alpha):
         alpha = jnp.asarray(alpha)

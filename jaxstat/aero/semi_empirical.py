@@ -8,7 +8,7 @@ import jax.numpy as jnp
 from .. import geometry
 from .base import AbstractAero
 
-from .._arrays import as_float as _as_float
+from .._arrays import as_float
 
 
 class SemiEmpiricalAero(AbstractAero):
@@ -24,24 +24,24 @@ class SemiEmpiricalAero(AbstractAero):
     and uses axial_sin2 = -0.935 instead.
     """
 
-    I1_hat: jnp.ndarray = eqx.field(converter=_as_float)
-    I3_hat: jnp.ndarray = eqx.field(converter=_as_float)
-    J1_hat: jnp.ndarray = eqx.field(converter=_as_float)
-    J2_hat: jnp.ndarray = eqx.field(converter=_as_float)
-    Sf_hat: jnp.ndarray = eqx.field(converter=_as_float)
-    Sh_hat: jnp.ndarray = eqx.field(converter=_as_float)
-    k3_minus_k1: jnp.ndarray = eqx.field(converter=_as_float)
-    eta_k: jnp.ndarray = eqx.field(converter=_as_float)
-    Cn_alpha_f: jnp.ndarray = eqx.field(converter=_as_float)
-    eta_f: jnp.ndarray = eqx.field(converter=_as_float)
-    lf1_hat: jnp.ndarray = eqx.field(converter=_as_float)
-    lf2_hat: jnp.ndarray = eqx.field(converter=_as_float)
-    Cdh0: jnp.ndarray = eqx.field(converter=_as_float)
-    Cdf0: jnp.ndarray = eqx.field(converter=_as_float)
-    Cdc_h: jnp.ndarray = eqx.field(converter=_as_float)
-    Cdc_f: jnp.ndarray = eqx.field(converter=_as_float)
-    Ct_f: jnp.ndarray = eqx.field(converter=_as_float, default=0.0)
-    axial_sin2: jnp.ndarray = eqx.field(converter=_as_float, default=0.0)
+    I1_hat: jnp.ndarray = eqx.field(converter=as_float)
+    I3_hat: jnp.ndarray = eqx.field(converter=as_float)
+    J1_hat: jnp.ndarray = eqx.field(converter=as_float)
+    J2_hat: jnp.ndarray = eqx.field(converter=as_float)
+    Sf_hat: jnp.ndarray = eqx.field(converter=as_float)
+    Sh_hat: jnp.ndarray = eqx.field(converter=as_float)
+    k3_minus_k1: jnp.ndarray = eqx.field(converter=as_float)
+    eta_k: jnp.ndarray = eqx.field(converter=as_float)
+    Cn_alpha_f: jnp.ndarray = eqx.field(converter=as_float)
+    eta_f: jnp.ndarray = eqx.field(converter=as_float)
+    lf1_hat: jnp.ndarray = eqx.field(converter=as_float)
+    lf2_hat: jnp.ndarray = eqx.field(converter=as_float)
+    Cdh0: jnp.ndarray = eqx.field(converter=as_float)
+    Cdf0: jnp.ndarray = eqx.field(converter=as_float)
+    Cdc_h: jnp.ndarray = eqx.field(converter=as_float)
+    Cdc_f: jnp.ndarray = eqx.field(converter=as_float)
+    Ct_f: jnp.ndarray = eqx.field(converter=as_float, default=0.0)
+    axial_sin2: jnp.ndarray = eqx.field(converter=as_float, default=0.0)
     cos_half_alpha: bool = eqx.field(static=True, default=False)
     hull_axial_term: bool = eqx.field(static=True, default=True)
 

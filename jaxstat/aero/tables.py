@@ -8,12 +8,14 @@ import csv
 from importlib import resources
 
 import equinox as eqx
+import jax
 import jax.numpy as jnp
 import numpy as np
 
 from .base import AbstractAero
 
-from .._arrays import as_float as _as_float
+from .._arrays import as_float
+from ..errors import InputError
 
 _TABLE_FILES = {
     "cfd": "aero_cfd_table_2_5.csv",
@@ -51,15 +53,22 @@ def spline_eval(x, y, M, xq):
 class TableAero(AbstractAero):
     """Coefficients from a table of alpha (rad) and CL, CD, Cmn, by natural cubic spline."""
 
-    alpha: jnp.ndarray = eqx.field(converter=_as_float)
-    CL: jnp.ndarray = eqx.field(converter=_as_float)
-    CD: jnp.ndarray = eqx.field(converter=_as_float)
-    Cmn: jnp.ndarray = eqx.field(converter=_as_float)
+    alpha: jnp.ndarray = eqx.field(converter=as_float)
+    CL: jnp.ndarray = eqx.field(converter=as_float)
+    CD: jnp.ndarray = eqx.field(converter=as_float)
+    Cmn: jnp.ndarray = eqx.field(converter=as_float)
 
     def __check_init__(self):
-        a = np.asarray(self.alpha) if not hasattr(self.alpha, "aval") else None
-        if a is not None and (a.ndim != 1 or a.shape[0] < 3 or np.any(np.diff(a) <= 0)):
-            raise ValueError("aerodynamic table: alpha must be 1-D, at least 3 points, increasing")
+        # concrete tables are checked; traced ones (built inside jit, grad, vmap) cannot be
+        if isinstance(self.alpha, jax.core.Tracer):
+            return
+        a = np.asarray(self.alpha)
+        if a.ndim != 1 or a.shape[0] < 3 or not np.all(np.diff(a) > 0):
+            raise InputError("alpha", f"an aerodynamic table needs at least 3 increasing angles (1-D), got {a}")
+        for name in ("CL", "CD", "Cmn"):
+            y = getattr(self, name)
+            if not isinstance(y, jax.core.Tracer) and np.shape(y) != a.shape:
+                raise InputError(name, f"must have one value per table angle ({a.shape[0]}), got shape {np.shape(y)}")
 
     def coefficients(self, alpha):
         alpha = jnp.asarray(alpha)

@@ -12,7 +12,7 @@ from __future__ import annotations
 import equinox as eqx
 import jax.numpy as jnp
 
-from .._arrays import as_float as _as_float
+from .._arrays import as_float
 
 _NAMES = (
     "CLq", "Cmq", "CYbeta", "Clbeta", "Cnbeta", "CYp", "Clp", "Cnp", "CYr", "Clr", "Cnr",
@@ -24,17 +24,17 @@ class DynamicDerivatives(eqx.Module):
     by c/(2V) in the thesis's convention). Zero-valued entries of Table 4.2 (CLalphadot,
     Cmalphadot, the beta-dot terms, CLu, CDu, Cmu) are not represented."""
 
-    CLq: jnp.ndarray = eqx.field(converter=_as_float)
-    Cmq: jnp.ndarray = eqx.field(converter=_as_float)
-    CYbeta: jnp.ndarray = eqx.field(converter=_as_float)
-    Clbeta: jnp.ndarray = eqx.field(converter=_as_float)
-    Cnbeta: jnp.ndarray = eqx.field(converter=_as_float)
-    CYp: jnp.ndarray = eqx.field(converter=_as_float)
-    Clp: jnp.ndarray = eqx.field(converter=_as_float)
-    Cnp: jnp.ndarray = eqx.field(converter=_as_float)
-    CYr: jnp.ndarray = eqx.field(converter=_as_float)
-    Clr: jnp.ndarray = eqx.field(converter=_as_float)
-    Cnr: jnp.ndarray = eqx.field(converter=_as_float)
+    CLq: jnp.ndarray = eqx.field(converter=as_float)
+    Cmq: jnp.ndarray = eqx.field(converter=as_float)
+    CYbeta: jnp.ndarray = eqx.field(converter=as_float)
+    Clbeta: jnp.ndarray = eqx.field(converter=as_float)
+    Cnbeta: jnp.ndarray = eqx.field(converter=as_float)
+    CYp: jnp.ndarray = eqx.field(converter=as_float)
+    Clp: jnp.ndarray = eqx.field(converter=as_float)
+    Cnp: jnp.ndarray = eqx.field(converter=as_float)
+    CYr: jnp.ndarray = eqx.field(converter=as_float)
+    Clr: jnp.ndarray = eqx.field(converter=as_float)
+    Cnr: jnp.ndarray = eqx.field(converter=as_float)
 
     @staticmethod
     def names():
@@ -45,15 +45,15 @@ class TailGeometry(eqx.Module):
     """Lift slopes (per rad, on Vh^(2/3)) and arms (m) of the projected tails, with the
     reference length c (m)."""
 
-    a_pht: jnp.ndarray = eqx.field(converter=_as_float)
-    a_vt: jnp.ndarray = eqx.field(converter=_as_float)
-    a_pvt: jnp.ndarray = eqx.field(converter=_as_float)
-    l_pht: jnp.ndarray = eqx.field(converter=_as_float)
-    l_vt: jnp.ndarray = eqx.field(converter=_as_float)
-    l_pvt: jnp.ndarray = eqx.field(converter=_as_float)
-    h_vt: jnp.ndarray = eqx.field(converter=_as_float)
-    h_pvt: jnp.ndarray = eqx.field(converter=_as_float)
-    cbar: jnp.ndarray = eqx.field(converter=_as_float)
+    a_pht: jnp.ndarray = eqx.field(converter=as_float)
+    a_vt: jnp.ndarray = eqx.field(converter=as_float)
+    a_pvt: jnp.ndarray = eqx.field(converter=as_float)
+    l_pht: jnp.ndarray = eqx.field(converter=as_float)
+    l_vt: jnp.ndarray = eqx.field(converter=as_float)
+    l_pvt: jnp.ndarray = eqx.field(converter=as_float)
+    h_vt: jnp.ndarray = eqx.field(converter=as_float)
+    h_pvt: jnp.ndarray = eqx.field(converter=as_float)
+    cbar: jnp.ndarray = eqx.field(converter=as_float)
 
 
 def tail_derivatives(tail: TailGeometry) -> DynamicDerivatives:
