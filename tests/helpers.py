@@ -2,6 +2,7 @@
 
 import json
 import pathlib
+from importlib import resources
 
 import numpy as np
 
@@ -31,10 +32,15 @@ def thesis_results():
 
 
 def read_csv(name):
+    """A CSV of tests/data, or one of the package's aerodynamic tables (jaxstat/data/aero_*.csv,
+    the one copy of Tables 2.4-2.6), as a dict of columns."""
     import csv
 
-    with open(DATA / name) as f:
-        rows = list(csv.DictReader(f))
+    if name.startswith("aero_"):
+        text = resources.files("jaxstat").joinpath("data", name).read_text()
+    else:
+        text = (DATA / name).read_text()
+    rows = list(csv.DictReader(text.splitlines()))
     return {k: np.array([float(r[k]) if _isnum(r[k]) else r[k] for r in rows]) for k in rows[0]}
 
 

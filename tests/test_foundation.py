@@ -12,12 +12,16 @@ from jaxstat.errors import InputError
 from .helpers import central_fd, read_csv, thesis_results, thesis_tables
 
 
+T31 = thesis_tables()["table_3_1_small_aerostat"]
+T32 = thesis_tables()["table_3_2_test_aerostat_ISA15"]
+
+
 # --- atmosphere (eqs 1.1, 1.4-1.9) ------------------------------------------------------
 def test_isa_plus_15_densities():
     # Thesis: rho(1000 m, ISA+15) = 1.0554 (Table 3.2), rho(100 m, ISA+15) = 1.1531 (Table 3.1);
     # printed to 4 decimals, so the tolerance is half a unit of the last digit.
-    assert abs(float(atmosphere.air_density(1000.0, 15.0)) - 1.0554) < 5e-5
-    assert abs(float(atmosphere.air_density(100.0, 15.0)) - 1.1531) < 5e-5
+    assert abs(float(atmosphere.air_density(T32["operating_height_m"], 15.0)) - T32["rho_a_kgm3"]) < 5e-5
+    assert abs(float(atmosphere.air_density(T31["operating_height_m"], 15.0)) - T31["rho_a_kgm3"]) < 5e-5
 
 
 def test_isa_sea_level_and_exponents():
@@ -45,20 +49,21 @@ def test_gross_lift_and_purity_round_trip(test_aerostat):
     # Table 3.2 states Bg = 18406.3 N at 1000 m ISA+15; Table 5.1 B = 21814.8 N.
     v = test_aerostat
     rho = v.air_density()
-    assert float(v.gross_lift(rho)) == pytest.approx(18406.3, rel=1e-12)
-    assert abs(float(v.buoyancy(rho)) - 21814.8) < 1.0  # B from rho(1000, ISA+15) and Vg = 2107
+    assert float(v.gross_lift(rho)) == pytest.approx(T32["Bg_N"], rel=1e-12)
+    B = thesis_tables()["table_5_1_nonlinear"]["B_N"]
+    assert abs(float(v.buoyancy(rho)) - B) < 1.0  # B from rho(1000, ISA+15) and Vg = 2107
     assert 0.97 < float(v.purity) < 0.99  # ERRATA: about 0.979
 
 
 def test_combined_cg_reproduces_table_3_2(test_aerostat):
     # XG, ZG of Table 3.2 (18.24, 1.85) are the mean of structure (Table 4.1) and gas at CB.
     XG, ZG = test_aerostat.centre_of_mass(test_aerostat.air_density())
-    assert abs(float(XG) - 18.24) < 0.005 and abs(float(ZG) - 1.85) < 0.005
+    assert abs(float(XG) - T32["XG_m"]) < 0.005 and abs(float(ZG) - T32["ZG_m"]) < 0.005
 
 
 def test_total_mass_matches_table_4_1(test_aerostat):
     mb = float(test_aerostat.total_mass(test_aerostat.air_density()))
-    assert abs(mb - 1494.0) < 0.5  # Table 4.1 prints mb = 1494 kg
+    assert abs(mb - thesis_tables()["table_4_1_test_aerostat"]["mb_kg"]) < 0.5  # Table 4.1 prints mb = 1494 kg
 
 
 def test_envelope_volume_for_payload_is_consistent():
@@ -84,7 +89,8 @@ def test_atmosphere_vmap_equals_loop_and_jit_equals_eager():
 
 
 # --- hull geometry (Table 2.1, eqs 2.1-2.24) --------------------------------------------
-HULL = geometry.ThesisHull(11.1)
+DH = T32["Dh_m"]  # 11.1 m
+HULL = geometry.ThesisHull(DH)
 
 
 @pytest.mark.parametrize(
@@ -106,20 +112,21 @@ def test_table_2_1_solid_model_column(quantity, fn):
 
 def test_nondimensional_hull_values():
     nd = thesis_tables()["table_2_1_hull_Dh_11_1"]["nondimensional"]
-    D = 11.1
+    solid = thesis_tables()["table_2_1_hull_Dh_11_1"]["solid_model"]
+    D = DH
     assert float(geometry.volume(HULL)) / D**3 == pytest.approx(nd["volume_per_Dh3"], abs=1e-4)
     # 1.3838 is the analytical column's 15.360 m; the solid model's 15.357 m gives 1.38351
-    assert float(geometry.centre_of_buoyancy(HULL)) / D == pytest.approx(15.357 / D, abs=1e-4)
+    assert float(geometry.centre_of_buoyancy(HULL)) / D == pytest.approx(solid["cb_from_nose_m"] / D, abs=1e-4)
     # 7.4481 is the analytical column's area (917.680 m^2, a coarser integration per ERRATA);
     # the exact quadrature gives 7.4491, the solid-model column's 917.795/Dh^2 = 7.4490.
-    assert float(geometry.surface_area(HULL)) / D**2 == pytest.approx(917.795 / D**2, abs=1e-4)
+    assert float(geometry.surface_area(HULL)) / D**2 == pytest.approx(solid["surface_area_m2"] / D**2, abs=1e-4)
 
 
 def test_volume_gradient_wrt_diameter():
-    g = jax.grad(lambda d: geometry.volume(geometry.ThesisHull(d)))(11.1)
-    assert float(g) == pytest.approx(central_fd(lambda d: geometry.volume(geometry.ThesisHull(d)), 11.1), rel=1e-7)
+    g = jax.grad(lambda d: geometry.volume(geometry.ThesisHull(d)))(DH)
+    assert float(g) == pytest.approx(central_fd(lambda d: geometry.volume(geometry.ThesisHull(d)), DH), rel=1e-7)
     # volume scales as D^3 exactly for this profile
-    assert float(g) == pytest.approx(3 * float(geometry.volume(HULL)) / 11.1, rel=1e-10)
+    assert float(g) == pytest.approx(3 * float(geometry.volume(HULL)) / DH, rel=1e-10)
 
 
 def test_tabulated_hull_matches_analytic_for_a_cone_cylinder():
@@ -171,7 +178,7 @@ def test_semi_empirical_parameters_against_table_2_3_and_numpy_quadrature(test_a
     # the tolerances of the integrals themselves (test_semi_empirical_integrals_against_table_2_3)
     for k, rel in (("I1_hat", 1e-4), ("J1_hat", 5e-4), ("J2_hat", 5e-4)):
         assert abs(float(hats[k]) - t[k]) / t[k] < rel, k
-    D = 11.1
+    D = DH
     r = lambda s: _numpy_thesis_radius(s, D)  # noqa: E731
     breaks = [1.25 * D, (1.25 + 1.625) * D]
     area = lambda s: np.pi * r(s) ** 2  # noqa: E731
@@ -206,7 +213,7 @@ def test_hull_and_table_checks_fire_on_concrete_input_only():
         aero.TableAero(alpha=[0.0, 0.1, 0.2], CL=[0.0, 0.1, 0.2], CD=[0.0, 0.1], Cmn=[0.0, 0.0, 0.0])
     assert e.value.argument == "CD"
     # traced values are not checked (and not rejected): inside grad, vmap and jit
-    g = jax.grad(lambda d: geometry.volume(geometry.ThesisHull(d)))(11.1)
+    g = jax.grad(lambda d: geometry.volume(geometry.ThesisHull(d)))(DH)
     assert np.isfinite(float(g))
     vols = jax.vmap(lambda d: geometry.volume(geometry.ThesisHull(d)))(jnp.array([1.0, 2.0]))
     assert float(vols[1]) == pytest.approx(8.0 * float(vols[0]), rel=1e-12)
@@ -218,13 +225,13 @@ def test_hull_and_table_checks_fire_on_concrete_input_only():
 # --- apparent mass (Table 4.1, §2.3) ----------------------------------------------------
 def test_apparent_mass_closed_form_within_1_percent_of_table_4_1():
     t = thesis_tables()["table_4_1_test_aerostat"]
-    masses, _ = apparent_mass.apparent_mass_matrices(HULL, 1.0554, 2023.0, 18.24, method="lamb")
+    masses, _ = apparent_mass.apparent_mass_matrices(HULL, T32["rho_a_kgm3"], T32["Vh_m3"], T32["XG_m"], method="lamb")
     for got, ref in zip(np.asarray(masses), (t["mxb_kg"], t["myb_kg"], t["mzb_kg"])):
         assert abs(got - ref) / ref < 0.01
 
 
 def test_apparent_pitch_inertia_matches_table_5_1():
-    _, inertias = apparent_mass.apparent_mass_matrices(HULL, 1.0554, 2023.0, 18.24)
+    _, inertias = apparent_mass.apparent_mass_matrices(HULL, T32["rho_a_kgm3"], T32["Vh_m3"], T32["XG_m"])
     Iat = thesis_tables()["table_5_1_nonlinear"]["Iat_kgm2"]
     assert abs(float(inertias[1]) - Iat) / Iat < 0.01
 
@@ -339,8 +346,9 @@ def test_tail_derivatives_relations_of_table_4_2():
     arm = d["Cnbeta"] / -d["CYbeta"]
     assert arm == pytest.approx(-d["Cmq"] / d["CLq"], abs=2e-4)
     assert d["CYp"] == pytest.approx(2 * d["Clbeta"], abs=2e-4)
+    c = T32["cbar_m"]
     tail = aero.TailGeometry(a_pht=d["CLq"] / (2 * arm), a_vt=0.8, a_pvt=(-d["CYbeta"] - 0.8) / 2,
-                             l_pht=arm * 33.85, l_vt=arm * 33.85, l_pvt=arm * 33.85, h_vt=3.0, h_pvt=1.0, cbar=33.85)
+                             l_pht=arm * c, l_vt=arm * c, l_pvt=arm * c, h_vt=3.0, h_pvt=1.0, cbar=c)
     out = aero.tail_derivatives(tail)
     assert float(out.CLq) == pytest.approx(d["CLq"], rel=1e-12)
     assert float(out.Cmq) == pytest.approx(d["Cmq"], abs=2e-4)

@@ -16,6 +16,8 @@ from jaxstat import cli
 from jaxstat.errors import InputError
 from jaxstat.vehicle import build_vehicle, validate
 
+from .helpers import thesis_tables
+
 BUILTIN = {n: tomllib.loads(resources.files("jaxstat").joinpath("vehicles", f"{n}.toml").read_text())
            for n in jaxstat.vehicle_names()}
 
@@ -48,7 +50,8 @@ def test_scale_keys():
     v = jaxstat.load_vehicle("test-aerostat", scale={"XC": 1.1, "CL": 0.9, "mass.structural_weight_N": 1.05})
     assert float(v.XC) == pytest.approx(1.1 * float(v0.XC))
     assert float(v.aero.CL_scale) == pytest.approx(0.9)
-    assert float(v.mass.structural_weight) == pytest.approx(1.05 * 11248.0)
+    WS = thesis_tables()["table_3_2_test_aerostat_ISA15"]["WS_N"]
+    assert float(v.mass.structural_weight) == pytest.approx(1.05 * WS)
 
 
 @pytest.mark.parametrize("source,kind", [("fit", "PolynomialAero"), ("cfd", "TableAero"),

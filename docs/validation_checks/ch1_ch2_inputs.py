@@ -8,12 +8,13 @@ import numpy as np
 
 TITLE = "Chapters 1-2 and §3.2: atmosphere, hull, apparent mass, aerodynamics, tension"
 DATA = pathlib.Path(__file__).resolve().parents[2] / "tests" / "data"
+PACKAGE_DATA = pathlib.Path(__file__).resolve().parents[2] / "jaxstat" / "data"  # the aerodynamic tables
 
 
 def _csv(name):
     import csv
 
-    with open(DATA / name) as f:
+    with open((PACKAGE_DATA if name.startswith("aero_") else DATA) / name) as f:
         rows = list(csv.DictReader(f))
     return {k: np.array([float(r[k]) for r in rows]) for k in rows[0]}
 
