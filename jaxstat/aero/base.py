@@ -41,7 +41,7 @@ def transfer_to_cm(CL, CD, Cmn, alpha, XG, ZG, cbar):
 class AeroModel(eqx.Module):
     """The aerodynamics of one vehicle: a static source, curve scales and derivatives.
 
-    CL_scale, CD_scale, Cmn_scale multiply whole coefficient curves (``--scale CL=1.1``).
+    CL_scale, CD_scale, Cmn_scale multiply whole coefficient curves (``load_vehicle(..., scale={"CL": 1.1})``).
     """
 
     static: AbstractAero
