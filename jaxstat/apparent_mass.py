@@ -11,6 +11,7 @@ import jax.numpy as jnp
 import numpy as np
 
 from . import geometry
+from .errors import InputError
 
 
 def _spheroid_integrals(fineness_ratio):
@@ -78,6 +79,8 @@ def apparent_mass_matrices(hull, rho_air, volume_m3, about_m, *, method="lamb"):
     inertias: (0, kr I, kr I) with I the displaced-air transverse inertia about ``about_m``
     (the CM, m from the nose). ``method``: "lamb" (closed form) or "table".
     """
+    if method not in ("lamb", "table"):
+        raise InputError("method", f"must be 'lamb' or 'table', got {method!r}")
     fr = geometry.equivalent_fineness_ratio(hull)
     k1, k2, kr = lamb_coefficients(fr) if method == "lamb" else table_coefficients(fr)
     m_disp = rho_air * volume_m3

@@ -236,6 +236,12 @@ def test_apparent_pitch_inertia_matches_table_5_1():
     assert abs(float(inertias[1]) - Iat) / Iat < 0.01
 
 
+def test_apparent_mass_method_is_checked():
+    with pytest.raises(InputError) as e:
+        apparent_mass.apparent_mass_matrices(HULL, T32["rho_a_kgm3"], T32["Vh_m3"], T32["XG_m"], method="lam")
+    assert e.value.argument == "method"
+
+
 def test_lamb_limits_and_gradient():
     k1, k2, kr = apparent_mass.lamb_coefficients(1.0 + 1e-4)
     assert float(k1) == pytest.approx(0.5, abs=1e-3) and float(k2) == pytest.approx(0.5, abs=1e-3)
