@@ -14,7 +14,9 @@ from hypothesis import strategies as st
 import jaxstat
 from jaxstat import cli
 from jaxstat.errors import InputError
-from jaxstat.vehicle import _flatten, build_vehicle, validate
+from jaxstat.vehicle import build_vehicle, validate
+
+from .helpers import thesis_tables
 
 BUILTIN = {n: tomllib.loads(resources.files("jaxstat").joinpath("vehicles", f"{n}.toml").read_text())
            for n in jaxstat.vehicle_names()}
@@ -48,7 +50,40 @@ def test_scale_keys():
     v = jaxstat.load_vehicle("test-aerostat", scale={"XC": 1.1, "CL": 0.9, "mass.structural_weight_N": 1.05})
     assert float(v.XC) == pytest.approx(1.1 * float(v0.XC))
     assert float(v.aero.CL_scale) == pytest.approx(0.9)
-    assert float(v.mass.structural_weight) == pytest.approx(1.05 * 11248.0)
+    WS = thesis_tables()["table_3_2_test_aerostat_ISA15"]["WS_N"]
+    assert float(v.mass.structural_weight) == pytest.approx(1.05 * WS)
+
+
+@pytest.mark.parametrize("source,kind", [("fit", "PolynomialAero"), ("cfd", "TableAero"),
+                                         ("wind-tunnel", "TableAero"), ("semi-empirical", "SemiEmpiricalAero")])
+def test_aero_source_overrides_the_file_and_keeps_the_curve_scales(source, kind):
+    v = jaxstat.load_vehicle("test-aerostat", aero_source=source, scale={"CL": 1.1})
+    assert type(v.aero.static).__name__ == kind
+    CL0 = v.aero.static.coefficients(0.1)[0]
+    assert float(v.aero.coefficients(0.1)[0]) == pytest.approx(1.1 * float(CL0), rel=1e-15)
+    # the rest of the vehicle is the file's
+    assert float(v.XC) == float(jaxstat.load_vehicle("test-aerostat").XC)
+
+
+def test_aero_source_errors_name_the_argument_or_the_missing_key():
+    with pytest.raises(InputError) as e:
+        jaxstat.load_vehicle("test-aerostat", aero_source="lookup")
+    assert e.value.argument == "aero_source" and "semi-empirical" in e.value.message
+    with pytest.raises(InputError) as e:  # the small aerostat has no [aero.semi_empirical] table
+        jaxstat.load_vehicle("small-aerostat", aero_source="semi-empirical")
+    assert e.value.argument.startswith("aero.semi_empirical.")
+
+
+def test_set_scale_errors_name_set_or_scale():
+    with pytest.raises(InputError, match="did you mean") as e:
+        jaxstat.load_vehicle("test-aerostat", set={"XQ": 3.0})
+    assert e.value.argument == "set"
+    with pytest.raises(InputError) as e:
+        jaxstat.load_vehicle("test-aerostat", scale={"XG": "big"})
+    assert e.value.argument == "scale" and "XG" in e.value.message
+    with pytest.raises(InputError) as e:
+        jaxstat.load_vehicle("no-such-vehicle")
+    assert e.value.argument == "vehicle"
 
 
 @pytest.mark.parametrize(
@@ -75,11 +110,20 @@ def test_loader_errors_name_the_field(tmp_path, mutation, match):
 def test_missing_key():
     data = json.loads(json.dumps(BUILTIN["test-aerostat"]))
     del data["confluence"]["XC_m"]
-    with pytest.raises(InputError, match="missing required key 'confluence.XC_m'"):
+    with pytest.raises(InputError, match="missing") as e:
         validate(data)
+    assert e.value.argument == "confluence.XC_m"
 
 
-_numeric_keys = [(k, v) for k, v in _flatten(BUILTIN["test-aerostat"]).items() if isinstance(v, (int, float))]
+def _flat_items(data, prefix=""):
+    for key, value in data.items():
+        if isinstance(value, dict):
+            yield from _flat_items(value, f"{prefix}{key}.")
+        else:
+            yield f"{prefix}{key}", value
+
+
+_numeric_keys = [(k, v) for k, v in _flat_items(BUILTIN["test-aerostat"]) if isinstance(v, (int, float))]
 
 
 @settings(max_examples=60, deadline=None, suppress_health_check=[HealthCheck.too_slow])
@@ -100,7 +144,7 @@ def test_hypothesis_mutations_give_input_error_or_a_valid_vehicle(item, value):
     try:
         v = build_vehicle(validate(data))
     except InputError as e:
-        assert str(e)
+        assert e.argument == key or key in e.message, (key, str(e))
         return
     rho = v.air_density()
     assert np.isfinite(float(v.gross_lift(rho)))
