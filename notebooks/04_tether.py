@@ -17,9 +17,7 @@ import numpy as np
 import jaxstat
 from jaxstat.statics import tension
 from jaxstat.tether import ConstantProfile, ISADensityProfile
-from jaxstat.tether.hold import hold_height
-from jaxstat.tether.neumark import neumark, neumark_ends
-from jaxstat.tether.polygonal import cable, pa1, pa2
+from jaxstat.tether import cable, hold_height, neumark, neumark_ends, pa1, pa2
 from jaxstat.tether.profiles import PowerLawProfile
 
 FIG = pathlib.Path("docs/figures")

@@ -12,10 +12,19 @@ import pytest
 import jaxstat
 from jaxstat.errors import InputError
 from jaxstat.statics import tension
-from jaxstat.tether import ConstantProfile, ISADensityProfile, pa2
-from jaxstat.tether.hold import HOLD_OK, hold_height
-from jaxstat.tether.neumark import _angle_at, _pq, neumark, neumark_ends, tau
-from jaxstat.tether.polygonal import cable, normal_drag_per_length, pa1
+from jaxstat.tether import (
+    ConstantProfile,
+    HoldResults,
+    ISADensityProfile,
+    cable,
+    hold_height,
+    neumark,
+    neumark_ends,
+    normal_drag_per_length,
+    pa1,
+    pa2,
+    tau,
+)
 from jaxstat.tether.profiles import LogLawProfile, PowerLawProfile, TabulatedProfile, read_wind_table, wind_profile
 
 from tests.helpers import central_fd, thesis_results
@@ -125,9 +134,9 @@ def test_neumark_internal_consistency(small_20):
     v, T1, g1, rho, kw, ref = small_20
     ends = jends(T1, g1, wind_speed=20.0, density=rho, **kw)
     nd = normal_drag_per_length(rho, 20.0, v.tether.diameter, v.tether.drag_coefficient)
-    p, q = _pq(v.tether.unit_weight, nd)
+    p = v.tether.unit_weight / (2.0 * nd)
     g = np.linspace(float(ends.gamma0), float(g1), 20001)
-    f = np.asarray(tau(g, p, q) / (np.sin(g) ** 2 + 2 * p * np.cos(g))) * float(T1 / (nd * tau(g1, p, q)))
+    f = np.asarray(tau(g, p) / (np.sin(g) ** 2 + 2 * p * np.cos(g))) * float(T1 / (nd * tau(g1, p)))
     trap = lambda y: float(np.sum(0.5 * (y[1:] + y[:-1]) * np.diff(g)))  # noqa: E731
     assert abs(trap(f) - float(v.tether.length)) < 1e-5  # eq 3.28
     assert abs(trap(f * np.sin(g)) - float(ends.z1)) < 1e-5  # eq 3.34-3.35
@@ -229,7 +238,7 @@ def test_hold_height(test_aerostat, small_aerostat):
     res = jhold(T1, g1, height=1000.0, nominal_length=v.tether.length, wind=ConstantProfile(25.0),
                       density=ISADensityProfile(v.operating.delta_T), top_altitude=1000.0, elements=50,
                  **tether_kw(v))
-    assert int(res.result) == HOLD_OK
+    assert res.result == HoldResults.successful
     assert abs(float(res.solution.height) - 1000.0) < 1e-6
     assert float(res.extra_length) > 0.0
     assert abs(float(res.extra_weight) - wc * float(res.extra_length)) < 1e-9
@@ -484,10 +493,8 @@ ID   LineType   AttachA  AttachB  UnstrLen  NumSegs  LineOutputs
         moordyn.Close(system)
     assert abs(history[-1] - history[-3]) < 1e-3  # settled
     nd = normal_drag_per_length(rho, V, v.tether.diameter, v.tether.drag_coefficient)
-    p, q = _pq(v.tether.unit_weight, nd)
-    K = T1 / (nd * tau(g1, p, q))
-    g_mid = _angle_at(0.5 * l / N, g1, K, p, q)
-    T_mid = float(T1 * tau(g_mid, p, q) / tau(g1, p, q))
+    half = jneumark(T1, g1, wind_speed=V, density=rho, elements=2 * N, **kw)  # node 1: l/(2N) below the top
+    g_mid, T_mid = half.gamma[1], float(half.T[1])
     # Measured: the angle agrees to < 0.01 deg (6e-5 deg with N = 100); the tension is 0.035 %
     # low at N = 50 (0.023 % at N = 100). The small aerostat's tether is nearly taut (l - chord
     # = 0.1 m), so its tension is very sensitive to length: a relative length difference of 1e-6

@@ -11,8 +11,7 @@ def rows():
     import jaxstat
     from jaxstat.statics import tension
     from jaxstat.tether import ConstantProfile, ISADensityProfile
-    from jaxstat.tether.neumark import neumark_ends
-    from jaxstat.tether.polygonal import cable
+    from jaxstat.tether import cable, neumark_ends
 
     alpha = np.deg2rad(5.0)
     small = jaxstat.load_vehicle("small-aerostat")

@@ -1,6 +1,7 @@
 """Tether statics: the equilibrium shape, tension and angle from the confluence point to
 the anchor (thesis §3.4): Neumark's closed form, polygonal approximations PA-1 and PA-2,
-wind and density profiles, and the tether length that holds a height."""
+wind and density profiles, the tether length that holds a height, and the cable
+stiffnesses at the confluence point (eqs 4.23-4.24)."""
 
 from .profiles import (
     AbstractProfile,
@@ -12,17 +13,27 @@ from .profiles import (
     read_wind_table,
     wind_profile,
 )
-from .polygonal import METHODS, CableSolution, cable, normal_drag_per_length, pa1, pa2
-from .neumark import NeumarkEnds, neumark, neumark_ends
-from .hold import HOLD_NO_SOLUTION, HOLD_OK, HoldResult, hold_height
+from ._common import (
+    CableSolution,
+    check_elements,
+    check_top,
+    check_uniform,
+    normal_drag_per_length,
+    tau,
+    top_and_anchor,
+    valid_top,
+)
+from .polygonal import pa1, pa2
+from ._neumark import NeumarkEnds, neumark, neumark_ends, neumark_profiles
+from ._cable import METHODS, cable, method_solver
+from .hold import HoldResult, HoldResults, hold_height
 
 __all__ = [
     "AbstractProfile",
     "CableSolution",
     "ConstantProfile",
-    "HOLD_NO_SOLUTION",
-    "HOLD_OK",
     "HoldResult",
+    "HoldResults",
     "ISADensityProfile",
     "LogLawProfile",
     "METHODS",
@@ -30,12 +41,20 @@ __all__ = [
     "PowerLawProfile",
     "TabulatedProfile",
     "cable",
+    "check_elements",
+    "check_top",
+    "check_uniform",
     "hold_height",
+    "method_solver",
     "neumark",
     "neumark_ends",
+    "neumark_profiles",
     "normal_drag_per_length",
     "pa1",
     "pa2",
     "read_wind_table",
+    "tau",
+    "top_and_anchor",
+    "valid_top",
     "wind_profile",
 ]

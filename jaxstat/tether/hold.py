@@ -15,29 +15,31 @@ import jax
 import jax.numpy as jnp
 import optimistix as optx
 
-from ..errors import InputError
-from .polygonal import CableSolution, _method, check_top
-from .profiles import AbstractProfile, ConstantProfile
+from ._cable import method_solver
+from ._common import CableSolution, check_top, check_uniform, top_and_anchor
+from ._neumark import neumark_ends
+from .profiles import AbstractProfile
 
-HOLD_OK = 0
-HOLD_NO_SOLUTION = 1
-HOLD_MESSAGES = {
-    HOLD_OK: "ok",
-    HOLD_NO_SOLUTION: "no tether length holds the confluence point that high: with this top tension and "
-    "angle the height peaks where the tether leaves the anchor horizontally",
-}
+
+class HoldResults(eqx.Enumeration):
+    """The outcome of ``hold_height``."""
+
+    successful = ""
+    no_solution = ("no tether length holds the confluence point that high: with this top tension and angle the "
+                   "height peaks where the tether leaves the anchor horizontally")
+    height_not_positive = "the height of the confluence point above the anchor must be positive"
 
 
 class HoldResult(eqx.Module):
     """length (m): the tether that holds the height; extra_length (m) = length - the nominal
     length, extra_weight (N) = extra_length * wc: the payload the extra tether costs;
-    solution: the tether (``CableSolution``); result: HOLD_OK or HOLD_NO_SOLUTION."""
+    solution: the tether (``CableSolution``); result: a ``HoldResults`` item."""
 
     length: jnp.ndarray
     extra_length: jnp.ndarray
     extra_weight: jnp.ndarray
     solution: CableSolution
-    result: jnp.ndarray
+    result: HoldResults
 
 
 def hold_height(
@@ -61,20 +63,13 @@ def hold_height(
 
     T1 (N), gamma1 (rad): top tension and angle; nominal_length (m): the tether the extra is
     counted from; give ``top_altitude`` (m MSL of the confluence point, the anchor at
-    top - height) or ``anchor_altitude`` (m MSL). Other arguments as ``polygonal.cable``.
+    top - height) or ``anchor_altitude`` (m MSL). Other arguments as ``cable``.
     Returns ``HoldResult``; with ``throw`` a height out of reach raises (equinox.error_if).
     """
-    if (top_altitude is None) == (anchor_altitude is None):
-        raise InputError("hold_height: give exactly one of top_altitude and anchor_altitude (m MSL)")
-    solver = _method(method)
-    T1, gamma1 = check_top(T1, gamma1)
     H = jnp.asarray(height, float)
-    if top_altitude is not None:
-        top = jnp.asarray(top_altitude, float)
-        anchor = top - H
-    else:
-        anchor = jnp.asarray(anchor_altitude, float)
-        top = anchor + H
+    top, anchor = top_and_anchor(H, top_altitude, anchor_altitude)
+    solver = method_solver(method)
+    T1, gamma1 = check_top(T1, gamma1)
     wind = wind.anchored(anchor, H)
     density = density.anchored(anchor, H)
     common = dict(unit_weight=unit_weight, diameter=diameter, drag_coefficient=drag_coefficient)
@@ -84,10 +79,7 @@ def hold_height(
                       elements=elements, **common)
 
     if method == "neumark":  # the root needs only the ends: skip the per-node root finds
-        from .neumark import neumark_ends
-
-        if not (isinstance(wind, ConstantProfile) and isinstance(density, ConstantProfile)):
-            solver(T1, gamma1, length=H, wind=wind, density=density, elements=elements, **common)  # raises
+        check_uniform(wind, density)
 
         def height_of(length):
             return neumark_ends(T1, gamma1, length=length, wind_speed=wind.value, density=density.value,
@@ -110,10 +102,11 @@ def hold_height(
     if method == "neumark":  # the nodes only where the root is a solution
         length = jnp.where(sol.result == optx.RESULTS.successful, length, 1e-3)
     solution = solve(length)
-    bad = (sol.result != optx.RESULTS.successful) | (solution.gamma0 < 0.0) | (H <= 0.0)
-    result = jnp.where(bad, HOLD_NO_SOLUTION, HOLD_OK)
+    unreached = (sol.result != optx.RESULTS.successful) | (solution.gamma0 < 0.0)
+    result = HoldResults.where(H <= 0.0, HoldResults.height_not_positive,
+                               HoldResults.where(unreached, HoldResults.no_solution, HoldResults.successful))
     if throw:
-        length = eqx.error_if(length, bad, HOLD_MESSAGES[HOLD_NO_SOLUTION])
+        length = result.error_if(length, result != HoldResults.successful)
     extra = length - nominal_length
     return HoldResult(length=length, extra_length=extra, extra_weight=extra * unit_weight, solution=solution,
                       result=result)

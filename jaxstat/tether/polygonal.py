@@ -1,5 +1,4 @@
-"""Polygonal approximations of the tether (thesis §3.4.2, eqs 3.36-3.41), and the solver
-that makes a ground-referenced profile consistent with the solution (``cable``).
+"""Polygonal approximations of the tether (thesis §3.4.2, eqs 3.36-3.41).
 
 The tether of length l is cut into N straight elements (N static). Starting from the
 tension T1 and angle gamma1 at the confluence point, each element's balance (eqs 3.36-3.37)
@@ -14,52 +13,13 @@ them) followed by one differentiable Newton step, which carries the exact implic
 
 from __future__ import annotations
 
-import equinox as eqx
 import jax
 import jax.numpy as jnp
-import optimistix as optx
 
-from ..errors import InputError
-from .profiles import AbstractProfile, ConstantProfile
+from ._common import CableSolution, check_elements, check_top, normal_drag_per_length
+from .profiles import AbstractProfile
 
-METHODS = ("neumark", "pa1", "pa2")
 PA1_NEWTON_ITERATIONS = 6
-
-
-class CableSolution(eqx.Module):
-    """Nodes from the confluence point (index 0) to the anchor (index N).
-
-    x, z: horizontal (downwind) and vertical position of each node relative to the anchor (m);
-    T: tension (N) and gamma: angle with the horizontal (rad) at each node.
-    """
-
-    x: jnp.ndarray
-    z: jnp.ndarray
-    T: jnp.ndarray
-    gamma: jnp.ndarray
-
-    @property
-    def height(self):
-        """Height of the confluence point above the anchor (m)."""
-        return self.z[0]
-
-    @property
-    def blowby(self):
-        """Horizontal distance of the confluence point downwind of the anchor (m)."""
-        return self.x[0]
-
-    @property
-    def T0(self):
-        return self.T[-1]
-
-    @property
-    def gamma0(self):
-        return self.gamma[-1]
-
-
-def normal_drag_per_length(rho, speed, diameter, drag_coefficient):
-    """n_d = CDc dc rho V^2 / 2 (N/m): drag per length of a cable normal to the wind (§3.4.1)."""
-    return 0.5 * drag_coefficient * diameter * rho * speed**2
 
 
 def _element_step(T, gamma, delta, dl, nd, wc):
@@ -98,7 +58,7 @@ def pa2(
     unit_weight wc (N/m); diameter dc (m); wind, density: profiles of altitude; top_altitude:
     altitude MSL of the confluence point (m); elements: N (static).
     """
-    dl = length / _check_elements(elements)
+    dl = length / check_elements(elements)
     T1, gamma1 = check_top(T1, gamma1)
 
     def step(carry, _):
@@ -111,23 +71,6 @@ def pa2(
     init = (jnp.asarray(T1, float), jnp.asarray(gamma1, float), jnp.asarray(top_altitude, float))
     _, (Ts, gammas, dxs, dzs) = jax.lax.scan(step, init, None, length=elements)
     return _assemble(T1, gamma1, Ts, gammas, dxs, dzs)
-
-
-def _check_elements(elements):
-    if isinstance(elements, bool) or not isinstance(elements, int) or elements < 1:
-        raise InputError(f"elements {elements!r}: the number of tether elements must be an integer >= 1")
-    return elements
-
-
-def check_top(T1, gamma1):
-    """T1 > 0 and 0 < gamma1 <= 90 deg, checked inside jit (equinox.error_if)."""
-    T1 = jnp.asarray(T1, float)
-    gamma1 = jnp.asarray(gamma1, float)
-    gamma1 = eqx.error_if(gamma1, (gamma1 <= 0.0) | (gamma1 > 0.5 * jnp.pi + 1e-12),
-                          "tether top angle gamma1 must be in (0, 90] deg: at or below 0 the aerostat "
-                          "cannot hold the tether up (its net lift is not positive)")
-    T1 = eqx.error_if(T1, T1 <= 0.0, "tether top tension T1 must be positive")
-    return T1, gamma1
 
 
 def _pa1_lower_angle(T, gamma, dl, nd, wc):
@@ -167,7 +110,7 @@ def pa1(
 
     Same arguments and result as ``pa2``.
     """
-    dl = length / _check_elements(elements)
+    dl = length / check_elements(elements)
     T1, gamma1 = check_top(T1, gamma1)
 
     def step(carry, _):
@@ -182,82 +125,3 @@ def pa1(
     init = (T1, gamma1, jnp.asarray(top_altitude, float))
     _, (Ts, gammas, dxs, dzs) = jax.lax.scan(step, init, None, length=elements)
     return _assemble(T1, gamma1, Ts, gammas, dxs, dzs)
-
-
-def _method(method):
-    if method == "pa2":
-        return pa2
-    if method == "pa1":
-        return pa1
-    if method == "neumark":
-        from .neumark import neumark_profiles
-
-        return neumark_profiles
-    raise InputError(f"method {method!r}: use one of {', '.join(METHODS)}")
-
-
-def cable(
-    T1,
-    gamma1,
-    *,
-    method: str = "pa2",
-    length,
-    unit_weight,
-    diameter,
-    drag_coefficient,
-    wind: AbstractProfile,
-    density: AbstractProfile,
-    top_altitude=None,
-    anchor_altitude=None,
-    elements: int = 100,
-):
-    """The tether from the confluence point to the anchor by ``method`` ("neumark", "pa1",
-    "pa2"), consistent with ground-referenced profiles.
-
-    Give either ``top_altitude`` (m MSL of the confluence point; the anchor is then ``height``
-    below it) or ``anchor_altitude`` (m MSL of the anchor; the confluence point is then
-    ``height`` above it). A profile that depends on the anchor (power law, log law, table:
-    ``needs_anchor``), or a density by altitude with the anchor fixed, makes the solution
-    depend on its own height h: h is then the root of F(h) - h = 0 (Newton, implicit
-    differentiation), F(h) being the height the method gives with the profiles anchored at h.
-    """
-    if (top_altitude is None) == (anchor_altitude is None):
-        raise InputError("cable: give exactly one of top_altitude and anchor_altitude (m MSL)")
-    solver = _method(method)
-    uniform = isinstance(wind, ConstantProfile) and isinstance(density, ConstantProfile)
-    needs_root = wind.needs_anchor or density.needs_anchor or (anchor_altitude is not None and not uniform)
-    T1 = jnp.asarray(T1, float)
-    gamma1 = jnp.asarray(gamma1, float)
-
-    def solve(h):
-        if top_altitude is not None:
-            top = jnp.asarray(top_altitude, float)
-            anchor = top - h
-        else:
-            anchor = jnp.asarray(anchor_altitude, float)
-            top = anchor + h
-        return solver(
-            T1,
-            gamma1,
-            length=length,
-            unit_weight=unit_weight,
-            diameter=diameter,
-            drag_coefficient=drag_coefficient,
-            wind=wind.anchored(anchor, h),
-            density=density.anchored(anchor, h),
-            top_altitude=top,
-            elements=elements,
-        )
-
-    h_guess = jnp.asarray(length, float) * jnp.sin(gamma1)
-    if not needs_root:
-        return solve(h_guess)
-    h0 = jax.lax.stop_gradient(solve(h_guess).height)
-    sol = optx.root_find(
-        lambda h, _: solve(h).height - h,
-        optx.Newton(rtol=1e-12, atol=1e-9),
-        h0,
-        max_steps=50,
-        adjoint=optx.ImplicitAdjoint(),
-    )
-    return solve(sol.value)

@@ -28,9 +28,8 @@ import jax.numpy as jnp
 import numpy as np
 import optimistix as optx
 
-from ..errors import InputError
-from .polygonal import CableSolution, _check_elements, check_top, normal_drag_per_length
-from .profiles import ConstantProfile
+from ._common import CableSolution, check_elements, check_top, check_uniform, normal_drag_per_length, tau
+from .profiles import AbstractProfile
 
 _GL_NODES, _GL_WEIGHTS = np.polynomial.legendre.leggauss(64)
 _HALF_PI = 0.5 * np.pi
@@ -48,38 +47,31 @@ class NeumarkEnds(eqx.Module):
     vertical: jnp.ndarray
 
 
-def _pq(unit_weight, nd):
-    p = unit_weight / (2.0 * nd)
-    q = jnp.sqrt(1.0 + p**2)
-    return p, q
+def _p(unit_weight, nd):
+    """p = wc / (2 n_d) of eq 3.26."""
+    return unit_weight / (2.0 * nd)
 
 
-def tau(gamma, p, q):
-    """tau(gamma) of eq 3.26; q - p is written 1/(q + p) to avoid cancellation at large p."""
-    c = jnp.cos(gamma)
-    return jnp.exp((p / q) * (jnp.log(q + p - c) - jnp.log(1.0 / (q + p) + c)))
-
-
-def _integrals(a, b, p, q):
+def _integrals(a, b, p):
     """int_a^b tau/(sin^2 + 2p cos) and int_a^b tau cos/(sin^2 + 2p cos) (Gauss-Legendre)."""
     half = 0.5 * (b - a)
     g = 0.5 * (a + b) + half * _GL_NODES
-    f = tau(g, p, q) / (jnp.sin(g) ** 2 + 2.0 * p * jnp.cos(g))
+    f = tau(g, p) / (jnp.sin(g) ** 2 + 2.0 * p * jnp.cos(g))
     return half * jnp.sum(_GL_WEIGHTS * f), half * jnp.sum(_GL_WEIGHTS * f * jnp.cos(g))
 
 
-def _angle_at(s, gamma1, K, p, q):
+def _angle_at(s, gamma1, K, p):
     """The angle at arc length s below the confluence point: K int_gamma^gamma1 = s."""
 
     def residual(g, args):
-        s, gamma1, K, p, q = args
-        return K * _integrals(g, gamma1, p, q)[0] - s
+        s, gamma1, K, p = args
+        return K * _integrals(g, gamma1, p)[0] - s
 
     sol = optx.root_find(
         residual,
         optx.Bisection(rtol=1e-14, atol=1e-14, flip=True),
         0.5 * gamma1,
-        args=(s, gamma1, K, p, q),
+        args=(s, gamma1, K, p),
         options=dict(lower=-_HALF_PI, upper=gamma1),
         max_steps=200,
         throw=False,
@@ -93,19 +85,19 @@ def _setup(T1, gamma1, length, unit_weight, diameter, drag_coefficient, wind_spe
     nd = normal_drag_per_length(density, wind_speed, diameter, drag_coefficient)
     windy = nd > 0.0
     nd_safe = jnp.where(windy, nd, 1.0)  # double where: the vertical branch is used at zero wind
-    p, q = _pq(unit_weight, nd_safe)
-    K = T1 / (nd_safe * tau(gamma1, p, q))
-    reach = K * _integrals(-_HALF_PI, gamma1, p, q)[0]
+    p = _p(unit_weight, nd_safe)
+    K = T1 / (nd_safe * tau(gamma1, p))
+    reach = K * _integrals(-_HALF_PI, gamma1, p)[0]
     length = jnp.asarray(length, float)
     if not throw:
-        return T1, gamma1, nd_safe, windy, p, q, K, length
+        return T1, gamma1, nd_safe, windy, p, K, length
     length = eqx.error_if(
         length,
         windy & (reach < length),
         "no tether solution: the tether is longer than the closed form can lay out from the confluence "
         "point (it would fold below -90 deg at the anchor); shorten it or raise the top tension",
     )
-    return T1, gamma1, nd_safe, windy, p, q, K, length
+    return T1, gamma1, nd_safe, windy, p, K, length
 
 
 def neumark_ends(T1, gamma1, *, length, unit_weight, diameter, drag_coefficient, wind_speed, density, throw=True):
@@ -115,12 +107,12 @@ def neumark_ends(T1, gamma1, *, length, unit_weight, diameter, drag_coefficient,
     diameter dc (m); drag_coefficient CDc; wind_speed V (m/s); density rho (kg/m^3).
     With ``throw`` a tether too long for any solution raises; without, gamma0 sticks at -90 deg.
     """
-    T1, gamma1, nd, windy, p, q, K, length = _setup(
+    T1, gamma1, nd, windy, p, K, length = _setup(
         T1, gamma1, length, unit_weight, diameter, drag_coefficient, wind_speed, density, throw
     )
-    gamma0 = _angle_at(length, gamma1, K, p, q)
-    T0 = T1 * tau(gamma0, p, q) / tau(gamma1, p, q)
-    x1 = K * _integrals(gamma0, gamma1, p, q)[1]
+    gamma0 = _angle_at(length, gamma1, K, p)
+    T0 = T1 * tau(gamma0, p) / tau(gamma1, p)
+    x1 = K * _integrals(gamma0, gamma1, p)[1]
     z1 = (T1 - T0) / unit_weight
     return NeumarkEnds(
         gamma0=jnp.where(windy, gamma0, gamma1),
@@ -136,17 +128,17 @@ def neumark(T1, gamma1, *, length, unit_weight, diameter, drag_coefficient, wind
     (index 0) to the anchor (index N), as a ``CableSolution`` (positions relative to the
     anchor). Arguments as ``neumark_ends``; elements: N (static).
     """
-    elements = _check_elements(elements)
-    T1, gamma1, nd, windy, p, q, K, length = _setup(
+    elements = check_elements(elements)
+    T1, gamma1, nd, windy, p, K, length = _setup(
         T1, gamma1, length, unit_weight, diameter, drag_coefficient, wind_speed, density
     )
     s = length * jnp.arange(elements + 1) / elements
-    gamma = jax.vmap(lambda si: _angle_at(si, gamma1, K, p, q))(s[1:])
+    gamma = jax.vmap(lambda si: _angle_at(si, gamma1, K, p))(s[1:])
     gamma = jnp.concatenate([gamma1[None], gamma])
-    tau1 = tau(gamma1, p, q)
-    T = T1 * tau(gamma, p, q) / tau1
+    tau1 = tau(gamma1, p)
+    T = T1 * tau(gamma, p) / tau1
     gamma0 = gamma[-1]
-    x = jax.vmap(lambda g: K * _integrals(gamma0, g, p, q)[1])(gamma)
+    x = jax.vmap(lambda g: K * _integrals(gamma0, g, p)[1])(gamma)
     z = (T - T[-1]) / unit_weight
     return CableSolution(
         x=jnp.where(windy, x, 0.0),
@@ -156,15 +148,11 @@ def neumark(T1, gamma1, *, length, unit_weight, diameter, drag_coefficient, wind
     )
 
 
-def neumark_profiles(T1, gamma1, *, length, unit_weight, diameter, drag_coefficient, wind, density,
-                     top_altitude=None, elements=100):
+def neumark_profiles(T1, gamma1, *, length, unit_weight, diameter, drag_coefficient, wind: AbstractProfile,
+                     density: AbstractProfile, top_altitude=None, elements=100):
     """``neumark`` with the polygonal methods' signature; wind and density must be uniform
-    (``ConstantProfile``): the closed form holds only then."""
-    if not (isinstance(wind, ConstantProfile) and isinstance(density, ConstantProfile)):
-        raise InputError(
-            "method neumark: the closed form needs a uniform wind and a constant density "
-            "(use --wind-profile uniform --density constant, or pa1/pa2)"
-        )
+    (``ConstantProfile``): the closed form holds only then (``check_uniform``)."""
+    check_uniform(wind, density)
     return neumark(T1, gamma1, length=length, unit_weight=unit_weight, diameter=diameter,
                    drag_coefficient=drag_coefficient, wind_speed=wind.value, density=density.value,
                    elements=elements)

@@ -1,0 +1,89 @@
+"""The method registry and the solver that makes a ground-referenced profile consistent with
+the tether's solution (``cable``)."""
+
+from __future__ import annotations
+
+import jax
+import jax.numpy as jnp
+import optimistix as optx
+
+from ..errors import InputError
+from ._common import top_and_anchor
+from ._neumark import neumark_profiles
+from .polygonal import pa1, pa2
+from .profiles import AbstractProfile, ConstantProfile
+
+_SOLVERS = {"neumark": neumark_profiles, "pa1": pa1, "pa2": pa2}
+METHODS = tuple(_SOLVERS)
+"""The tether methods: Neumark's closed form, polygonal approximations 1 and 2."""
+
+
+def method_solver(method):
+    """The function that lays out the tether by ``method`` (one of METHODS), with the
+    signature of ``pa2``: (T1, gamma1, *, length, unit_weight, diameter, drag_coefficient,
+    wind, density, top_altitude, elements) -> CableSolution."""
+    try:
+        return _SOLVERS[method]
+    except (KeyError, TypeError):
+        raise InputError("method", f"must be one of {', '.join(METHODS)}, got {method!r}") from None
+
+
+def cable(
+    T1,
+    gamma1,
+    *,
+    method: str = "pa2",
+    length,
+    unit_weight,
+    diameter,
+    drag_coefficient,
+    wind: AbstractProfile,
+    density: AbstractProfile,
+    top_altitude=None,
+    anchor_altitude=None,
+    elements: int = 100,
+):
+    """The tether from the confluence point to the anchor by ``method`` ("neumark", "pa1",
+    "pa2"), consistent with ground-referenced profiles.
+
+    Give either ``top_altitude`` (m MSL of the confluence point; the anchor is then ``height``
+    below it) or ``anchor_altitude`` (m MSL of the anchor; the confluence point is then
+    ``height`` above it). A profile that depends on the anchor (power law, log law, table:
+    ``needs_anchor``), or a density by altitude with the anchor fixed, makes the solution
+    depend on its own height h: h is then the root of F(h) - h = 0 (Newton, implicit
+    differentiation), F(h) being the height the method gives with the profiles anchored at h.
+    """
+    top_and_anchor(0.0, top_altitude, anchor_altitude)  # exactly one of them, before any solve
+    solver = method_solver(method)
+    uniform = isinstance(wind, ConstantProfile) and isinstance(density, ConstantProfile)
+    needs_root = wind.needs_anchor or density.needs_anchor or (anchor_altitude is not None and not uniform)
+    T1 = jnp.asarray(T1, float)
+    gamma1 = jnp.asarray(gamma1, float)
+
+    def solve(h):
+        top, anchor = top_and_anchor(h, top_altitude, anchor_altitude)
+        return solver(
+            T1,
+            gamma1,
+            length=length,
+            unit_weight=unit_weight,
+            diameter=diameter,
+            drag_coefficient=drag_coefficient,
+            wind=wind.anchored(anchor, h),
+            density=density.anchored(anchor, h),
+            top_altitude=top,
+            elements=elements,
+        )
+
+    h_guess = jnp.asarray(length, float) * jnp.sin(gamma1)
+    if not needs_root:
+        return solve(h_guess)
+    h0 = jax.lax.stop_gradient(solve(h_guess).height)
+    sol = optx.root_find(
+        lambda h, _: solve(h).height - h,
+        optx.Newton(rtol=1e-12, atol=1e-9),
+        h0,
+        max_steps=50,
+        adjoint=optx.ImplicitAdjoint(),
+    )
+    return solve(sol.value)
