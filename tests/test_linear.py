@@ -13,6 +13,7 @@ import pytest
 import jaxstat
 from jaxstat import linear as L
 from jaxstat.linear import model as M
+from jaxstat.tether import cable_derivatives, tau
 
 from .helpers import central_fd, read_csv
 
@@ -149,15 +150,15 @@ def test_tau_and_kyy_quadrature():
     the fixed-order Gauss-Legendre kyy integral is converged."""
     p = 3.7
     g = 0.9
-    dlog = jax.grad(lambda x: jnp.log(M._tau(x, p)))(g)
+    dlog = jax.grad(lambda x: jnp.log(tau(x, p)))(g)
     assert float(dlog) == pytest.approx(2 * p * np.sin(g) / (np.sin(g) ** 2 + 2 * p * np.cos(g)), rel=1e-12)
     from scipy.integrate import quad
 
     g0, g1, p = 1.2, 1.55, 40.0
-    exact = quad(lambda x: float(np.sqrt(M._tau(x, p) / (np.sin(x) ** 2 + 2 * p * np.cos(x)))), g0, g1,
+    exact = quad(lambda x: float(np.sqrt(tau(x, p) / (np.sin(x) ** 2 + 2 * p * np.cos(x)))), g0, g1,
                  epsabs=1e-14, epsrel=1e-13)[0]
-    k = M.cable_derivatives(7000.0, g1, 6000.0, g0, 300.0, 900.0, length=1000.0, unit_weight=2.943, nd=2.943 / (2 * p))
-    kyy_exact = 2.943 / (2 * p) * np.sqrt(float(M._tau(g1, p)) * (np.sin(g1) ** 2 + 2 * p * np.cos(g1))) / exact
+    k = cable_derivatives(7000.0, g1, 6000.0, g0, 300.0, 900.0, length=1000.0, unit_weight=2.943, nd=2.943 / (2 * p))
+    kyy_exact = 2.943 / (2 * p) * np.sqrt(float(tau(g1, p)) * (np.sin(g1) ** 2 + 2 * p * np.cos(g1))) / exact
     assert float(k.kyy) == pytest.approx(kyy_exact, rel=1e-12)
 
 

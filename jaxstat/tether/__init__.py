@@ -27,9 +27,11 @@ from .polygonal import pa1, pa2
 from ._neumark import NeumarkEnds, neumark, neumark_ends, neumark_profiles
 from ._cable import METHODS, cable, method_solver
 from .hold import HoldResult, HoldResults, hold_height
+from .derivatives import CableDerivatives, cable_derivatives
 
 __all__ = [
     "AbstractProfile",
+    "CableDerivatives",
     "CableSolution",
     "ConstantProfile",
     "HoldResult",
@@ -41,6 +43,7 @@ __all__ = [
     "PowerLawProfile",
     "TabulatedProfile",
     "cable",
+    "cable_derivatives",
     "check_elements",
     "check_top",
     "check_uniform",
