@@ -156,18 +156,19 @@ class TabulatedProfile(AbstractProfile):
         heights = np.asarray(heights, dtype=float)
         speeds = np.asarray(speeds, dtype=float)
         if heights.ndim != 1 or heights.shape != speeds.shape or heights.size < 2:
-            raise InputError("wind table: need at least two (height, speed) rows")
+            raise InputError("heights", "a wind table needs at least two (height, speed) points, heights and speeds "
+                             f"of one length, got {heights.size} heights and {speeds.size} speeds")
         bad = np.nonzero(np.diff(heights) <= 0.0)[0]
         if bad.size:
             i = int(bad[0])
             raise InputError(
-                f"wind table: heights must increase strictly: row {i + 2} ({heights[i + 1]:g} m) "
+                "heights", f"the heights of a wind table must increase strictly: point {i + 2} ({heights[i + 1]:g} m) "
                 f"follows {heights[i]:g} m"
             )
         if not (np.all(np.isfinite(heights)) and np.all(np.isfinite(speeds))):
-            raise InputError("wind table: heights and speeds must be finite numbers")
+            raise InputError("heights", "the heights and speeds of a wind table must be finite numbers")
         if np.any(speeds < 0.0):
-            raise InputError("wind table: speeds must be >= 0 m/s")
+            raise InputError("speeds", f"the speeds of a wind table must be >= 0 m/s, got {float(speeds.min()):g}")
         return cls(heights, speeds, _pchip_slopes(heights, speeds), anchor_altitude)
 
     def __call__(self, altitude_m):
@@ -197,7 +198,7 @@ def read_wind_table(path, anchor_altitude=0.0) -> TabulatedProfile:
         with open(path, newline="") as f:
             rows = [r for r in csv.reader(f) if r and any(c.strip() for c in r)]
     except OSError as e:
-        raise InputError(f"--wind-profile {path}: cannot read the file ({e.strerror})") from None
+        raise InputError("path", f"{path}: cannot read the file ({e.strerror})") from None
     heights, speeds = [], []
     for i, row in enumerate(rows):
         try:
@@ -207,19 +208,21 @@ def read_wind_table(path, anchor_altitude=0.0) -> TabulatedProfile:
         except ValueError:
             if i == 0:
                 continue  # header
-            raise InputError(f"--wind-profile {path}: row {i + 1} {row!r}: expected two numbers, height (m), speed (m/s)") from None
+            raise InputError("path", f"{path}: row {i + 1} {row!r}: expected two numbers, height (m), speed (m/s)") from None
         if not (math.isfinite(h) and math.isfinite(s)):
-            raise InputError(f"--wind-profile {path}: row {i + 1}: values must be finite")
+            raise InputError("path", f"{path}: row {i + 1}: values must be finite")
         heights.append(h)
         speeds.append(s)
     try:
         return TabulatedProfile.from_points(heights, speeds, anchor_altitude)
     except InputError as e:
-        raise InputError(f"--wind-profile {path}: {e}") from None
+        raise InputError("path", f"{path}: {e.message}") from None
 
 
 def wind_profile(spec: str, speed) -> AbstractProfile:
-    """``uniform``, ``power:EXPONENT``, ``log:Z0`` (roughness length, m) or a CSV path."""
+    """The wind profile of ``spec``: ``uniform``, ``power:EXPONENT``, ``log:Z0`` (roughness
+    length, m) or a CSV path (``read_wind_table``), with ``speed`` (m/s) at the confluence
+    point for the first three. Errors name the argument ``wind`` (the profile it builds)."""
     spec = spec.strip()
     if spec == "uniform":
         return ConstantProfile(speed)
@@ -228,12 +231,16 @@ def wind_profile(spec: str, speed) -> AbstractProfile:
             try:
                 value = float(spec[len(prefix):])
             except ValueError:
-                raise InputError(f"--wind-profile {spec!r}: the {name} must be a number") from None
+                raise InputError("wind", f"{spec!r}: the {name} must be a number") from None
             if prefix == "power:" and not (0.0 < value < 1.0):
-                raise InputError(f"--wind-profile {spec}: the power-law exponent must be in (0, 1)")
+                raise InputError("wind", f"{spec}: the power-law exponent must be in (0, 1)")
             if prefix == "log:" and not (value > 0.0 and math.isfinite(value)):
-                raise InputError(f"--wind-profile {spec}: the roughness length z0 must be > 0 m")
+                raise InputError("wind", f"{spec}: the roughness length z0 must be > 0 m")
             return PowerLawProfile(speed, value) if prefix == "power:" else LogLawProfile(speed, value)
     if spec.lower().endswith(".csv"):
-        return read_wind_table(spec)
-    raise InputError(f"--wind-profile {spec!r}: use uniform, power:EXPONENT, log:Z0 or a FILE.csv of height, speed")
+        try:
+            return read_wind_table(spec)
+        except InputError as e:
+            raise InputError("wind", e.message) from None
+    raise InputError("wind", f"{spec!r}: must be uniform, power:EXPONENT, log:Z0 or a FILE.csv of height (m), "
+                     "speed (m/s)")
