@@ -13,13 +13,15 @@ import pytest
 import jaxstat
 from jaxstat import linear as L
 from jaxstat.linear import model as M
+from jaxstat.errors import succeeded
+from jaxstat.operating import operating_point
 from jaxstat.tether import cable_derivatives, tau
 
 from .helpers import central_fd, read_csv
 
 SPEED = 5.0  # Tables 4.3, 4.5 and the disturbance responses
 
-_equilibrium = eqx.filter_jit(M.equilibrium)
+_operating_point = eqx.filter_jit(operating_point)
 _matrices = eqx.filter_jit(L.system_matrices)
 _modal = jax.jit(L.modal_response)
 _expm = jax.jit(L.expm_response)
@@ -109,8 +111,8 @@ def test_trim_terms_of_eq_4_31_vanish(test_aerostat, speed):
     """The constant terms of eqs 4.31a, c, e are zero at the chapter-3 trim: checks the Cm
     transfer, xcs, zcs and MS2 against the independent trim of eq 3.14."""
     v = test_aerostat
-    eq = _equilibrium(v, speed)
-    a, rho, k = eq.alpha, eq.rho, eq.cable
+    op = _operating_point(v, speed)
+    a, rho, k = op.alpha, op.rho, op.stiffness
     S, c = v.envelope.reference_area, v.envelope.reference_length
     CL, CD, _ = v.aero.coefficients(a)
     qS = 0.5 * rho * speed**2 * S
@@ -169,7 +171,7 @@ def sweep_1_25(test_aerostat):
 
 
 def test_all_modes_stable_1_to_25(sweep_1_25):
-    assert np.all(np.asarray(sweep_1_25.result) == 0)
+    assert np.all(succeeded(sweep_1_25.result))
     assert float(jnp.max(sweep_1_25.longitudinal.real)) < 0.0
     assert float(jnp.max(sweep_1_25.lateral.real)) < 0.0
 
@@ -326,7 +328,7 @@ def test_stability_margin_and_gradient(test_aerostat):
 # --- bad input and the CLI ----------------------------------------------------------------
 def test_speed_below_minimum_raises(test_aerostat):
     with pytest.raises(Exception, match=r"0\.5 m/s"):
-        M.equilibrium(test_aerostat, 0.2)
+        operating_point(test_aerostat, 0.2)
     with pytest.raises(jaxstat.InputError, match=r"0\.5 m/s"):
         L.disturbance_response(test_aerostat, "LO1", speed=0.0)
 

@@ -1,23 +1,20 @@
 """Linear dynamic stability about the trimmed state (thesis chapter 4): the matrices AG and
-AT, their eigen-analysis over wind speed, responses to initial disturbances, eigenvalue
-gradients and a smooth stability margin."""
+AT about an operating point (``jaxstat.operating``), their eigen-analysis over wind speed,
+responses to initial disturbances, eigenvalue gradients and a smooth stability margin."""
 
 from .model import (
     ANGULAR_STATES,
     CABLE_ELEMENTS,
+    FAMILIES,
     LATERAL_STATES,
     LONGITUDINAL_STATES,
     MIN_SPEED,
     STATE_UNITS,
     THESIS_QUIRK_ALPHA,
-    CableDerivatives,
-    Equilibrium,
-    cable_derivatives,
-    equilibrium,
-    equilibrium_at_alpha,
     lateral_matrix,
     longitudinal_matrix,
     moment_coefficient_about_cm,
+    select_family,
     stability_axes_apparent_mass,
     stability_axes_inertia,
     stability_axes_offset,
@@ -26,7 +23,6 @@ from .model import (
 )
 from .eigen import (
     DESIGN_PARAMETERS,
-    FAMILIES,
     THESIS_MODE_NUMBERS,
     Modes,
     Sweep,
@@ -40,7 +36,6 @@ from .eigen import (
     modes,
     nominal_design_parameters,
     normalise_eigenvectors,
-    soft_max,
     split_speed,
     stability_margin,
     sweep,
@@ -53,7 +48,6 @@ from .response import (
     case_initial_state,
     disturbance_response,
     expm_response,
-    family_matrix,
     modal_response,
     states_of,
     to_si,
@@ -63,12 +57,11 @@ from .response import (
 __all__ = [
     "ANGULAR_STATES", "CABLE_ELEMENTS", "DESIGN_PARAMETERS", "DISTURBANCE_CASES", "FAMILIES", "LATERAL_STATES",
     "LONGITUDINAL_STATES", "MIN_SPEED", "STATE_UNITS", "TABLE_UNITS", "THESIS_MODE_NUMBERS", "THESIS_QUIRK_ALPHA",
-    "CableDerivatives", "Equilibrium", "Modes", "Sweep", "cable_derivatives", "canonical_order",
-    "case_initial_state", "damping_and_frequency", "disturbance_response", "eigensystem", "eigenvalue_gradients",
-    "eigenvalue_sweep", "eigenvalues", "eigenvalues_for", "equilibrium", "equilibrium_at_alpha", "expm_response",
-    "family_matrix", "lateral_matrix", "longitudinal_matrix", "modal_response", "modes",
-    "moment_coefficient_about_cm", "nominal_design_parameters", "normalise_eigenvectors", "soft_max",
-    "split_speed", "stability_axes_apparent_mass", "stability_axes_inertia", "stability_axes_offset",
-    "stability_margin", "states_of", "static_moments", "sweep", "system_matrices", "to_si", "to_table_units",
-    "track_modes", "with_design_parameters",
+    "Modes", "Sweep", "canonical_order", "case_initial_state", "damping_and_frequency", "disturbance_response",
+    "eigensystem", "eigenvalue_gradients", "eigenvalue_sweep", "eigenvalues", "eigenvalues_for", "expm_response",
+    "lateral_matrix", "longitudinal_matrix", "modal_response", "modes", "moment_coefficient_about_cm",
+    "nominal_design_parameters", "normalise_eigenvectors", "select_family", "split_speed",
+    "stability_axes_apparent_mass", "stability_axes_inertia", "stability_axes_offset", "stability_margin",
+    "states_of", "static_moments", "sweep", "system_matrices", "to_si", "to_table_units", "track_modes",
+    "with_design_parameters",
 ]

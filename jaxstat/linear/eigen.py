@@ -16,10 +16,11 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
+from ..errors import InputError
+from ..numerics import smooth_max
+from ..operating import OperatingPointResults, operating_point
 from ..statics import apply_parameters
-from .model import CABLE_ELEMENTS, MIN_SPEED, equilibrium, lateral_matrix, longitudinal_matrix
-
-FAMILIES = ("longitudinal", "lateral")
+from .model import CABLE_ELEMENTS, FAMILIES, MIN_SPEED, lateral_matrix, longitudinal_matrix, select_family
 
 # Thesis mode numbers of the canonical order (|Im| descending, +Im first) while all three
 # pairs are oscillatory (below the longitudinal split, e.g. 1-14 m/s for the test aerostat):
@@ -96,37 +97,39 @@ class Modes(eqx.Module):
 @eqx.filter_jit
 def modes(vehicle, speed, *, delta_T=None, elements=CABLE_ELEMENTS, thesis_lateral_quirk=False, throw=True):
     """{"longitudinal": Modes, "lateral": Modes} at wind speed ``speed`` (m/s)."""
-    eq = equilibrium(vehicle, speed, delta_T=delta_T, elements=elements, throw=throw)
-    AG = longitudinal_matrix(vehicle, eq)
-    AT = lateral_matrix(vehicle, eq, thesis_lateral_quirk=thesis_lateral_quirk)
+    op = operating_point(vehicle, speed, delta_T=delta_T, elements=elements, throw=throw)
+    AG = longitudinal_matrix(vehicle, op)
+    AT = lateral_matrix(vehicle, op, thesis_lateral_quirk=thesis_lateral_quirk)
     return {name: Modes(*eigensystem(A)) for name, A in zip(FAMILIES, (AG, AT))}
 
 
 class Sweep(eqx.Module):
     """Eigenvalues over a speed sweep. speeds (n,); longitudinal, lateral (n, 6) complex,
     each column one mode followed continuously from the first speed (``track_modes``);
-    result (n,) trim codes (0 = trimmed)."""
+    result: the operating points' ``OperatingPointResults`` (n,)."""
 
     speeds: jnp.ndarray
     longitudinal: jnp.ndarray
     lateral: jnp.ndarray
-    result: jnp.ndarray
+    result: OperatingPointResults
 
 
 def _eigenvalues_at(vehicle, speed, delta_T, elements, thesis_lateral_quirk):
-    eq = equilibrium(vehicle, speed, delta_T=delta_T, elements=elements, throw=False)
-    AG = longitudinal_matrix(vehicle, eq)
-    AT = lateral_matrix(vehicle, eq, thesis_lateral_quirk=thesis_lateral_quirk)
+    op = operating_point(vehicle, speed, delta_T=delta_T, elements=elements, throw=False)
+    AG = longitudinal_matrix(vehicle, op)
+    AT = lateral_matrix(vehicle, op, thesis_lateral_quirk=thesis_lateral_quirk)
     lg, la = eigenvalues(AG), eigenvalues(AT)
-    return lg[canonical_order(lg)], la[canonical_order(la)], eq.result
+    return lg[canonical_order(lg)], la[canonical_order(la)], op.result
 
 
 @eqx.filter_jit
 def eigenvalue_sweep(vehicle, speeds, *, delta_T=None, elements=CABLE_ELEMENTS, thesis_lateral_quirk=False):
     """Canonically ordered eigenvalues of AG and AT at every speed, one vmapped call.
 
-    Returns (longitudinal (n, 6), lateral (n, 6), result (n,)). Speeds below MIN_SPEED
-    raise (inside jit); a speed without trim gives result != 0 in its row.
+    Returns (longitudinal (n, 6), lateral (n, 6), result (n,) ``OperatingPointResults``).
+    Speeds below MIN_SPEED raise (inside jit); a speed without an operating point (no trim,
+    no net lift) gives a result that is not successful in its row (and substitute
+    eigenvalues: mask them).
     """
     speeds = jnp.asarray(speeds, dtype=float)
     speeds = eqx.error_if(speeds, jnp.any(speeds < MIN_SPEED),
@@ -157,7 +160,7 @@ def track_modes(eigs):
 
 def sweep(vehicle, speeds, *, delta_T=None, elements=CABLE_ELEMENTS, thesis_lateral_quirk=False):
     """``Sweep`` over ``speeds`` (m/s, increasing): eigenvalues, modes tracked by
-    continuity from the first speed, trim result codes."""
+    continuity from the first speed, the operating points' results."""
     speeds = jnp.asarray(speeds, dtype=float)
     lg, la, result = eigenvalue_sweep(vehicle, speeds, delta_T=delta_T, elements=elements,
                                       thesis_lateral_quirk=thesis_lateral_quirk)
@@ -178,12 +181,11 @@ def split_speed(vehicle, lower=1.0, upper=25.0, *, family="longitudinal", delta_
     A ``points``-speed vmapped sweep brackets the first change in the number of real
     roots; bisection (``iterations`` halvings) refines it. Returns NaN without a split.
     """
-    idx = FAMILIES.index(family)
+    matrix = select_family(family, longitudinal_matrix, lateral_matrix)
 
     def count(V):
-        eq = equilibrium(vehicle, V, delta_T=delta_T, elements=elements, throw=False)
-        A = longitudinal_matrix(vehicle, eq) if idx == 0 else lateral_matrix(vehicle, eq)
-        return _real_root_count(eigenvalues(A))
+        op = operating_point(vehicle, V, delta_T=delta_T, elements=elements, throw=False)
+        return _real_root_count(eigenvalues(matrix(vehicle, op)))
 
     grid = jnp.linspace(lower, upper, points)
     counts = jax.vmap(count)(grid)
@@ -244,7 +246,8 @@ def with_design_parameters(vehicle, params, rho=None):
         vehicle = eqx.tree_at(lambda v: v.tether.diameter, vehicle, jnp.asarray(params["dc"], float))
     unknown = set(params) - set(DESIGN_PARAMETERS)
     if unknown:
-        raise ValueError(f"unknown design parameters {sorted(unknown)}; allowed: {DESIGN_PARAMETERS}")
+        raise InputError("params", f"unknown design parameters {sorted(unknown)}; allowed: "
+                         f"{', '.join(DESIGN_PARAMETERS)}")
     return vehicle
 
 
@@ -274,15 +277,10 @@ def eigenvalue_gradients(vehicle, speed, *, delta_T=None, elements=CABLE_ELEMENT
     return jac
 
 
-def soft_max(x, temperature):
-    """temperature * log(sum exp(x / temperature)): a smooth upper bound of max(x),
-    above it by at most temperature * log(len(x))."""
-    return temperature * jax.nn.logsumexp(x / temperature)
-
-
 def stability_margin(vehicle, speeds, *, temperature=2e-4, delta_T=None, elements=CABLE_ELEMENTS):
-    """A smooth stability margin (1/s): minus the soft maximum of the real parts of all
-    twelve eigenvalues at every speed (m/s). It is conservative: below the true margin
+    """A smooth stability margin (1/s): minus the smooth maximum (``jaxstat.numerics.smooth_max``,
+    width ``temperature``) of the real parts of all twelve eigenvalues at every speed (m/s).
+    It is conservative: below the true margin
     -max Re by at most temperature * log(12 n) (1.4e-3/s for 100 speeds at the default
     2e-4/s), so positive means every mode is stable; the slowest modes of the test
     aerostat have Re ~ -1.4e-3/s at 1 m/s, so keep temperature * log(12 n) well below the
@@ -291,4 +289,4 @@ def stability_margin(vehicle, speeds, *, temperature=2e-4, delta_T=None, element
     speeds = jnp.atleast_1d(jnp.asarray(speeds, dtype=float))
     lg, la, _ = eigenvalue_sweep(vehicle, speeds, delta_T=delta_T, elements=elements)
     re = jnp.concatenate([lg.real.ravel(), la.real.ravel()])
-    return -soft_max(re, temperature)
+    return -smooth_max(re, temperature)

@@ -1,4 +1,4 @@
-"""The linearised model about the trimmed state: matrices AG and AT (thesis §4.4-4.5).
+"""The linearised model about an operating point: matrices AG and AT (thesis §4.4-4.5).
 
 States (stability axes, perturbations about trim, eqs 4.11-4.13, 4.39-4.40):
 longitudinal (us, ws, qs, xs, zs, theta_s) and lateral (vs, ps, rs, ys, phi_s, psi_s), in
@@ -23,15 +23,13 @@ represented by ``DynamicDerivatives`` and are left out here.
 
 from __future__ import annotations
 
-import equinox as eqx
 import jax
 import jax.numpy as jnp
-import numpy as np
 
 from ..aero import coefficient_slopes, transfer_to_cm
-from ..statics import tension, trim
+from ..errors import InputError
+from ..operating import CABLE_ELEMENTS, MIN_SPEED, OperatingPoint, operating_point  # noqa: F401 (re-exported)
 from ..statics import dynamic_pressure
-from ..tether import CableDerivatives, ConstantProfile, ISADensityProfile, cable_derivatives, normal_drag_per_length, pa2
 
 LONGITUDINAL_STATES = ("us", "ws", "qs", "xs", "zs", "theta_s")
 LATERAL_STATES = ("vs", "ps", "rs", "ys", "phi_s", "psi_s")
@@ -41,17 +39,20 @@ STATE_UNITS = {
 }
 ANGULAR_STATES = ("qs", "theta_s", "ps", "rs", "phi_s", "psi_s")
 
-MIN_SPEED = 0.5
-"""Smallest wind speed (m/s) at which the linear model is evaluated. As V -> 0 the cable
-drag vanishes, the cable straightens and delta (eq 4.24) goes to zero like V^6 while its
-terms go like V^2: at 0.5 m/s delta is 4e-8 of its largest term (about 8 digits left) and
-the vertical stiffness kzz (infinite for an inextensible straight cable) is already
-1.3e8 N/m; at 0 m/s the formulas are 0/0."""
-
 THESIS_QUIRK_ALPHA = 0.05
 """The angle of attack (rad) that reproduces the thesis's lateral tables (ERRATA.md)."""
 
-CABLE_ELEMENTS = 100
+FAMILIES = ("longitudinal", "lateral")
+
+
+def select_family(family, longitudinal, lateral):
+    """``longitudinal`` or ``lateral``, whichever ``family`` ("longitudinal" or "lateral")
+    names: the one switch between the two families (values, state names, functions)."""
+    if family == "longitudinal":
+        return longitudinal
+    if family == "lateral":
+        return lateral
+    raise InputError("family", f"must be one of {', '.join(FAMILIES)}, got {family!r}")
 
 
 # ----------------------------------------------------------------------------------------
@@ -111,62 +112,6 @@ def static_moments(vehicle, alpha, rho):
     return X * s + Z * c, X * c - Z * s
 
 
-class Equilibrium(eqx.Module):
-    """The trimmed state the linear model is built around, at one wind speed.
-
-    speed (m/s), rho (air density at the vehicle, kg/m^3), alpha (trim angle, rad),
-    cable (``CableDerivatives``: T1, gamma1 at trim, the PA-2 cable and the stiffnesses),
-    delta_T (ISA offset, K), elements (PA-2 elements, static), result (the trim result
-    code, 0 = trimmed)."""
-
-    speed: jnp.ndarray
-    rho: jnp.ndarray
-    alpha: jnp.ndarray
-    cable: CableDerivatives
-    delta_T: jnp.ndarray
-    elements: int = eqx.field(static=True)
-    result: jnp.ndarray
-
-
-def equilibrium(vehicle, speed, *, delta_T=None, elements=CABLE_ELEMENTS, throw=True):
-    """Trim, tension and cable at wind speed ``speed`` (m/s), ISA + ``delta_T`` (K).
-
-    The vehicle is at its operating height; the tether is PA-2 with ``elements`` elements,
-    uniform wind and the ISA + delta_T density of each element's altitude. With ``throw``
-    a speed below MIN_SPEED or a vehicle without trim raises (inside jit too); with
-    ``throw=False`` read ``result`` (and check the speed yourself).
-    """
-    speed = jnp.asarray(speed, dtype=float)
-    if throw:
-        speed = eqx.error_if(speed, speed < MIN_SPEED,
-                             f"speed below {MIN_SPEED} m/s, the smallest at which the linear cable model "
-                             "is defined (the cable drag and delta of eq 4.24 vanish as V -> 0)")
-    dT = vehicle.operating.delta_T if delta_T is None else jnp.asarray(delta_T, dtype=float)
-    rho = vehicle.air_density(delta_T=dT)
-    t = trim(vehicle, speed, rho=rho, throw=throw)
-    return equilibrium_at_alpha(vehicle, speed, t.alpha, delta_T=dT, elements=elements, result=t.result)
-
-
-def equilibrium_at_alpha(vehicle, speed, alpha, *, delta_T=None, elements=CABLE_ELEMENTS, result=0):
-    """The ``Equilibrium`` with the angle of attack ``alpha`` (rad) imposed instead of
-    trimmed: T1, gamma1 from eqs 3.1-3.2 at that alpha, then the PA-2 cable. Used by the
-    thesis's lateral quirk (alpha = 0.05 rad) and for studies off trim."""
-    speed = jnp.asarray(speed, dtype=float)
-    alpha = jnp.asarray(alpha, dtype=float)
-    dT = vehicle.operating.delta_T if delta_T is None else jnp.asarray(delta_T, dtype=float)
-    rho = vehicle.air_density(delta_T=dT)
-    T1, gamma1 = tension(vehicle, alpha, speed, rho)
-    tether = vehicle.tether
-    sol = pa2(T1, gamma1, length=tether.length, unit_weight=tether.unit_weight, diameter=tether.diameter,
-              drag_coefficient=tether.drag_coefficient, wind=ConstantProfile(speed),
-              density=ISADensityProfile(dT), top_altitude=vehicle.operating.height_m, elements=elements)
-    nd = normal_drag_per_length(rho, speed, tether.diameter, tether.drag_coefficient)
-    cable = cable_derivatives(T1, gamma1, sol.T0, sol.gamma0, sol.blowby, sol.height, length=tether.length,
-                              unit_weight=tether.unit_weight, nd=nd)
-    return Equilibrium(speed=speed, rho=rho, alpha=alpha, cable=cable, delta_T=dT, elements=elements,
-                       result=jnp.asarray(result))
-
-
 def _first_order(M, C, K):
     """[[-M^-1 C, -M^-1 K], [I, 0]] for M q'' + C q' + K q = 0."""
     top = -jnp.linalg.solve(M, jnp.concatenate([C, K], axis=1))
@@ -177,12 +122,13 @@ def _first_order(M, C, K):
 # ----------------------------------------------------------------------------------------
 # The matrices
 # ----------------------------------------------------------------------------------------
-def longitudinal_matrix(vehicle, eq: Equilibrium):
-    """AG (6x6, 1/s) of eq 4.39 about the equilibrium ``eq``; states LONGITUDINAL_STATES.
+def longitudinal_matrix(vehicle, op: OperatingPoint):
+    """AG (6x6, 1/s) of eq 4.39 about the operating point ``op``
+    (``jaxstat.operating.operating_point``); states LONGITUDINAL_STATES.
 
     Rows from eqs 4.31a,c,e / 4.34: x-force, z-force, pitching moment about the CM.
     """
-    V, rho, alpha, k = eq.speed, eq.rho, eq.alpha, eq.cable
+    V, rho, alpha, k = op.speed, op.rho, op.alpha, op.stiffness
     S, cbar = vehicle.envelope.reference_area, vehicle.envelope.reference_length
     d = vehicle.aero.derivatives
     (CL, CD, _), (CLa, CDa, _) = coefficient_slopes(vehicle.aero, alpha)
@@ -222,22 +168,23 @@ def longitudinal_matrix(vehicle, eq: Equilibrium):
     return _first_order(M, C, K)
 
 
-def lateral_matrix(vehicle, eq: Equilibrium, *, thesis_lateral_quirk=False):
-    """AT (6x6, 1/s) of eq 4.40 about the equilibrium ``eq``; states LATERAL_STATES.
+def lateral_matrix(vehicle, op: OperatingPoint, *, thesis_lateral_quirk=False):
+    """AT (6x6, 1/s) of eq 4.40 about the operating point ``op``; states LATERAL_STATES.
 
     Rows from eqs 4.31b,d,f / 4.35: side force, rolling and yawing moments about the CM.
     ``thesis_lateral_quirk``: evaluate every alpha-dependent lateral quantity at alpha =
     THESIS_QUIRK_ALPHA (0.05 rad) and take Ixzb = 0, which reproduces the thesis's lateral
     tables (ERRATA.md) but is not the physics; the default uses the trim angle. "Every"
     includes T1, gamma1 and so the cable: the tension at 0.05 rad is about 2% higher at
-    5 m/s, which is what the lateral cable mode of Table 4.5 needs.
+    5 m/s, which is what the lateral cable mode of Table 4.5 needs: the quirk's operating point
+    is ``operating_point(alpha=THESIS_QUIRK_ALPHA)`` at ``op``'s speed, temperature and height.
     """
     inertia = vehicle.mass.inertia
     if thesis_lateral_quirk:
-        eq = equilibrium_at_alpha(vehicle, eq.speed, THESIS_QUIRK_ALPHA, delta_T=eq.delta_T, elements=eq.elements,
-                                  result=eq.result)
+        op = operating_point(vehicle, op.speed, delta_T=op.delta_T, height=op.height, alpha=THESIS_QUIRK_ALPHA,
+                             elements=op.elements, throw=False)
         inertia = inertia.at[3].set(0.0)
-    V, rho, k, alpha = eq.speed, eq.rho, eq.cable, eq.alpha
+    V, rho, k, alpha = op.speed, op.rho, op.stiffness, op.alpha
     S, cbar = vehicle.envelope.reference_area, vehicle.envelope.reference_length
     d = vehicle.aero.derivatives
     CL, CD, _ = vehicle.aero.coefficients(alpha)
@@ -277,6 +224,8 @@ def lateral_matrix(vehicle, eq: Equilibrium, *, thesis_lateral_quirk=False):
 
 def system_matrices(vehicle, speed, *, delta_T=None, elements=CABLE_ELEMENTS, thesis_lateral_quirk=False,
                     throw=True):
-    """(AG, AT) at wind speed ``speed`` (m/s): trim, cable, then the two 6x6 matrices."""
-    eq = equilibrium(vehicle, speed, delta_T=delta_T, elements=elements, throw=throw)
-    return longitudinal_matrix(vehicle, eq), lateral_matrix(vehicle, eq, thesis_lateral_quirk=thesis_lateral_quirk)
+    """(AG, AT) at wind speed ``speed`` (m/s): the operating point (trim, cable, stiffnesses),
+    then the two 6x6 matrices. With ``throw`` a speed below MIN_SPEED, no trim or no net
+    lift raises (``jaxstat.operating.operating_point``)."""
+    op = operating_point(vehicle, speed, delta_T=delta_T, elements=elements, throw=throw)
+    return longitudinal_matrix(vehicle, op), lateral_matrix(vehicle, op, thesis_lateral_quirk=thesis_lateral_quirk)

@@ -12,16 +12,16 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
-from ..errors import InputError
+from ..errors import InputError, raise_if_failed
+from ..operating import operating_point
 from .model import (
     ANGULAR_STATES,
-    CABLE_ELEMENTS,
     LATERAL_STATES,
     MIN_SPEED,
     LONGITUDINAL_STATES,
-    equilibrium,
     lateral_matrix,
     longitudinal_matrix,
+    select_family,
 )
 
 # Tables 4.7 (longitudinal: us m/s, ws m/s, qs deg/s, xs m, zs m, theta_s deg) and 4.8
@@ -43,7 +43,7 @@ TABLE_UNITS = {
 
 def states_of(family):
     """The six state names of 'longitudinal' or 'lateral'."""
-    return LONGITUDINAL_STATES if family == "longitudinal" else LATERAL_STATES
+    return select_family(family, LONGITUDINAL_STATES, LATERAL_STATES)
 
 
 def _degree_mask(family):
@@ -65,7 +65,7 @@ def to_table_units(family, x_si):
 def case_initial_state(case):
     """(family, x0 in SI units) of a Table 4.7/4.8 case ('LO1'..'LO7', 'LA1'..'LA7')."""
     if case not in DISTURBANCE_CASES:
-        raise InputError(f"case: {case!r}: must be one of {', '.join(DISTURBANCE_CASES)}")
+        raise InputError("case", f"must be one of {', '.join(DISTURBANCE_CASES)} (Tables 4.7-4.8), got {case!r}")
     family, x0 = DISTURBANCE_CASES[case]
     return family, to_si(family, x0)
 
@@ -85,44 +85,32 @@ def expm_response(A, x0, t):
     return jax.vmap(lambda tk: jax.scipy.linalg.expm(A * tk) @ x0)(t)
 
 
-def family_matrix(vehicle, speed, family, *, delta_T=None, elements=CABLE_ELEMENTS, thesis_lateral_quirk=False):
-    """AG ('longitudinal') or AT ('lateral') at ``speed`` (m/s)."""
-    eq = equilibrium(vehicle, speed, delta_T=delta_T, elements=elements)
-    if family == "longitudinal":
-        return longitudinal_matrix(vehicle, eq)
-    return lateral_matrix(vehicle, eq, thesis_lateral_quirk=thesis_lateral_quirk)
-
-
 def disturbance_response(vehicle, case, *, speed=5.0, duration=100.0, points=1001, method="modal",
                          delta_T=None, thesis_lateral_quirk=False):
     """Response to a Table 4.7/4.8 initial disturbance at wind speed ``speed`` (m/s) over
     [0, duration] s. method: 'modal' (the thesis's) or 'expm'.
 
     Returns (family, t (points,), x (points, 6) in table units: m, m/s, deg, deg/s).
-    Raises InputError for an unknown case, a speed below MIN_SPEED or no trim.
+    Raises InputError for an unknown case or method or a speed below MIN_SPEED, and
+    ``jaxstat.errors.SolveError`` where the operating point fails (no trim, no net lift).
     """
     if method not in ("modal", "expm"):
-        raise InputError(f"method: {method!r}: must be 'modal' or 'expm'")
+        raise InputError("method", f"must be 'modal' or 'expm', got {method!r}")
     family, x0 = case_initial_state(case)
     if not float(speed) >= MIN_SPEED:
-        raise InputError(f"speed: {float(speed):g} m/s: below {MIN_SPEED} m/s, the smallest speed at which the "
+        raise InputError("speed", f"{float(speed):g} m/s is below {MIN_SPEED} m/s, the smallest speed at which the "
                          "linear cable model is defined")
     t, x, result = _response(vehicle, jnp.asarray(speed, float), x0, jnp.asarray(duration, float), points, family,
                              method, delta_T, thesis_lateral_quirk)
-    if int(result) != 0:
-        from ..statics.equilibrium import RESULT_MESSAGES
-
-        raise InputError(f"trim: no trim at speed {float(speed):g} m/s: {RESULT_MESSAGES[int(result)]}")
+    raise_if_failed(result, "operating point", lambda i: f"at speed {float(speed):g} m/s")
     return family, t, x
 
 
 @eqx.filter_jit
 def _response(vehicle, speed, x0, duration, points, family, method, delta_T, thesis_lateral_quirk):
-    eq = equilibrium(vehicle, speed, delta_T=delta_T, throw=False)
-    if family == "longitudinal":
-        A = longitudinal_matrix(vehicle, eq)
-    else:
-        A = lateral_matrix(vehicle, eq, thesis_lateral_quirk=thesis_lateral_quirk)
+    op = operating_point(vehicle, speed, delta_T=delta_T, throw=False)
+    lateral = lambda v, o: lateral_matrix(v, o, thesis_lateral_quirk=thesis_lateral_quirk)  # noqa: E731
+    A = select_family(family, longitudinal_matrix, lateral)(vehicle, op)
     t = jnp.linspace(0.0, duration, points)
     x = (modal_response if method == "modal" else expm_response)(A, x0, t)
-    return t, to_table_units(family, x), eq.result
+    return t, to_table_units(family, x), op.result

@@ -1,0 +1,142 @@
+"""The operating-point pipeline: the state the linear model (and the optimiser's linear terms)
+is built around, at one wind speed: trim (or an imposed angle of attack), the tether top
+boundary condition (eqs 3.1-3.2), the PA-2 tether (eqs 3.40-3.41) and the cable stiffnesses
+at the confluence point (eqs 4.23-4.24).
+
+    op = operating_point(vehicle, 5.0)                  # trimmed
+    op = operating_point(vehicle, 5.0, alpha=0.05)      # alpha imposed (the thesis's lateral quirk)
+
+The tether is PA-2 with ``elements`` elements in a uniform wind equal to ``speed`` and the
+ISA + delta_T density of each element's altitude, the confluence point at ``height`` (m MSL).
+
+Where the result is not successful (speed below MIN_SPEED, no trim, no net lift) every field
+but ``delta_T``, ``height``, ``rho`` and ``result`` holds a harmless substitute state (speed
+MIN_SPEED, alpha 0, the tether top at twice the tether's weight and 45 deg), chosen with a
+double where so that the cable solve gets valid input and no NaN reaches a gradient; the
+caller masks what it computes from such a point. vmap-safe, jit-able, differentiable.
+"""
+
+from __future__ import annotations
+
+import equinox as eqx
+import jax.numpy as jnp
+
+from .statics import tension, trim
+from .tether import (
+    CableDerivatives,
+    CableSolution,
+    ISADensityProfile,
+    ConstantProfile,
+    cable_derivatives,
+    normal_drag_per_length,
+    pa2,
+    valid_top,
+)
+
+try:  # the statics redesign (TrimResults) lands with the merge; until then trim reports 0, 1, 2
+    from .statics import TrimResults as _TrimResults
+except ImportError:  # pragma: no cover - remove with the fallback in _trim_failures
+    _TrimResults = None
+
+MIN_SPEED = 0.5
+"""Smallest wind speed (m/s) at which the linear cable model is evaluated. As V -> 0 the cable
+drag vanishes, the cable straightens and delta (eq 4.24) goes to zero like V^6 while its
+terms go like V^2: at 0.5 m/s delta is 4e-8 of its largest term (about 8 digits left) and
+the vertical stiffness kzz (infinite for an inextensible straight cable) is already
+1.3e8 N/m; at 0 m/s the formulas are 0/0."""
+
+CABLE_ELEMENTS = 100
+"""PA-2 elements of the operating point's tether (the linear model's default)."""
+
+
+class OperatingPointResults(eqx.Enumeration):
+    """The outcome of ``operating_point``."""
+
+    successful = ""
+    no_trim = "no stable trim angle inside the bracket (the moment does not change sign from + to -)"
+    trim_not_converged = "the trim solve did not converge"
+    no_net_lift = "the tether top angle gamma1 <= 0: the net lift B + L - WS does not hold the tether up"
+    below_min_speed = (f"the wind speed is below {MIN_SPEED} m/s, the smallest at which the linear cable model is "
+                       "defined (the cable drag and delta of eq 4.24 vanish as V -> 0)")
+
+
+class OperatingPoint(eqx.Module):
+    """The state at one wind speed (see the module docstring for failed points).
+
+    speed (m/s), delta_T (K, ISA offset), height (m MSL of the confluence point), rho (air
+    density at the confluence point, kg/m^3), alpha (rad: the trim angle or the imposed one),
+    T1, gamma1 (N, rad: tension and angle at the confluence point, eqs 3.1-3.2), cable (the
+    PA-2 ``CableSolution``), stiffness (``CableDerivatives``, eqs 4.23-4.24), result (an
+    ``OperatingPointResults`` item), elements (PA-2 elements, static)."""
+
+    speed: jnp.ndarray
+    delta_T: jnp.ndarray
+    height: jnp.ndarray
+    rho: jnp.ndarray
+    alpha: jnp.ndarray
+    T1: jnp.ndarray
+    gamma1: jnp.ndarray
+    cable: CableSolution
+    stiffness: CableDerivatives
+    result: OperatingPointResults
+    elements: int = eqx.field(static=True)
+
+
+def _trim_failures(result):
+    """(no trim, not converged) as bool arrays, from trim's result."""
+    if _TrimResults is None:  # statics before TrimResults: RESULT_NO_TRIM = 1, RESULT_NOT_CONVERGED = 2
+        return result == 1, result == 2
+    return result == _TrimResults.no_trim, result == _TrimResults.not_converged
+
+
+def operating_point(vehicle, speed, *, delta_T=None, height=None, alpha=None, elements=CABLE_ELEMENTS,
+                    throw=True) -> OperatingPoint:
+    """The ``OperatingPoint`` of ``vehicle`` at wind speed ``speed`` (m/s).
+
+    delta_T (K, default the vehicle's); height (m MSL of the confluence point, default the
+    vehicle's operating height); alpha (rad): None trims (``jaxstat.statics.trim``), a value
+    is imposed (T1, gamma1 then follow from eqs 3.1-3.2 at it); elements: PA-2 elements
+    (static). With ``throw`` a point whose result is not successful raises (inside jit too,
+    with the result's message); with ``throw=False`` read ``result``.
+    """
+    R = OperatingPointResults
+    speed = jnp.asarray(speed, dtype=float)
+    dT = vehicle.operating.delta_T if delta_T is None else jnp.asarray(delta_T, dtype=float)
+    h = vehicle.operating.height_m if height is None else jnp.asarray(height, dtype=float)
+    rho = vehicle.air_density(delta_T=dT, height_m=h)
+    if alpha is None:
+        t = trim(vehicle, speed, rho=rho, throw=False)
+        alpha = t.alpha
+        no_trim, not_converged = _trim_failures(t.result)
+    else:
+        alpha = jnp.asarray(alpha, dtype=float)
+        no_trim = not_converged = jnp.asarray(False)
+    T1, gamma1 = tension(vehicle, alpha, speed, rho)
+
+    result = R.where(valid_top(T1, gamma1), R.successful, R.no_net_lift)
+    result = R.where(not_converged, R.trim_not_converged, result)
+    result = R.where(no_trim, R.no_trim, result)
+    result = R.where(speed < MIN_SPEED, R.below_min_speed, result)
+
+    # double where: a point that is not successful gets a harmless state
+    ok = result == R.successful
+    tether = vehicle.tether
+    speed = jnp.where(ok, speed, MIN_SPEED)
+    alpha = jnp.where(ok, alpha, 0.0)
+    T1 = jnp.where(ok, T1, 2.0 * tether.unit_weight * tether.length)
+    gamma1 = jnp.where(ok, gamma1, 0.25 * jnp.pi)
+    if throw:
+        speed, alpha, T1, gamma1 = result.error_if((speed, alpha, T1, gamma1), ~ok)
+
+    sol = pa2(T1, gamma1, length=tether.length, unit_weight=tether.unit_weight, diameter=tether.diameter,
+              drag_coefficient=tether.drag_coefficient, wind=ConstantProfile(speed), density=ISADensityProfile(dT),
+              top_altitude=h, elements=elements)
+    nd = normal_drag_per_length(rho, speed, tether.diameter, tether.drag_coefficient)
+    stiffness = cable_derivatives(T1, gamma1, sol.T0, sol.gamma0, sol.blowby, sol.height, length=tether.length,
+                                  unit_weight=tether.unit_weight, nd=nd)
+    return OperatingPoint(speed=speed, delta_T=jnp.asarray(dT, dtype=float), height=jnp.asarray(h, dtype=float),
+                          rho=rho, alpha=alpha, T1=T1, gamma1=gamma1, cable=sol, stiffness=stiffness, result=result,
+                          elements=elements)
+
+
+__all__ = ["CABLE_ELEMENTS", "MIN_SPEED", "OperatingPoint", "OperatingPointResults", "operating_point"]
