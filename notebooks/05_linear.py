@@ -83,7 +83,7 @@ t = jnp.linspace(0.0, 100.0, 1001)
 modal, expm = jax.jit(L.modal_response), jax.jit(L.expm_response)
 for case in ("LO1", "LO5", "LA1", "LA7"):
     family, x0 = L.case_initial_state(case)
-    A = AG if family == "longitudinal" else AT
+    A = L.select_family(family, AG, AT)
     x, xe = modal(A, x0, t), expm(A, x0, t)
     print(f"{case}: modal vs expm, largest difference {float(jnp.max(jnp.abs(x - xe))):.1e}")
     response_figure(family, t, L.to_table_units(family, x), f"{case} at 5 m/s (modal superposition)").savefig(

@@ -14,7 +14,7 @@ import jaxstat
 from jaxstat import linear as L
 from jaxstat.linear import model as M
 from jaxstat.errors import succeeded
-from jaxstat.operating import operating_point
+from jaxstat.operating import OperatingPointResults, operating_point
 from jaxstat.tether import cable_derivatives, tau
 
 from .helpers import central_fd, read_csv
@@ -101,7 +101,7 @@ def test_eigenvector_normalisation(modes_5, test_aerostat):
         np.testing.assert_allclose(pivots.imag, 0.0, atol=1e-14)
         assert np.all(pivots.real > 0)
         lam = np.asarray(modes_5["physical"][fam].eigenvalues)
-        A = np.asarray(_matrices(test_aerostat, SPEED)[L.FAMILIES.index(fam)])
+        A = np.asarray(L.select_family(fam, *_matrices(test_aerostat, SPEED)))
         np.testing.assert_allclose(A @ V, V * lam[None, :], atol=1e-12)
 
 
@@ -250,7 +250,7 @@ def test_modal_equals_expm(test_aerostat):
     AG, AT = _matrices(test_aerostat, SPEED)
     for case, (fam, x0_table) in L.DISTURBANCE_CASES.items():
         _, x0 = L.case_initial_state(case)
-        A = AG if fam == "longitudinal" else AT
+        A = L.select_family(fam, AG, AT)
         xm, xe = np.asarray(_modal(A, x0, t)), np.asarray(_expm(A, x0, t))
         np.testing.assert_allclose(xm, xe, rtol=0, atol=1e-10 * max(1.0, float(np.max(np.abs(xe)))), err_msg=case)
         np.testing.assert_allclose(xm[0], x0, atol=1e-13)
@@ -323,6 +323,34 @@ def test_stability_margin_and_gradient(test_aerostat):
     assert float(m2) == pytest.approx(m, rel=1e-12)
     fd = central_fd(lambda x: value_and_grad(jnp.asarray(x, dtype=float))[0], float(test_aerostat.XC), rel_step=1e-5)
     assert float(g) == pytest.approx(fd, rel=1e-5, abs=1e-9)
+
+
+def test_operating_point_results_and_substitute(test_aerostat):
+    """A point below MIN_SPEED or without net lift reports why and carries the substitute state
+    (finite, with finite gradients), so a vmapped, differentiated caller can mask it."""
+    R = OperatingPointResults
+    v = test_aerostat
+    at = eqx.filter_jit(lambda V, a: operating_point(v, V, alpha=a, throw=False))
+    assert at(5.0, 0.01).result == R.successful
+    low, unheld = at(0.2, 0.01), at(25.0, -0.6)  # -0.6 rad at 25 m/s: the lift pulls the tether down
+    assert low.result == R.below_min_speed and unheld.result == R.no_net_lift
+    for op in (low, unheld):
+        assert float(op.speed) == L.MIN_SPEED and float(op.alpha) == 0.0 and float(op.gamma1) == 0.25 * np.pi
+        assert all(np.all(np.isfinite(np.asarray(x))) for x in jax.tree.leaves(op.stiffness))
+    real_parts = lambda a: L.eigenvalues(L.longitudinal_matrix(v, operating_point(v, 25.0, alpha=a, throw=False))).real  # noqa: E731
+    assert np.all(np.isfinite(np.asarray(jax.jit(jax.jacfwd(real_parts))(-0.6))))
+    trimmed = _operating_point(v, 5.0)
+    imposed = _operating_point(v, 5.0, alpha=trimmed.alpha)  # the optimiser's path: T1, gamma1 by eqs 3.1-3.2
+    np.testing.assert_array_equal(np.asarray(imposed.stiffness.kyy), np.asarray(trimmed.stiffness.kyy))
+    with pytest.raises(Exception, match="net lift"):
+        operating_point(v, 25.0, alpha=-0.6)
+
+
+def test_select_family():
+    assert L.select_family("longitudinal", 1, 2) == 1 and L.select_family("lateral", 1, 2) == 2
+    with pytest.raises(jaxstat.InputError) as e:
+        L.select_family("vertical", 1, 2)
+    assert e.value.argument == "family"
 
 
 # --- bad input and the CLI ----------------------------------------------------------------
