@@ -45,6 +45,40 @@ def top(v, V, alpha=ALPHA5):
     return tension(v, alpha, V, v.air_density())
 
 
+def cable_ode(v, V, T1, gamma1, rho):
+    """An independent reference for the closed form: the tether's equilibrium in a uniform wind V
+    and density rho as an ODE in the arc length s below the confluence point (the element
+    balance of eqs 3.36-3.37 as the element length goes to 0; no tau, no quadrature, no root find):
+
+        dT/ds = -wc sin g,   dg/ds = -(wc cos g + nd sin^2 g) / T,   dx/ds = cos g,   dz/ds = sin g,
+
+    integrated with scipy's DOP853 at rtol = atol = 1e-12 from (T1, gamma1, 0, 0) to s = l.
+    Returns (x1, z1, T0, gamma0): x, z of the confluence point relative to the anchor.
+    Its own error: loosening the tolerances to 1e-10 moves x1, z1 by < 5e-12 m (small aerostat,
+    20-25 m/s), and it agrees with jaxstat's closed form to < 1e-12 m, 1e-12 N and 1e-15 rad."""
+    from scipy.integrate import solve_ivp
+
+    t = v.tether
+    wc = float(t.unit_weight)
+    nd = float(normal_drag_per_length(rho, V, t.diameter, t.drag_coefficient))
+
+    def rhs(s, y):
+        T, g, _, _ = y
+        return [-wc * np.sin(g), -(wc * np.cos(g) + nd * np.sin(g) ** 2) / T, np.cos(g), np.sin(g)]
+
+    sol = solve_ivp(rhs, (0.0, float(t.length)), [float(T1), float(gamma1), 0.0, 0.0], method="DOP853",
+                    rtol=1e-12, atol=1e-12)
+    assert sol.success
+    T0, gamma0, x1, z1 = sol.y[:, -1]
+    return x1, z1, T0, gamma0
+
+
+# Closed form against cable_ode: 1e-10 of the tether's length, tension and a radian, 20x the
+# ODE's own error, far below any error of the method (a 32- instead of 64-point rule or a looser
+# bisection would show at 1e-7 and above)
+ODE_TOL_M, ODE_TOL_N, ODE_TOL_RAD = 1e-8, 1e-7, 1e-10
+
+
 @pytest.fixture(scope="module")
 def small_20(small_aerostat):
     v = small_aerostat
@@ -85,14 +119,17 @@ def test_test_aerostat_pa2_25ms_density_by_altitude(test_aerostat):
 
 def test_small_aerostat_25ms_reading(small_aerostat):
     """Thesis: 96.3 m, 26.8 m 'by Neumark'. ERRATA: PA-2 with N = 10 gives them; the closed form
-    gives about 96.06 m, 27.46 m."""
+    gives about 96.06 m, 27.46 m (as does the independent ODE reference ``cable_ode``)."""
     v = small_aerostat
     ref = thesis_results()["cable"]["small_neumark_uniform_25ms"]
     T1, g1 = top(v, 25.0)
     rho = v.air_density()
     kw = dict(length=v.tether.length, **tether_kw(v))
     ends = jends(T1, g1, wind_speed=25.0, density=rho, **kw)
-    assert abs(float(ends.z1) - 96.06) < 0.005 and abs(float(ends.x1) - 27.46) < 0.005
+    x1, z1, T0, gamma0 = cable_ode(v, 25.0, T1, g1, rho)
+    assert abs(float(ends.z1) - z1) < ODE_TOL_M and abs(float(ends.x1) - x1) < ODE_TOL_M
+    assert abs(float(ends.T0) - T0) < ODE_TOL_N and abs(float(ends.gamma0) - gamma0) < ODE_TOL_RAD
+    assert abs(z1 - 96.06) < 0.005 and abs(x1 - 27.46) < 0.005  # the ERRATA's reading
     p10 = jpa2(T1, g1, wind=ConstantProfile(25.0), density=ConstantProfile(rho), top_altitude=100.0,
               elements=10, **kw)
     assert abs(float(p10.height) - ref["height_m"]) <= 0.05  # printed to 0.1 m
@@ -115,7 +152,7 @@ def test_convergence_towards_neumark(small_20):
                 assert ex < 0.01 and ez < 0.01, (name, N, ex, ez)
     for name in ("pa1", "pa2"):  # the error falls with N
         e = [errors[name, N] for N in (2, 5, 10, 50, 100)]
-        assert all(a > b for a, b in zip(e[1:], e[2:])), (name, e)
+        assert all(a > b for a, b in zip(e, e[1:])), (name, e)
     assert errors["pa1", 10] < errors["pa2", 10]  # the mean angle is the better element
 
 
@@ -143,6 +180,9 @@ def test_neumark_internal_consistency(small_20):
     assert abs(trap(f * np.cos(g)) - float(ends.x1)) < 1e-5  # eq 3.33
     np.testing.assert_allclose([ref.height, ref.blowby, ref.T0, ref.gamma0],
                                [ends.z1, ends.x1, ends.T0, ends.gamma0], rtol=1e-12)
+    x1, z1, T0, gamma0 = cable_ode(v, 20.0, T1, g1, rho)  # and both against the independent ODE
+    assert abs(float(ends.x1) - x1) < ODE_TOL_M and abs(float(ends.z1) - z1) < ODE_TOL_M
+    assert abs(float(ends.T0) - T0) < ODE_TOL_N and abs(float(ends.gamma0) - gamma0) < ODE_TOL_RAD
     # nodes are equally spaced along the tether: chords just under l/N
     chord = np.hypot(np.diff(ref.x), np.diff(ref.z))
     assert np.all(chord <= 1.0 + 1e-12) and np.all(chord > 1.0 - 1e-6)
@@ -374,7 +414,7 @@ def _cli(capsys, *argv):
     return rc, out, err
 
 
-def test_cli_contract(capsys, tmp_path):
+def test_cli_contract(capsys, tmp_path, small_aerostat):
     rc, out, err = _cli(capsys, "--speed", "25", "--method", "pa2", "--elements", "100", "--alpha", "5", "--json",
                         "--plot", str(tmp_path / "c.png"))
     assert rc == 0, err
@@ -388,7 +428,8 @@ def test_cli_contract(capsys, tmp_path):
     rc, out, err = _cli(capsys, "--speed", "25", "--alpha", "5", "--vehicle", "small-aerostat", "--method", "neumark",
                         "--json")
     d = json.loads(out)
-    assert rc == 0 and abs(d["height_m"] - 96.06) < 0.005  # default density for the small aerostat: constant
+    z1 = cable_ode(small_aerostat, 25.0, *top(small_aerostat, 25.0), small_aerostat.air_density())[1]
+    assert rc == 0 and abs(d["height_m"] - z1) < ODE_TOL_M  # default density for the small aerostat: constant
     rc, out, err = _cli(capsys, "--speed", "25", "--alpha", "5", "--hold-height", "1000", "--elements", "20", "--json")
     d = json.loads(out)
     assert rc == 0 and abs(d["height_m"] - 1000.0) < 1e-6
