@@ -17,7 +17,7 @@ the root of T1/(n_d tau1) * int_gamma^gamma1 (...) = s, found by bisection in
 
 Zero wind is singular (n_d = 0, p infinite): there the tether hangs vertically,
 T = T1 - wc s, which these functions return in that case (selected with a double where so
-the gradient stays finite); the CLI says so.
+the gradient stays finite; ``NeumarkEnds.vertical`` says so).
 """
 
 from __future__ import annotations
