@@ -13,12 +13,15 @@ import pytest
 import jaxstat
 from jaxstat import linear as L
 from jaxstat.linear import model as M
+from jaxstat.errors import succeeded
+from jaxstat.operating import OperatingPointResults, operating_point
+from jaxstat.tether import cable_derivatives, tau
 
 from .helpers import central_fd, read_csv
 
 SPEED = 5.0  # Tables 4.3, 4.5 and the disturbance responses
 
-_equilibrium = eqx.filter_jit(M.equilibrium)
+_operating_point = eqx.filter_jit(operating_point)
 _matrices = eqx.filter_jit(L.system_matrices)
 _modal = jax.jit(L.modal_response)
 _expm = jax.jit(L.expm_response)
@@ -98,7 +101,7 @@ def test_eigenvector_normalisation(modes_5, test_aerostat):
         np.testing.assert_allclose(pivots.imag, 0.0, atol=1e-14)
         assert np.all(pivots.real > 0)
         lam = np.asarray(modes_5["physical"][fam].eigenvalues)
-        A = np.asarray(_matrices(test_aerostat, SPEED)[L.FAMILIES.index(fam)])
+        A = np.asarray(L.select_family(fam, *_matrices(test_aerostat, SPEED)))
         np.testing.assert_allclose(A @ V, V * lam[None, :], atol=1e-12)
 
 
@@ -108,8 +111,8 @@ def test_trim_terms_of_eq_4_31_vanish(test_aerostat, speed):
     """The constant terms of eqs 4.31a, c, e are zero at the chapter-3 trim: checks the Cm
     transfer, xcs, zcs and MS2 against the independent trim of eq 3.14."""
     v = test_aerostat
-    eq = _equilibrium(v, speed)
-    a, rho, k = eq.alpha, eq.rho, eq.cable
+    op = _operating_point(v, speed)
+    a, rho, k = op.alpha, op.rho, op.stiffness
     S, c = v.envelope.reference_area, v.envelope.reference_length
     CL, CD, _ = v.aero.coefficients(a)
     qS = 0.5 * rho * speed**2 * S
@@ -149,15 +152,15 @@ def test_tau_and_kyy_quadrature():
     the fixed-order Gauss-Legendre kyy integral is converged."""
     p = 3.7
     g = 0.9
-    dlog = jax.grad(lambda x: jnp.log(M._tau(x, p)))(g)
+    dlog = jax.grad(lambda x: jnp.log(tau(x, p)))(g)
     assert float(dlog) == pytest.approx(2 * p * np.sin(g) / (np.sin(g) ** 2 + 2 * p * np.cos(g)), rel=1e-12)
     from scipy.integrate import quad
 
     g0, g1, p = 1.2, 1.55, 40.0
-    exact = quad(lambda x: float(np.sqrt(M._tau(x, p) / (np.sin(x) ** 2 + 2 * p * np.cos(x)))), g0, g1,
+    exact = quad(lambda x: float(np.sqrt(tau(x, p) / (np.sin(x) ** 2 + 2 * p * np.cos(x)))), g0, g1,
                  epsabs=1e-14, epsrel=1e-13)[0]
-    k = M.cable_derivatives(7000.0, g1, 6000.0, g0, 300.0, 900.0, length=1000.0, unit_weight=2.943, nd=2.943 / (2 * p))
-    kyy_exact = 2.943 / (2 * p) * np.sqrt(float(M._tau(g1, p)) * (np.sin(g1) ** 2 + 2 * p * np.cos(g1))) / exact
+    k = cable_derivatives(7000.0, g1, 6000.0, g0, 300.0, 900.0, length=1000.0, unit_weight=2.943, nd=2.943 / (2 * p))
+    kyy_exact = 2.943 / (2 * p) * np.sqrt(float(tau(g1, p)) * (np.sin(g1) ** 2 + 2 * p * np.cos(g1))) / exact
     assert float(k.kyy) == pytest.approx(kyy_exact, rel=1e-12)
 
 
@@ -168,7 +171,7 @@ def sweep_1_25(test_aerostat):
 
 
 def test_all_modes_stable_1_to_25(sweep_1_25):
-    assert np.all(np.asarray(sweep_1_25.result) == 0)
+    assert np.all(succeeded(sweep_1_25.result))
     assert float(jnp.max(sweep_1_25.longitudinal.real)) < 0.0
     assert float(jnp.max(sweep_1_25.lateral.real)) < 0.0
 
@@ -247,7 +250,7 @@ def test_modal_equals_expm(test_aerostat):
     AG, AT = _matrices(test_aerostat, SPEED)
     for case, (fam, x0_table) in L.DISTURBANCE_CASES.items():
         _, x0 = L.case_initial_state(case)
-        A = AG if fam == "longitudinal" else AT
+        A = L.select_family(fam, AG, AT)
         xm, xe = np.asarray(_modal(A, x0, t)), np.asarray(_expm(A, x0, t))
         np.testing.assert_allclose(xm, xe, rtol=0, atol=1e-10 * max(1.0, float(np.max(np.abs(xe)))), err_msg=case)
         np.testing.assert_allclose(xm[0], x0, atol=1e-13)
@@ -322,10 +325,38 @@ def test_stability_margin_and_gradient(test_aerostat):
     assert float(g) == pytest.approx(fd, rel=1e-5, abs=1e-9)
 
 
+def test_operating_point_results_and_substitute(test_aerostat):
+    """A point below MIN_SPEED or without net lift reports why and carries the substitute state
+    (finite, with finite gradients), so a vmapped, differentiated caller can mask it."""
+    R = OperatingPointResults
+    v = test_aerostat
+    at = eqx.filter_jit(lambda V, a: operating_point(v, V, alpha=a, throw=False))
+    assert at(5.0, 0.01).result == R.successful
+    low, unheld = at(0.2, 0.01), at(25.0, -0.6)  # -0.6 rad at 25 m/s: the lift pulls the tether down
+    assert low.result == R.below_min_speed and unheld.result == R.no_net_lift
+    for op in (low, unheld):
+        assert float(op.speed) == L.MIN_SPEED and float(op.alpha) == 0.0 and float(op.gamma1) == 0.25 * np.pi
+        assert all(np.all(np.isfinite(np.asarray(x))) for x in jax.tree.leaves(op.stiffness))
+    real_parts = lambda a: L.eigenvalues(L.longitudinal_matrix(v, operating_point(v, 25.0, alpha=a, throw=False))).real  # noqa: E731
+    assert np.all(np.isfinite(np.asarray(jax.jit(jax.jacfwd(real_parts))(-0.6))))
+    trimmed = _operating_point(v, 5.0)
+    imposed = _operating_point(v, 5.0, alpha=trimmed.alpha)  # the optimiser's path: T1, gamma1 by eqs 3.1-3.2
+    np.testing.assert_array_equal(np.asarray(imposed.stiffness.kyy), np.asarray(trimmed.stiffness.kyy))
+    with pytest.raises(Exception, match="net lift"):
+        operating_point(v, 25.0, alpha=-0.6)
+
+
+def test_select_family():
+    assert L.select_family("longitudinal", 1, 2) == 1 and L.select_family("lateral", 1, 2) == 2
+    with pytest.raises(jaxstat.InputError) as e:
+        L.select_family("vertical", 1, 2)
+    assert e.value.argument == "family"
+
+
 # --- bad input and the CLI ----------------------------------------------------------------
 def test_speed_below_minimum_raises(test_aerostat):
     with pytest.raises(Exception, match=r"0\.5 m/s"):
-        M.equilibrium(test_aerostat, 0.2)
+        operating_point(test_aerostat, 0.2)
     with pytest.raises(jaxstat.InputError, match=r"0\.5 m/s"):
         L.disturbance_response(test_aerostat, "LO1", speed=0.0)
 

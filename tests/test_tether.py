@@ -12,10 +12,19 @@ import pytest
 import jaxstat
 from jaxstat.errors import InputError
 from jaxstat.statics import tension
-from jaxstat.tether import ConstantProfile, ISADensityProfile, pa2
-from jaxstat.tether.hold import HOLD_OK, hold_height
-from jaxstat.tether.neumark import _angle_at, _pq, neumark, neumark_ends, tau
-from jaxstat.tether.polygonal import cable, normal_drag_per_length, pa1
+from jaxstat.tether import (
+    ConstantProfile,
+    HoldResults,
+    ISADensityProfile,
+    cable,
+    hold_height,
+    neumark,
+    neumark_ends,
+    normal_drag_per_length,
+    pa1,
+    pa2,
+    tau,
+)
 from jaxstat.tether.profiles import LogLawProfile, PowerLawProfile, TabulatedProfile, read_wind_table, wind_profile
 
 from tests.helpers import central_fd, thesis_results
@@ -34,6 +43,40 @@ def tether_kw(v):
 
 def top(v, V, alpha=ALPHA5):
     return tension(v, alpha, V, v.air_density())
+
+
+def cable_ode(v, V, T1, gamma1, rho):
+    """An independent reference for the closed form: the tether's equilibrium in a uniform wind V
+    and density rho as an ODE in the arc length s below the confluence point (the element
+    balance of eqs 3.36-3.37 as the element length goes to 0; no tau, no quadrature, no root find):
+
+        dT/ds = -wc sin g,   dg/ds = -(wc cos g + nd sin^2 g) / T,   dx/ds = cos g,   dz/ds = sin g,
+
+    integrated with scipy's DOP853 at rtol = atol = 1e-12 from (T1, gamma1, 0, 0) to s = l.
+    Returns (x1, z1, T0, gamma0): x, z of the confluence point relative to the anchor.
+    Its own error: loosening the tolerances to 1e-10 moves x1, z1 by < 5e-12 m (small aerostat,
+    20-25 m/s), and it agrees with jaxstat's closed form to < 1e-12 m, 1e-12 N and 1e-15 rad."""
+    from scipy.integrate import solve_ivp
+
+    t = v.tether
+    wc = float(t.unit_weight)
+    nd = float(normal_drag_per_length(rho, V, t.diameter, t.drag_coefficient))
+
+    def rhs(s, y):
+        T, g, _, _ = y
+        return [-wc * np.sin(g), -(wc * np.cos(g) + nd * np.sin(g) ** 2) / T, np.cos(g), np.sin(g)]
+
+    sol = solve_ivp(rhs, (0.0, float(t.length)), [float(T1), float(gamma1), 0.0, 0.0], method="DOP853",
+                    rtol=1e-12, atol=1e-12)
+    assert sol.success
+    T0, gamma0, x1, z1 = sol.y[:, -1]
+    return x1, z1, T0, gamma0
+
+
+# Closed form against cable_ode: 1e-10 of the tether's length, tension and a radian, 20x the
+# ODE's own error, far below any error of the method (a 32- instead of 64-point rule or a looser
+# bisection would show at 1e-7 and above)
+ODE_TOL_M, ODE_TOL_N, ODE_TOL_RAD = 1e-8, 1e-7, 1e-10
 
 
 @pytest.fixture(scope="module")
@@ -76,14 +119,17 @@ def test_test_aerostat_pa2_25ms_density_by_altitude(test_aerostat):
 
 def test_small_aerostat_25ms_reading(small_aerostat):
     """Thesis: 96.3 m, 26.8 m 'by Neumark'. ERRATA: PA-2 with N = 10 gives them; the closed form
-    gives about 96.06 m, 27.46 m."""
+    gives about 96.06 m, 27.46 m (as does the independent ODE reference ``cable_ode``)."""
     v = small_aerostat
     ref = thesis_results()["cable"]["small_neumark_uniform_25ms"]
     T1, g1 = top(v, 25.0)
     rho = v.air_density()
     kw = dict(length=v.tether.length, **tether_kw(v))
     ends = jends(T1, g1, wind_speed=25.0, density=rho, **kw)
-    assert abs(float(ends.z1) - 96.06) < 0.005 and abs(float(ends.x1) - 27.46) < 0.005
+    x1, z1, T0, gamma0 = cable_ode(v, 25.0, T1, g1, rho)
+    assert abs(float(ends.z1) - z1) < ODE_TOL_M and abs(float(ends.x1) - x1) < ODE_TOL_M
+    assert abs(float(ends.T0) - T0) < ODE_TOL_N and abs(float(ends.gamma0) - gamma0) < ODE_TOL_RAD
+    assert abs(z1 - 96.06) < 0.005 and abs(x1 - 27.46) < 0.005  # the ERRATA's reading
     p10 = jpa2(T1, g1, wind=ConstantProfile(25.0), density=ConstantProfile(rho), top_altitude=100.0,
               elements=10, **kw)
     assert abs(float(p10.height) - ref["height_m"]) <= 0.05  # printed to 0.1 m
@@ -106,7 +152,7 @@ def test_convergence_towards_neumark(small_20):
                 assert ex < 0.01 and ez < 0.01, (name, N, ex, ez)
     for name in ("pa1", "pa2"):  # the error falls with N
         e = [errors[name, N] for N in (2, 5, 10, 50, 100)]
-        assert all(a > b for a, b in zip(e[1:], e[2:])), (name, e)
+        assert all(a > b for a, b in zip(e, e[1:])), (name, e)
     assert errors["pa1", 10] < errors["pa2", 10]  # the mean angle is the better element
 
 
@@ -125,15 +171,18 @@ def test_neumark_internal_consistency(small_20):
     v, T1, g1, rho, kw, ref = small_20
     ends = jends(T1, g1, wind_speed=20.0, density=rho, **kw)
     nd = normal_drag_per_length(rho, 20.0, v.tether.diameter, v.tether.drag_coefficient)
-    p, q = _pq(v.tether.unit_weight, nd)
+    p = v.tether.unit_weight / (2.0 * nd)
     g = np.linspace(float(ends.gamma0), float(g1), 20001)
-    f = np.asarray(tau(g, p, q) / (np.sin(g) ** 2 + 2 * p * np.cos(g))) * float(T1 / (nd * tau(g1, p, q)))
+    f = np.asarray(tau(g, p) / (np.sin(g) ** 2 + 2 * p * np.cos(g))) * float(T1 / (nd * tau(g1, p)))
     trap = lambda y: float(np.sum(0.5 * (y[1:] + y[:-1]) * np.diff(g)))  # noqa: E731
     assert abs(trap(f) - float(v.tether.length)) < 1e-5  # eq 3.28
     assert abs(trap(f * np.sin(g)) - float(ends.z1)) < 1e-5  # eq 3.34-3.35
     assert abs(trap(f * np.cos(g)) - float(ends.x1)) < 1e-5  # eq 3.33
     np.testing.assert_allclose([ref.height, ref.blowby, ref.T0, ref.gamma0],
                                [ends.z1, ends.x1, ends.T0, ends.gamma0], rtol=1e-12)
+    x1, z1, T0, gamma0 = cable_ode(v, 20.0, T1, g1, rho)  # and both against the independent ODE
+    assert abs(float(ends.x1) - x1) < ODE_TOL_M and abs(float(ends.z1) - z1) < ODE_TOL_M
+    assert abs(float(ends.T0) - T0) < ODE_TOL_N and abs(float(ends.gamma0) - gamma0) < ODE_TOL_RAD
     # nodes are equally spaced along the tether: chords just under l/N
     chord = np.hypot(np.diff(ref.x), np.diff(ref.z))
     assert np.all(chord <= 1.0 + 1e-12) and np.all(chord > 1.0 - 1e-6)
@@ -229,7 +278,7 @@ def test_hold_height(test_aerostat, small_aerostat):
     res = jhold(T1, g1, height=1000.0, nominal_length=v.tether.length, wind=ConstantProfile(25.0),
                       density=ISADensityProfile(v.operating.delta_T), top_altitude=1000.0, elements=50,
                  **tether_kw(v))
-    assert int(res.result) == HOLD_OK
+    assert res.result == HoldResults.successful
     assert abs(float(res.solution.height) - 1000.0) < 1e-6
     assert float(res.extra_length) > 0.0
     assert abs(float(res.extra_weight) - wc * float(res.extra_length)) < 1e-9
@@ -365,7 +414,7 @@ def _cli(capsys, *argv):
     return rc, out, err
 
 
-def test_cli_contract(capsys, tmp_path):
+def test_cli_contract(capsys, tmp_path, small_aerostat):
     rc, out, err = _cli(capsys, "--speed", "25", "--method", "pa2", "--elements", "100", "--alpha", "5", "--json",
                         "--plot", str(tmp_path / "c.png"))
     assert rc == 0, err
@@ -379,7 +428,8 @@ def test_cli_contract(capsys, tmp_path):
     rc, out, err = _cli(capsys, "--speed", "25", "--alpha", "5", "--vehicle", "small-aerostat", "--method", "neumark",
                         "--json")
     d = json.loads(out)
-    assert rc == 0 and abs(d["height_m"] - 96.06) < 0.005  # default density for the small aerostat: constant
+    z1 = cable_ode(small_aerostat, 25.0, *top(small_aerostat, 25.0), small_aerostat.air_density())[1]
+    assert rc == 0 and abs(d["height_m"] - z1) < ODE_TOL_M  # default density for the small aerostat: constant
     rc, out, err = _cli(capsys, "--speed", "25", "--alpha", "5", "--hold-height", "1000", "--elements", "20", "--json")
     d = json.loads(out)
     assert rc == 0 and abs(d["height_m"] - 1000.0) < 1e-6
@@ -484,10 +534,8 @@ ID   LineType   AttachA  AttachB  UnstrLen  NumSegs  LineOutputs
         moordyn.Close(system)
     assert abs(history[-1] - history[-3]) < 1e-3  # settled
     nd = normal_drag_per_length(rho, V, v.tether.diameter, v.tether.drag_coefficient)
-    p, q = _pq(v.tether.unit_weight, nd)
-    K = T1 / (nd * tau(g1, p, q))
-    g_mid = _angle_at(0.5 * l / N, g1, K, p, q)
-    T_mid = float(T1 * tau(g_mid, p, q) / tau(g1, p, q))
+    half = jneumark(T1, g1, wind_speed=V, density=rho, elements=2 * N, **kw)  # node 1: l/(2N) below the top
+    g_mid, T_mid = half.gamma[1], float(half.T[1])
     # Measured: the angle agrees to < 0.01 deg (6e-5 deg with N = 100); the tension is 0.035 %
     # low at N = 50 (0.023 % at N = 100). The small aerostat's tether is nearly taut (l - chord
     # = 0.1 m), so its tension is very sensitive to length: a relative length difference of 1e-6
