@@ -39,23 +39,11 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
+from jaxstat._arrays import as_float as _asarray
 from jaxstat.errors import InputError
-from jaxstat.linear import (
-    MIN_SPEED,
-    Equilibrium,
-    cable_derivatives,
-    eigenvalues,
-    lateral_matrix,
-    longitudinal_matrix,
-    soft_max,
-)
-from jaxstat.tether import ConstantProfile, ISADensityProfile, pa2
-from jaxstat.tether.polygonal import normal_drag_per_length
+from jaxstat.linear import MIN_SPEED, margin_of_points
+from jaxstat.operating import OperatingPointResults, operating_point
 from jaxstat.vehicle import Aerostat
-
-
-def _asarray(x):
-    return jnp.asarray(x, dtype=float)
 
 
 class Evaluation(eqx.Module):
@@ -226,62 +214,31 @@ class BlowBy(AbstractTerm):
     name: ClassVar[str] = "blowby"
     unit: ClassVar[str] = "m"
 
+    def check(self, speeds, delta_Ts):
+        top = float(np.max(speeds))
+        if top < MIN_SPEED:
+            raise InputError("speeds", f"the blow-by is taken at the top speed, {top:g} m/s here; it needs a top "
+                             f"speed >= {MIN_SPEED:g} m/s (the operating point's smallest)")
+        return []
+
     def __call__(self, ev):
         i = jnp.argmax(ev.speeds)
-        top = ev.speeds[i]
-        t = ev.vehicle.tether
 
-        def one(T1, gamma1, dT):
+        def one(alpha, dT):
+            # the operating point at the Evaluation's alpha (T1, gamma1 from eqs 3.1-3.2 there);
             # a design without net lift at the top (in the no-trim continuation) has no cable
-            # shape: count the whole tether length blown downwind; double where keeps the
-            # cable solve (which checks its input) on valid numbers
-            valid = (T1 > 0.0) & (gamma1 > 0.0) & (gamma1 <= 0.5 * jnp.pi)
-            cable = pa2(jnp.where(valid, T1, 1.0), jnp.where(valid, gamma1, 0.25 * jnp.pi), length=t.length,
-                        unit_weight=t.unit_weight, diameter=t.diameter, drag_coefficient=t.drag_coefficient,
-                        wind=ConstantProfile(top), density=ISADensityProfile(dT),
-                        top_altitude=ev.vehicle.operating.height_m, elements=self.elements)
-            return jnp.where(valid, cable.blowby, t.length)
+            # shape: count the whole tether length blown downwind
+            op = operating_point(ev.vehicle, ev.speeds[i], delta_T=dT, alpha=alpha, elements=self.elements,
+                                 throw=False)
+            return jnp.where(op.result == OperatingPointResults.successful, op.cable.blowby, ev.vehicle.tether.length)
 
-        b = jax.vmap(one)(ev.T1[:, i], ev.gamma1[:, i], ev.delta_Ts)
-        return jnp.mean(b)
-
-
-def _valid_top(T1, gamma1):
-    """Where PA-2 accepts the tether top (T1 > 0, 0 < gamma1 <= 90 deg)."""
-    return (T1 > 0.0) & (gamma1 > 0.0) & (gamma1 <= 0.5 * jnp.pi)
-
-
-UNHELD_REAL_PART = 1.0
-"""The real part (1/s) the stability margin counts at a condition where the design has no
-net lift to hold the tether up (gamma1 <= 0: no equilibrium, no linear model)."""
-
-
-def _linear_equilibrium(vehicle, speed, alpha, T1, gamma1, delta_T, elements, usable):
-    """``jaxstat.linear.equilibrium_at_alpha`` at the Evaluation's alpha (and its T1, gamma1),
-    built from the same public pieces, with a double where: a condition that is not
-    ``usable`` gets a harmless state (0.5 m/s, alpha 0, the tether top at twice the tether's
-    weight and 45 deg, a cable held up along its length), so PA-2's input checks pass and no
-    NaN reaches the gradient through the vehicle's leaves; the caller masks its eigenvalues."""
-    t = vehicle.tether
-    speed = jnp.where(usable, speed, MIN_SPEED)
-    T1 = jnp.where(usable, T1, 2.0 * t.unit_weight * t.length)
-    gamma1 = jnp.where(usable, gamma1, 0.25 * jnp.pi)
-    alpha = jnp.where(usable, alpha, 0.0)
-    rho = vehicle.air_density(delta_T=delta_T)
-    sol = pa2(T1, gamma1, length=t.length, unit_weight=t.unit_weight, diameter=t.diameter,
-              drag_coefficient=t.drag_coefficient, wind=ConstantProfile(speed), density=ISADensityProfile(delta_T),
-              top_altitude=vehicle.operating.height_m, elements=elements)
-    nd = normal_drag_per_length(rho, speed, t.diameter, t.drag_coefficient)
-    cable = cable_derivatives(T1, gamma1, sol.T0, sol.gamma0, sol.blowby, sol.height, length=t.length,
-                              unit_weight=t.unit_weight, nd=nd)
-    return Equilibrium(speed=speed, rho=rho, alpha=alpha, cable=cable, delta_T=jnp.asarray(delta_T, float),
-                       elements=elements, result=jnp.asarray(0))
+        return jnp.mean(jax.vmap(one)(ev.alpha[:, i], ev.delta_Ts))
 
 
 class StabilityMargin(AbstractTerm):
     """The linear model's smooth stability margin (1/s, ``jaxstat.linear.stability_margin``).
 
-    margin = -soft_max(Re lambda, temperature) over the twelve eigenvalues of AG and AT
+    margin = -smooth_max(Re lambda, temperature) over the twelve eigenvalues of AG and AT
     (thesis chapter 4, PA-2 cable with ``elements`` elements) at every condition with a wind
     speed >= ``jaxstat.linear.MIN_SPEED`` (0.5 m/s: below it the linear cable model is 0/0).
     Lower operating speeds, e.g. 0 m/s, are left out (``design_problem`` warns). The linear
@@ -290,7 +247,7 @@ class StabilityMargin(AbstractTerm):
     +-30 deg bracket, at its continuation past the bracket end (``optimize.problem``), which
     keeps the margin continuous where a trim leaves the bracket instead of rewarding the
     design by dropping the condition (the trim terms penalise such designs as well). A
-    condition without net lift (gamma1 <= 0) counts as Re = UNHELD_REAL_PART = 1/s
+    condition without net lift (gamma1 <= 0) counts as Re = ``jaxstat.linear.UNHELD_REAL_PART`` = 1/s
     (unstable). The margin is conservative: below -max Re by at most temperature * log(12 n).
 
     Without ``min_margin``: the term is -margin (1/s), so minimising it raises the margin.
@@ -314,7 +271,7 @@ class StabilityMargin(AbstractTerm):
         speeds = np.asarray(speeds, dtype=float)
         low = speeds[speeds < MIN_SPEED]
         if low.size == speeds.size:
-            raise InputError(f"speeds {speeds.tolist()}: the stability margin needs at least one speed >= "
+            raise InputError("speeds", f"{speeds.tolist()}: the stability margin needs at least one speed >= "
                              f"{MIN_SPEED:g} m/s (the smallest at which the linear cable model is defined)")
         if low.size:
             return [f"{self.label}: the linear model is defined from {MIN_SPEED:g} m/s; operating speed(s) "
@@ -322,24 +279,14 @@ class StabilityMargin(AbstractTerm):
         return []
 
     def margin(self, ev):
-        """The smooth margin (1/s) of the design in ``ev``."""
+        """The smooth margin (1/s) of the design in ``ev``: ``jaxstat.linear.margin_of_points``
+        at the operating points of the Evaluation's alpha, every temperature and speed."""
         v = ev.vehicle
-        linear = jnp.broadcast_to(ev.speeds[None, :] >= MIN_SPEED, ev.alpha.shape)
-        held = _valid_top(ev.T1, ev.gamma1)
-        use = linear & held
-
-        def one(speed, alpha, T1, gamma1, dT, u):
-            eq = _linear_equilibrium(v, speed, alpha, T1, gamma1, dT, self.elements, u)
-            return jnp.concatenate([eigenvalues(longitudinal_matrix(v, eq)).real,
-                                    eigenvalues(lateral_matrix(v, eq)).real])
-
-        dT = jnp.broadcast_to(ev.delta_Ts[:, None], ev.alpha.shape)
-        sp = jnp.broadcast_to(ev.speeds[None, :], ev.alpha.shape)
-        re = jax.vmap(one)(sp.ravel(), ev.alpha.ravel(), ev.T1.ravel(), ev.gamma1.ravel(), dT.ravel(), use.ravel())
-        # below MIN_SPEED: left out (-inf in the soft max); no net lift to hold the tether up:
-        # no equilibrium at all, counted as unstable (UNHELD_REAL_PART)
-        re = jnp.where(use.ravel()[:, None], re, jnp.where(linear.ravel()[:, None], UNHELD_REAL_PART, -jnp.inf))
-        return -soft_max(re.ravel(), self.temperature)
+        dT = jnp.broadcast_to(ev.delta_Ts[:, None], ev.alpha.shape).ravel()
+        sp = jnp.broadcast_to(ev.speeds[None, :], ev.alpha.shape).ravel()
+        ops = jax.vmap(lambda V, a, t: operating_point(v, V, delta_T=t, alpha=a, elements=self.elements,
+                                                       throw=False))(sp, ev.alpha.ravel(), dT)
+        return margin_of_points(v, ops, temperature=self.temperature)
 
     def __call__(self, ev):
         m = self.margin(ev)
@@ -395,18 +342,19 @@ class GustPeakTension(AbstractTerm):
 
     def __check_init__(self):
         if self.axis not in GUST_AXES:
-            raise InputError(f"axis {self.axis!r}: choose from {', '.join(GUST_AXES)}")
+            raise InputError("axis", f"{self.axis!r}: choose from {', '.join(GUST_AXES)}")
         if not (isinstance(self.nodes, int) and self.nodes >= 2):
-            raise InputError(f"nodes {self.nodes!r}: need an integer number of tether segments >= 2")
+            raise InputError("nodes", f"{self.nodes!r}: need an integer number of tether segments >= 2")
         if not (self.duration > 0 and self.save_every > 0 and self.tol > 0):
-            raise InputError("duration, save_every, tol: must be positive")
+            raise InputError("duration", f"duration, save_every and tol must be positive; got {self.duration!r}, "
+                             f"{self.save_every!r}, {self.tol!r}")
 
     def check(self, speeds, delta_Ts):
         end = float(self.gust_start) + float(self.gust_duration)
         if not (float(self.speed) > 0 and float(self.gust_duration) > 0 and float(self.gust_start) >= 0):
-            raise InputError(f"{self.name}: need speed > 0 m/s, gust_duration > 0 s and gust_start >= 0 s")
+            raise InputError(self.name, "need speed > 0 m/s, gust_duration > 0 s and gust_start >= 0 s")
         if end > self.duration:
-            raise InputError(f"{self.name}: the gust ends at {end:g} s, after the simulated window "
+            raise InputError(self.name, f"the gust ends at {end:g} s, after the simulated window "
                              f"({self.duration:g} s); lengthen duration")
         return []
 
@@ -443,5 +391,3 @@ class GustPeakTension(AbstractTerm):
         return jnp.mean(self.peaks(ev)[0])
 
 
-TERMS = {cls.name: cls for cls in (TrimTracking, TrimBand, StabilitySlope, BlowBy, StabilityMargin,
-                                   GustPeakTension)}

@@ -24,15 +24,19 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
-from jaxstat.errors import InputError
-from jaxstat.statics import apply_parameters, moment_about_cg, nominal_parameters, tension, trim
-from jaxstat.statics.equilibrium import (
-    RESULT_MESSAGES,
-    RESULT_NO_TRIM,
-    RESULT_OK,
+from jaxstat._arrays import as_float as _asarray
+from jaxstat.errors import InputError, result_message, succeeded
+from jaxstat.statics import (
     SENSITIVITY_PARAMETERS,
     SENSITIVITY_UNITS,
     TRIM_BRACKET,
+    TrimResults,
+    apply_parameters,
+    moment_about_cg,
+    nominal_parameters,
+    tension,
+    trim,
+    trim_residual_scale,
 )
 from jaxstat.vehicle import Aerostat
 
@@ -42,10 +46,6 @@ DESIGN_VARIABLES = SENSITIVITY_PARAMETERS
 UNITS = SENSITIVITY_UNITS
 
 
-def _asarray(x):
-    return jnp.asarray(x, dtype=float)
-
-
 def _continued_alpha(vehicle, alpha, ok, speed, rho):
     """alpha where trimmed; past the bracket end otherwise (rad).
 
@@ -53,7 +53,7 @@ def _continued_alpha(vehicle, alpha, ok, speed, rho):
     still nose-down at -30 deg: alpha = -30 deg + residual(-30 deg) (residual = Mg/(B c),
     dimensionless, read as radians). Continuous where a trim leaves the bracket.
     """
-    scale = vehicle.buoyancy(rho) * vehicle.envelope.reference_length
+    scale = trim_residual_scale(vehicle, rho)
     f_hi = moment_about_cg(vehicle, TRIM_BRACKET, speed, rho) / scale
     f_lo = moment_about_cg(vehicle, -TRIM_BRACKET, speed, rho) / scale
     above = TRIM_BRACKET + jnp.maximum(f_hi, 0.0)
@@ -104,8 +104,8 @@ class DesignProblem(eqx.Module):
 
         def one(speed, r):
             t = trim(v, speed, rho=r, throw=False)
-            ok = t.result == RESULT_OK
-            bracketed = t.result != RESULT_NO_TRIM
+            ok = t.result == TrimResults.successful
+            bracketed = t.result != TrimResults.no_trim
             alpha = _continued_alpha(v, t.alpha, bracketed, speed, r)
             T1, gamma1 = tension(v, alpha, speed, r)  # = t.T1, t.gamma1 where trimmed
             return alpha, ok, t.dCmg_dalpha, T1, gamma1, t.result
@@ -128,7 +128,7 @@ class DesignProblem(eqx.Module):
 
 def _check_finite(name, value, what):
     if not (isinstance(value, (int, float, np.floating, np.integer)) and math.isfinite(float(value))):
-        raise InputError(f"{what} {name}={value!r}: must be a finite number")
+        raise InputError(what, f"{name}={value!r}: must be a finite number")
 
 
 def design_problem(vehicle: Aerostat, bounds, *, speeds, objective, delta_Ts=None) -> DesignProblem:
@@ -141,32 +141,32 @@ def design_problem(vehicle: Aerostat, bounds, *, speeds, objective, delta_Ts=Non
     stability margin warns that speeds below 0.5 m/s are left out of it.
     """
     if not bounds:
-        raise InputError("bounds: give at least one design variable NAME=LOW:HIGH")
+        raise InputError("bounds", "give at least one design variable with its (low, high) range")
     names, lower, upper = [], [], []
     for name, pair in bounds.items():
         if name not in DESIGN_VARIABLES:
             raise InputError(
-                f"bounds {name}: not a vehicle design parameter; choose from {', '.join(DESIGN_VARIABLES)}"
+                "bounds", f"{name}: not a vehicle design parameter; choose from {', '.join(DESIGN_VARIABLES)}"
             )
         try:
             lo, hi = pair
         except (TypeError, ValueError):
-            raise InputError(f"bounds {name}={pair!r}: expected (low, high)") from None
+            raise InputError("bounds", f"{name}={pair!r}: expected (low, high)") from None
         _check_finite(name, lo, "bounds")
         _check_finite(name, hi, "bounds")
         if not float(lo) < float(hi):
-            raise InputError(f"bounds {name}={lo:g}:{hi:g}: empty or inverted range; need low < high")
+            raise InputError("bounds", f"{name}=({lo:g}, {hi:g}): empty or inverted range; need low < high")
         names.append(name)
         lower.append(float(lo))
         upper.append(float(hi))
     speeds = np.atleast_1d(np.asarray(speeds, dtype=float))
     if speeds.size == 0 or not np.all(np.isfinite(speeds)) or np.any(speeds < 0):
-        raise InputError(f"speeds {speeds.tolist()}: need at least one finite speed >= 0 m/s")
+        raise InputError("speeds", f"{speeds.tolist()}: need at least one finite speed >= 0 m/s")
     if delta_Ts is None:
         delta_Ts = [float(vehicle.operating.delta_T)]
     delta_Ts = np.atleast_1d(np.asarray(delta_Ts, dtype=float))
     if delta_Ts.size == 0 or not np.all(np.isfinite(delta_Ts)):
-        raise InputError(f"delta_Ts {delta_Ts.tolist()}: need at least one finite ISA offset (K)")
+        raise InputError("delta_Ts", f"{delta_Ts.tolist()}: need at least one finite ISA offset (K)")
     objective = as_objective(objective)
     for term in objective.terms:
         for note in term.check(speeds, delta_Ts):
@@ -183,9 +183,9 @@ def project_start(problem: DesignProblem, x0=None):
     """
     x = problem.nominal() if x0 is None else np.asarray(x0, dtype=float)
     if x.shape != (len(problem.names),):
-        raise InputError(f"start: need {len(problem.names)} values ({', '.join(problem.names)}), got {x.shape}")
+        raise InputError("start", f"need {len(problem.names)} values ({', '.join(problem.names)}), got {x.shape}")
     if not np.all(np.isfinite(x)):
-        raise InputError(f"start {x.tolist()}: must be finite")
+        raise InputError("start", f"{x.tolist()}: must be finite")
     lo, hi = np.asarray(problem.lower), np.asarray(problem.upper)
     xp = np.clip(x, lo, hi)
     notes = [
@@ -211,10 +211,10 @@ def term_values(problem: DesignProblem, x):
 def untrimmed_conditions(problem: DesignProblem, x):
     """[(speed, delta_T, message)] for the conditions where design x does not trim."""
     ev = evaluate(problem, jnp.asarray(x, dtype=float))
-    result = np.asarray(ev.result)
+    ok = succeeded(ev.result)
     out = []
     for i, dT in enumerate(np.asarray(problem.delta_Ts)):
         for j, s in enumerate(np.asarray(problem.speeds)):
-            if int(result[i, j]) != RESULT_OK:
-                out.append((float(s), float(dT), RESULT_MESSAGES[int(result[i, j])]))
+            if not ok[i, j]:
+                out.append((float(s), float(dT), result_message(ev.result, (i, j))))
     return out

@@ -4,7 +4,8 @@ The solvers work in the unit box u in [0, 1]^n (u = (x - low) / (high - low)), s
 learning rate and one tolerance fit variables of any unit. One ``eqx.filter_jit`` step does
 the gradient (exact, through the implicit trim), the optax update and the projection onto
 the box (``optax.projections.projection_box``); a Python loop calls it and keeps the
-history. A new design, target or weight does not recompile it (see ``step_trace_count``).
+history. A new design, target or weight does not recompile it: ``step_trace_count`` reads
+equinox's trace counter of the step (``eqx.debug.assert_max_traces``).
 
 Convergence: the norm of the projected gradient, ||P(u - g) - u|| with P the projection
 onto the box, is below ``gtol`` (objective units per unit of the normalised variables);
@@ -28,16 +29,16 @@ import jax.numpy as jnp
 import numpy as np
 import optax
 
+from jaxstat.errors import InputError
+
 from .problem import DesignProblem
 
 METHODS = ("lbfgs", "adam")
 
-_TRACES = {"step": 0}
-
-
 def step_trace_count():
-    """How many times the jitted step has been traced (compiled) in this process."""
-    return _TRACES["step"]
+    """How many times the jitted step has been traced (compiled) in this process
+    (``eqx.debug.get_num_traces``)."""
+    return eqx.debug.get_num_traces(_step_body)
 
 
 def optimizer(method: str, memory_size: int = 10):
@@ -54,7 +55,7 @@ def _optimizer(method, memory_size):
                                max_linesearch_steps=30, initial_guess_strategy="one"))
     if method == "adam":
         return optax.inject_hyperparams(optax.adam)(learning_rate=0.02)
-    raise ValueError(f"method {method!r}: choose from {', '.join(METHODS)}")
+    raise InputError("method", f"{method!r}: choose from {', '.join(METHODS)}")
 
 
 def init_state(opt, u):
@@ -74,11 +75,10 @@ def projected_gradient(u, g):
     return optax.projections.projection_box(u - g, 0.0, 1.0) - u
 
 
-@eqx.filter_jit
-def _step(problem: DesignProblem, opt, method, u, state):
+@eqx.debug.assert_max_traces(max_traces=None)  # counts the traces; no limit
+def _step_body(problem: DesignProblem, opt, method, u, state):
     """One iteration at u (inside the box): value, gradient, projected-gradient norm and
     the next iterate, projected. method is static (a Python string)."""
-    _TRACES["step"] += 1
     value, g = jax.value_and_grad(problem.unit_value)(u)
     pg = projected_gradient(u, g)
     pg_norm = jnp.sqrt(jnp.sum(pg**2))
@@ -91,6 +91,9 @@ def _step(problem: DesignProblem, opt, method, u, state):
         updates, state = opt.update(g, state, u)
     u_next = optax.projections.projection_box(optax.apply_updates(u, updates), 0.0, 1.0)
     return u_next, state, value, g, pg_norm
+
+
+_step = eqx.filter_jit(_step_body)
 
 
 @dataclasses.dataclass
@@ -123,11 +126,11 @@ def solve(problem: DesignProblem, x0, *, method="lbfgs", learning_rate=0.02, max
     max_steps: updates at most; gtol: projected-gradient norm for convergence.
     """
     if method not in METHODS:
-        raise ValueError(f"method {method!r}: choose from {', '.join(METHODS)}")
+        raise InputError("method", f"{method!r}: choose from {', '.join(METHODS)}")
     x0 = np.asarray(x0, dtype=float)
     lo, hi = np.asarray(problem.lower), np.asarray(problem.upper)
     if np.any(x0 < lo) or np.any(x0 > hi):
-        raise ValueError("x0 is outside the bounds: project it first (optimize.problem.project_start)")
+        raise InputError("x0", "outside the bounds: project it first (optimize.problem.project_start)")
     opt = optimizer(method, memory_size)
     u = jnp.asarray((x0 - lo) / (hi - lo))
     state = init_state(opt, u)

@@ -24,6 +24,7 @@ from .model import (
 from .eigen import (
     DESIGN_PARAMETERS,
     THESIS_MODE_NUMBERS,
+    UNHELD_REAL_PART,
     Modes,
     Sweep,
     canonical_order,
@@ -33,9 +34,11 @@ from .eigen import (
     eigenvalue_sweep,
     eigenvalues,
     eigenvalues_for,
+    margin_of_points,
     modes,
     nominal_design_parameters,
     normalise_eigenvectors,
+    real_parts,
     split_speed,
     stability_margin,
     sweep,
@@ -63,5 +66,5 @@ __all__ = [
     "nominal_design_parameters", "normalise_eigenvectors", "select_family", "split_speed",
     "stability_axes_apparent_mass", "stability_axes_inertia", "stability_axes_offset", "stability_margin",
     "states_of", "static_moments", "sweep", "system_matrices", "to_si", "to_table_units", "track_modes",
-    "with_design_parameters",
+    "with_design_parameters", "UNHELD_REAL_PART", "margin_of_points", "real_parts",
 ]

@@ -277,16 +277,45 @@ def eigenvalue_gradients(vehicle, speed, *, delta_T=None, elements=CABLE_ELEMENT
     return jac
 
 
+UNHELD_REAL_PART = 1.0
+"""The real part (1/s) the stability margin counts at an operating point that does not exist
+(no trim, or no net lift to hold the tether up: no equilibrium, no linear model)."""
+
+
+def real_parts(vehicle, op, *, thesis_lateral_quirk=False):
+    """The real parts (1/s) of the twelve eigenvalues of AG and AT about the operating point
+    ``op`` (longitudinal first, each family in canonical order)."""
+    lg = eigenvalues(longitudinal_matrix(vehicle, op))
+    la = eigenvalues(lateral_matrix(vehicle, op, thesis_lateral_quirk=thesis_lateral_quirk))
+    return jnp.concatenate([lg.real, la.real])
+
+
+def margin_of_points(vehicle, ops, *, temperature=2e-4):
+    """The smooth stability margin (1/s) over a batch of operating points ``ops`` (leaves with
+    a leading axis, e.g. ``jax.vmap(operating_point)``): minus the smooth maximum
+    (``jaxstat.numerics.smooth_max``, width ``temperature``) of the twelve real parts at each
+    point. A point below MIN_SPEED is left out (the linear model is not defined there); a
+    point without an equilibrium (no trim, no net lift) counts as Re = UNHELD_REAL_PART
+    (unstable). Its eigenvalues come from the operating point's substitute state (double
+    where), so gradients stay finite."""
+    re = jax.vmap(lambda op: real_parts(vehicle, op))(ops)
+    R = OperatingPointResults
+    ok = ops.result == R.successful
+    linear = ops.result != R.below_min_speed
+    re = jnp.where(ok[:, None], re, jnp.where(linear[:, None], UNHELD_REAL_PART, -jnp.inf))
+    return -smooth_max(re.ravel(), temperature)
+
+
 def stability_margin(vehicle, speeds, *, temperature=2e-4, delta_T=None, elements=CABLE_ELEMENTS):
-    """A smooth stability margin (1/s): minus the smooth maximum (``jaxstat.numerics.smooth_max``,
-    width ``temperature``) of the real parts of all twelve eigenvalues at every speed (m/s).
-    It is conservative: below the true margin
-    -max Re by at most temperature * log(12 n) (1.4e-3/s for 100 speeds at the default
-    2e-4/s), so positive means every mode is stable; the slowest modes of the test
-    aerostat have Re ~ -1.4e-3/s at 1 m/s, so keep temperature * log(12 n) well below the
-    margin you need to resolve. Differentiable in every vehicle leaf (for the
-    optimisation issue)."""
+    """A smooth stability margin (1/s) of the trimmed vehicle over ``speeds`` (m/s):
+    ``margin_of_points`` at the operating points there (speeds below MIN_SPEED raise).
+    It is conservative: below the true margin -max Re by at most temperature * log(12 n)
+    (1.4e-3/s for 100 speeds at the default 2e-4/s), so positive means every mode is stable;
+    the slowest modes of the test aerostat have Re ~ -1.4e-3/s at 1 m/s, so keep
+    temperature * log(12 n) well below the margin you need to resolve. Differentiable in every
+    vehicle leaf."""
     speeds = jnp.atleast_1d(jnp.asarray(speeds, dtype=float))
-    lg, la, _ = eigenvalue_sweep(vehicle, speeds, delta_T=delta_T, elements=elements)
-    re = jnp.concatenate([lg.real.ravel(), la.real.ravel()])
-    return -smooth_max(re, temperature)
+    speeds = eqx.error_if(speeds, jnp.any(speeds < MIN_SPEED),
+                          f"speed below {MIN_SPEED} m/s, the smallest at which the linear cable model is defined")
+    ops = jax.vmap(lambda V: operating_point(vehicle, V, delta_T=delta_T, elements=elements, throw=False))(speeds)
+    return margin_of_points(vehicle, ops, temperature=temperature)
