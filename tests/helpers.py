@@ -1,4 +1,4 @@
-"""Test helpers: central finite differences (step sqrt(eps) max(1, |x|) under x64) and the thesis data."""
+"""Test helpers: central finite differences (step eps^(1/3) max(1, |x|) under x64) and the thesis data."""
 
 import json
 import pathlib
@@ -9,17 +9,20 @@ import numpy as np
 DATA = pathlib.Path(__file__).parent / "data"
 
 
-SQRT_EPS = float(np.sqrt(np.finfo(float).eps))
+CBRT_EPS = float(np.cbrt(np.finfo(float).eps))
 
 
 def central_fd(f, x, rel_step=None):
     """Central finite difference of scalar f at scalar x, with the step
-    h = rel_step * max(1, |x|); rel_step defaults to sqrt(eps) (float64: 1.49e-8).
+    h = rel_step * max(1, |x|); rel_step defaults to eps^(1/3) (float64: 6.06e-6).
 
-    Pass a larger rel_step where f is itself the result of an iterative solve, whose
-    tolerance makes sqrt(eps) too small a step."""
+    eps^(1/3) balances a central difference's truncation error (h^2 times the third derivative)
+    against its rounding error (eps |f| / h); sqrt(eps), optimistix's choice, is the optimum of
+    a one-sided difference and here leaves about 1e-5 of relative noise on an output of order
+    100 (a tether's height in metres), above the gradient tests' 1e-6. Pass a larger rel_step
+    where f is itself the result of an iterative solve whose tolerance is coarser than eps."""
     x = float(x)
-    h = (SQRT_EPS if rel_step is None else rel_step) * max(1.0, abs(x))
+    h = (CBRT_EPS if rel_step is None else rel_step) * max(1.0, abs(x))
     return (float(f(x + h)) - float(f(x - h))) / (2.0 * h)
 
 
