@@ -19,6 +19,7 @@ import equinox as eqx
 import jax
 import jax.numpy as jnp
 import numpy as np
+import optimistix as optx
 import pytest
 
 import jaxstat
@@ -56,7 +57,7 @@ def runs(model):
     for name in ("thesis-sim1", "thesis-sim2", "thesis-sim4"):
         traj = dyn.simulate(model, dyn.thesis_wind(name, 10.0), duration=350.0, save_every=0.5, rtol=RTOL, atol=RTOL,
                             throw=False)
-        assert int(traj.result) == 0
+        assert bool(traj.ok)
         out[name] = {k: np.asarray(v) for k, v in traj.outputs.items()}
     return out
 
@@ -221,7 +222,7 @@ def test_equilibrium_matches_trim_and_simulation(model, runs):
     """The state at rest in a steady 10 m/s wind (Newton on the full RHS) has pitch = the
     statics' trim angle and tension = eqs 3.1-3.2 at trim; simulation 1 settles there."""
     state, result = dyn.equilibrium_state(model, jnp.array([10.0, 0.0, 0.0]))
-    assert int(result) == 0
+    assert bool(result == optx.RESULTS.successful)
     tr = trim(model.vehicle, 10.0, rho=model.rho)
     _, _, env = model.split(state)
     assert float(env[7]) == pytest.approx(float(tr.alpha), abs=1e-10)

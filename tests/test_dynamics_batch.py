@@ -1,6 +1,6 @@
 """Chapter 5, part 2: consistency of the linearised nonlinear model with chapter 4's linear
 model, batches (vmap, failed members, sharding over host devices), the Monte Carlo CLI and
-gradients through the response (jaxstat.dynamics.simulate)."""
+gradients through the response (jaxstat.dynamics.simulate, jaxstat.batch)."""
 
 from __future__ import annotations
 
@@ -15,15 +15,15 @@ import equinox as eqx
 import jax
 import jax.numpy as jnp
 import numpy as np
+import optimistix as optx
 import pytest
 
 import jaxstat
+from jaxstat import batch
 from jaxstat import dynamics as dyn
 from jaxstat import linear
 from jaxstat.constants import G
-import importlib
-
-sim = importlib.import_module("jaxstat.dynamics.simulate")  # the package re-exports a function of that name
+from jaxstat.numerics import smooth_max
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 
@@ -76,10 +76,10 @@ def test_linearised_modes_match_linear_model(test_aerostat):
                      (0.0 * vc.tether.axial_damping, 100.0 * vc.tether.axial_stiffness))
     model = dyn.make_model(vn, nodes=10, tether_unit_mass=vc.tether.unit_weight / G)
     state, result = dyn.equilibrium_state(model, jnp.array([10.0, 0.0, 0.0]), rtol=1e-8, atol=1e-5, max_steps=300)
-    assert int(result) == 0
-    J, _ = sim.linearise(model, jnp.array([10.0, 0.0, 0.0]), state=state)
+    assert bool(result == optx.RESULTS.successful)
+    J, _ = dyn.linearise(model, jnp.array([10.0, 0.0, 0.0]), state=state)
     # The families decouple exactly about this symmetric state.
-    fam = sim.family_eigenvalues(sim.quasi_static_envelope_matrix(model, J))
+    fam = dyn.family_eigenvalues(dyn.quasi_static_envelope_matrix(model, J))
     lin = linear.modes(vc, 10.0)
     nl_lat, li_lat = _pairs(fam["lateral"]), _pairs(lin["lateral"].eigenvalues)
     nl_lon, li_lon = _pairs(fam["longitudinal"]), _pairs(lin["longitudinal"].eigenvalues)
@@ -94,7 +94,7 @@ def test_linearised_modes_match_linear_model(test_aerostat):
     assert abs(nl_lon.real[0] - li_lon.real[0]) < 0.01  # a lightly damped mode: |Re| < 0.011 1/s in both
     # The full (massive, elastic, damped) tether: the envelope-dominated modes of the
     # 66 x 66 Jacobian include both pendulum modes near the linear model's.
-    full = sim.envelope_dominated_modes(model, J)
+    full = dyn.envelope_dominated_modes(model, J)
     lat_full = [lam for lam, _, f in full if f == "lateral" and abs(lam.imag) < 0.1]
     assert lat_full and min(abs(lam - li_lat[2]) for lam in lat_full) < 0.01
 
@@ -118,14 +118,14 @@ def test_batch_gusts_with_a_failing_member(small_model):
     winds = jax.vmap(lambda a: dyn.ramp(0.0, 10.0, 0.0, 1.0) + dyn.StepWind(time=2.0, velocity=jnp.stack(
         [a - 1.0, 0.0 * a, 0.0 * a])))(finals)
     kw = dict(BATCH, solver=dyn.DEFAULT_SOLVER)
-    traj, failed = sim.simulate_batch(small_model, winds, pad_to=4, **kw)
+    traj, failed = batch.simulate_batch(small_model, winds, pad_to=4, **kw)
     assert traj.ys is None and traj.outputs["tension_N"].shape[0] == 3
     assert list(np.asarray(failed)) == [False, True, False]
-    assert int(traj.result[1]) == int(diffrax.RESULTS.dt_min_reached._value) and int(traj.num_steps[1]) < 50
+    assert bool((traj.result == diffrax.RESULTS.dt_min_reached)[1]) and int(traj.num_steps[1]) < 50
     for i in (0, 2):
         w = dyn.ramp(0.0, 10.0, 0.0, 1.0) + dyn.StepWind(time=2.0, velocity=jnp.array([float(finals[i]) - 1.0, 0, 0]))
         one = dyn.simulate(small_model, w, throw=False, **kw)
-        assert int(one.result) == 0
+        assert bool(one.ok)
         np.testing.assert_allclose(np.asarray(traj.outputs["tension_N"][i]), np.asarray(one.outputs["tension_N"]),
                                    rtol=1e-4)  # within the solver tolerance (rtol 1e-5): roundoff can change step choices
 
@@ -133,19 +133,19 @@ def test_batch_gusts_with_a_failing_member(small_model):
 def test_batch_turbulence_seeds_and_stacked_vehicles(small_model, test_aerostat):
     keys = jax.random.split(jax.random.PRNGKey(0), 2)
     winds = jax.vmap(lambda k: dyn.ramp(0.0, 10.0, 0.0, 10.0) + dyn.DrydenTurbulence.from_seed(k))(keys)
-    traj, failed = sim.simulate_batch(small_model, winds, **BATCH)
+    traj, failed = batch.simulate_batch(small_model, winds, **BATCH)
     assert not np.any(np.asarray(failed))
     T = np.asarray(traj.outputs["tension_N"])
     assert np.abs(T[0] - T[1]).max() > 1.0  # different seeds, different runs
     # Two vehicles (the confluence point 1 m apart) in one steady wind.
-    models = sim.stack_models([small_model, eqx.tree_at(lambda m: m.vehicle.XC, small_model,
+    models = batch.stack_models([small_model, eqx.tree_at(lambda m: m.vehicle.XC, small_model,
                                                         small_model.vehicle.XC + 1.0)])
     wind = dyn.ramp(0.0, 10.0, 0.0, 10.0)
-    traj, failed = sim.simulate_batch(models, wind, batch_model=True, batch_wind=False, outputs=("pitch_deg",),
+    traj, failed = batch.simulate_batch(models, wind, batch_model=True, batch_wind=False, outputs=("pitch_deg",),
                                       **BATCH)
     assert not np.any(np.asarray(failed)) and list(traj.outputs) == ["pitch_deg"]  # only what was asked for
     with pytest.raises(jaxstat.InputError, match="tension"):
-        sim.simulate_batch(models, wind, batch_model=True, batch_wind=False, outputs=("tension",), **BATCH)
+        batch.simulate_batch(models, wind, batch_model=True, batch_wind=False, outputs=("tension",), **BATCH)
     second = dyn.simulate(eqx.tree_at(lambda m: m.vehicle.XC, small_model, small_model.vehicle.XC + 1.0), wind,
                           throw=False, **BATCH)
     np.testing.assert_allclose(np.asarray(traj.outputs["pitch_deg"][1]), np.asarray(second.outputs["pitch_deg"]),
@@ -156,7 +156,7 @@ SHARDED = textwrap.dedent("""
     import contextlib, io, json, jax, jax.numpy as jnp, numpy as np, importlib
     import jaxstat
     from jaxstat import cli, dynamics as dyn
-    sim = importlib.import_module("jaxstat.dynamics.simulate")
+    from jaxstat import batch
     # The CLI's --devices splits the CPU into JAX devices before its first computation.
     out = io.StringIO()
     with contextlib.redirect_stdout(out):
@@ -169,11 +169,11 @@ SHARDED = textwrap.dedent("""
     amps = jnp.array([4.0, 6.0, 8.0])
     winds = jax.vmap(lambda a: dyn.ramp(0.0, 5.0, 0.0, a))(amps)
     kw = dict(duration=6.0, save_every=0.5, solver="tsit5", rtol=1e-5, atol=1e-5, max_steps=20000)
-    traj, failed = sim.simulate_batch(m, winds, **kw)
-    ref, _ = sim.simulate_batch(m, winds, mesh=None, **kw)
+    traj, failed = batch.simulate_batch(m, winds, **kw)
+    ref, _ = batch.simulate_batch(m, winds, mesh=None, **kw)
     print(json.dumps({"n": int(traj.outputs["tension_N"].shape[0]), "failed": [bool(f) for f in failed],
                       "diff": float(jnp.max(jnp.abs(traj.outputs["tension_N"] - ref.outputs["tension_N"]))),
-                      "mesh": sim.batch_mesh().devices.size, "mc_failed": mc["failed_runs"]}))
+                      "mesh": batch.batch_mesh().devices.size, "mc_failed": mc["failed_runs"]}))
 """)
 
 
@@ -233,8 +233,8 @@ def test_gradients_of_responses_vs_central_fd(small_model):
                           max_steps=50_000, checkpoints=64)
         o = tr.outputs
         q = o["Q_degs"]
-        return jnp.stack([sim.smooth_max(o["tension_N"], 5.0), o["x_m"][-1],
-                          sim.smooth_max(jnp.concatenate([q, -q]), 0.05)])
+        return jnp.stack([smooth_max(o["tension_N"], 5.0), o["x_m"][-1],
+                          smooth_max(jnp.concatenate([q, -q]), 0.05)])
 
     jac = np.asarray(jax.jit(jax.jacrev(responses))(p0))
     f = jax.jit(responses)

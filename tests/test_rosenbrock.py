@@ -1,5 +1,5 @@
-"""The default solver of the nonlinear model: Rodas4 (jaxstat.dynamics.rosenbrock) with the
-O(N) structured stage solve (jaxstat.dynamics.structured.TetherStageSolve).
+"""The default solver of the nonlinear model: Rodas4 (jaxstat.numerics.rosenbrock) with the
+O(N) structured stage solve (jaxstat.dynamics.stage_solve.TetherStageSolve).
 
 Checked against mathematics, not against the thesis: the order of the method and of its
 dense output on an ODE with a known solution; L-stability on a stiff linear problem; the
@@ -11,8 +11,6 @@ Rodas4 solve against central finite differences in test_dynamics_batch.py.
 
 from __future__ import annotations
 
-import importlib
-
 import diffrax
 import equinox as eqx
 import jax
@@ -21,10 +19,8 @@ import numpy as np
 import pytest
 
 from jaxstat import dynamics as dyn
-from jaxstat.dynamics.rosenbrock import DenseStageSolve, Rodas4
-from jaxstat.dynamics.structured import TetherStageSolve
-
-sim = importlib.import_module("jaxstat.dynamics.simulate")  # the module (the package exports the function)
+from jaxstat.dynamics import TetherStageSolve
+from jaxstat.numerics import DenseStageSolve, Rodas4
 
 
 def _riccati(t, y, args):

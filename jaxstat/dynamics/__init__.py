@@ -1,27 +1,39 @@
 """Nonlinear dynamics (thesis chapter 5): the 6-DOF envelope on a lumped-mass tether,
-winds and gusts, and their integration with diffrax."""
+winds and gusts, their integration with diffrax, the settled state and its linearisation.
 
-from .model import DynamicsModel, aerodynamic_loads, body_to_earth, euler_rates, make_model, state_size
-from .simulate import (
-    DEFAULT_SOLVER,
-    OUTPUT_KEYS,
-    SOLVERS,
-    Trajectory,
-    available_cores,
-    batch_mesh,
-    equilibrium_state,
+Batches of runs (vmap, padding, sharding over CPU devices) are in ``jaxstat.batch``.
+"""
+
+from ._linearise import (
+    LATERAL_ENVELOPE,
+    LONGITUDINAL_ENVELOPE,
+    envelope_dominated_modes,
     family_eigenvalues,
-    initial_state,
     linearise,
     quasi_static_envelope_matrix,
-    simulate,
-    simulate_batch,
-    smooth_max,
-    stack_models,
-    state_outputs,
-    use_cpu_devices,
 )
+from .equilibrium import equilibrium_state, straight_tether_guess
+from .integrate import (
+    DEFAULT_SOLVER,
+    IMPLICIT,
+    LINEAR_SOLVERS,
+    OUTPUT_KEYS,
+    SOLVERS,
+    SolveConfig,
+    Trajectory,
+    initial_state,
+    save_times,
+    simulate,
+    solve,
+    state_outputs,
+)
+from .model import DynamicsModel, aerodynamic_loads, body_to_earth, euler_rates, make_model, state_size
+from .scenarios import MONTECARLO_SCENARIOS, SIMULATION_SCENARIOS, montecarlo_wind, scenario_wind
+from .stage_solve import TetherStageSolve
 from .winds import (
+    GUST_AXES,
+    GUST_DURATION_S,
+    GUST_START_S,
     SCENARIOS,
     AbstractWind,
     ConstantWind,
@@ -38,10 +50,12 @@ from .winds import (
 )
 
 __all__ = [
-    "AbstractWind", "ConstantWind", "DEFAULT_SOLVER", "DrydenTurbulence", "DynamicsModel", "HorizontalWind",
-    "OUTPUT_KEYS", "OneMinusCosineGust", "SCENARIOS", "SOLVERS", "StepWind", "TabulatedWind", "Trajectory",
-    "WindSum", "aerodynamic_loads", "body_to_earth", "equilibrium_state", "euler_rates", "initial_state",
-    "make_model", "ramp", "read_wind_csv", "simulate", "state_outputs", "state_size", "thesis_wind",
-    "wind_and_rate", "batch_mesh", "family_eigenvalues", "linearise", "quasi_static_envelope_matrix",
-    "simulate_batch", "smooth_max", "stack_models", "available_cores", "use_cpu_devices",
+    "AbstractWind", "ConstantWind", "DEFAULT_SOLVER", "DrydenTurbulence", "DynamicsModel", "GUST_AXES",
+    "GUST_DURATION_S", "GUST_START_S", "HorizontalWind", "IMPLICIT", "LATERAL_ENVELOPE", "LINEAR_SOLVERS",
+    "LONGITUDINAL_ENVELOPE", "MONTECARLO_SCENARIOS", "OUTPUT_KEYS", "OneMinusCosineGust", "SCENARIOS",
+    "SIMULATION_SCENARIOS", "SOLVERS", "SolveConfig", "StepWind", "TabulatedWind", "TetherStageSolve", "Trajectory",
+    "WindSum", "aerodynamic_loads", "body_to_earth", "envelope_dominated_modes", "equilibrium_state",
+    "euler_rates", "family_eigenvalues", "initial_state", "linearise", "make_model", "montecarlo_wind",
+    "quasi_static_envelope_matrix", "ramp", "read_wind_csv", "save_times", "scenario_wind", "simulate", "solve",
+    "state_outputs", "state_size", "straight_tether_guess", "thesis_wind", "wind_and_rate",
 ]

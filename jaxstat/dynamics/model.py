@@ -24,14 +24,18 @@ terms are transformed to earth axes.
 from __future__ import annotations
 
 import equinox as eqx
+import jax
 import jax.numpy as jnp
+import numpy as np
 
+from .._arrays import as_float
 from ..aero import transfer_to_cm
-from ..statics.tension import dynamic_pressure
 from ..constants import G
+from ..errors import InputError
+from ..numerics.smallmat import inv3, mv
+from ..statics import dynamic_pressure
 from ..vehicle import Aerostat
 from . import tether as tether_mod
-from .smallmat import inv3, mv
 from .tether import safe_norm
 from .winds import wind_and_rate
 
@@ -39,11 +43,8 @@ ENVELOPE_STATES = 12
 NODE_STATES = 6
 ENVELOPE_NAMES = ("U", "V", "W", "P", "Q", "R", "Psi", "Theta", "Phi", "x", "y", "z")
 
-_asarray = lambda x: jnp.asarray(x, dtype=float)  # noqa: E731
-
-
 def _optional_array(x):
-    return None if x is None else jnp.asarray(x, dtype=float)
+    return None if x is None else as_float(x)
 
 
 def state_size(nodes):
@@ -64,14 +65,14 @@ class DynamicsModel(eqx.Module):
     """
 
     vehicle: Aerostat
-    rho: jnp.ndarray = eqx.field(converter=_asarray)
+    rho: jnp.ndarray = eqx.field(converter=as_float)
     nodes: int = eqx.field(static=True, default=10)
-    slack_width: jnp.ndarray = eqx.field(converter=_asarray, default=1.0)
+    slack_width: jnp.ndarray = eqx.field(converter=as_float, default=1.0)
     tether_unit_mass: jnp.ndarray | None = eqx.field(converter=_optional_array, default=None)
 
     def __check_init__(self):
         if not isinstance(self.nodes, int) or self.nodes < 1:
-            raise ValueError(f"nodes = {self.nodes!r}: need an integer number of tether segments >= 1")
+            raise InputError("nodes", f"must be an integer number of tether segments >= 1, got {self.nodes!r}")
 
     # --- derived parameters -----------------------------------------------------------
     @property
@@ -281,6 +282,10 @@ def euler_rates(psi, theta, phi, Om):
 def make_model(vehicle: Aerostat, *, nodes=10, rho=None, slack_width=1.0, tether_unit_mass=None) -> DynamicsModel:
     """A DynamicsModel at the vehicle's operating density (or ``rho``); tether_unit_mass
     (kg/m) overrides the vehicle's tether mass per length (see DynamicsModel)."""
+    if tether_unit_mass is not None and not isinstance(tether_unit_mass, jax.core.Tracer):
+        if not np.all(np.asarray(tether_unit_mass, dtype=float) > 0):
+            raise InputError("tether_unit_mass", f"the tether mass per length must be positive (kg/m), got "
+                                                 f"{tether_unit_mass}")
     rho = vehicle.air_density() if rho is None else rho
     return DynamicsModel(vehicle=vehicle, rho=rho, nodes=int(nodes), slack_width=slack_width,
                          tether_unit_mass=tether_unit_mass)

@@ -20,8 +20,8 @@ from __future__ import annotations
 import jax.numpy as jnp
 
 from ..constants import G
-from ..tether.polygonal import normal_drag_per_length
-from .smallmat import dot
+from ..numerics.smallmat import dot
+from ..tether import normal_drag_per_length
 
 
 def safe_norm(v):

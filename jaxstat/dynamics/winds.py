@@ -22,9 +22,8 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
+from .._arrays import as_float
 from ..errors import InputError
-
-_asarray = lambda x: jnp.asarray(x, dtype=float)  # noqa: E731
 
 
 class AbstractWind(eqx.Module):
@@ -72,7 +71,7 @@ class WindSum(AbstractWind):
 class ConstantWind(AbstractWind):
     """A steady wind vector (3,) in earth axes (m/s)."""
 
-    velocity: jnp.ndarray = eqx.field(converter=_asarray)
+    velocity: jnp.ndarray = eqx.field(converter=as_float)
 
     def __call__(self, t):
         return self.velocity + 0.0 * t
@@ -85,13 +84,15 @@ class HorizontalWind(AbstractWind):
     Covers ramps, stepped ramps and changes of direction (thesis simulations 1-3): the wind
     is speed (cos direction, sin direction, 0)."""
 
-    times: jnp.ndarray = eqx.field(converter=_asarray)
-    speeds: jnp.ndarray = eqx.field(converter=_asarray)
-    directions: jnp.ndarray = eqx.field(converter=_asarray)
+    times: jnp.ndarray = eqx.field(converter=as_float)
+    speeds: jnp.ndarray = eqx.field(converter=as_float)
+    directions: jnp.ndarray = eqx.field(converter=as_float)
 
     def __check_init__(self):
         if self.times.ndim != 1 or self.times.shape != self.speeds.shape or self.times.shape != self.directions.shape:
-            raise InputError("HorizontalWind: times, speeds and directions must be 1-D arrays of one length")
+            raise InputError("times", f"HorizontalWind's times, speeds and directions must be 1-D arrays of one "
+                                      f"length, got shapes {self.times.shape}, {self.speeds.shape}, "
+                                      f"{self.directions.shape}")
 
     def __call__(self, t):
         V = jnp.interp(t, self.times, self.speeds)
@@ -106,12 +107,13 @@ class TabulatedWind(AbstractWind):
     """A measured wind: earth-axes velocities (n, 3) at ``times`` (n,), interpolated linearly
     per component and held outside the table (thesis §5.8 uses such a series)."""
 
-    times: jnp.ndarray = eqx.field(converter=_asarray)
-    velocities: jnp.ndarray = eqx.field(converter=_asarray)
+    times: jnp.ndarray = eqx.field(converter=as_float)
+    velocities: jnp.ndarray = eqx.field(converter=as_float)
 
     def __check_init__(self):
         if self.times.ndim != 1 or self.velocities.shape != (self.times.shape[0], 3):
-            raise InputError("TabulatedWind: need times (n,) and velocities (n, 3)")
+            raise InputError("velocities", f"TabulatedWind needs times (n,) and velocities (n, 3), got shapes "
+                                           f"{self.times.shape} and {self.velocities.shape}")
 
     def __call__(self, t):
         return jnp.stack([jnp.interp(t, self.times, self.velocities[:, k]) for k in range(3)])
@@ -123,8 +125,8 @@ class TabulatedWind(AbstractWind):
 class StepWind(AbstractWind):
     """A sudden change: ``velocity`` (3,) added from ``time`` (s) on."""
 
-    time: jnp.ndarray = eqx.field(converter=_asarray)
-    velocity: jnp.ndarray = eqx.field(converter=_asarray)
+    time: jnp.ndarray = eqx.field(converter=as_float)
+    velocity: jnp.ndarray = eqx.field(converter=as_float)
 
     def __call__(self, t):
         return jnp.where(t >= self.time, 1.0, 0.0) * self.velocity
@@ -139,10 +141,10 @@ class OneMinusCosineGust(AbstractWind):
 
     amplitude Um (m/s), duration Tg (s). An upward gust has axis (0, 0, -1) (z is down)."""
 
-    start: jnp.ndarray = eqx.field(converter=_asarray)
-    duration: jnp.ndarray = eqx.field(converter=_asarray)
-    amplitude: jnp.ndarray = eqx.field(converter=_asarray)
-    axis: jnp.ndarray = eqx.field(converter=_asarray)
+    start: jnp.ndarray = eqx.field(converter=as_float)
+    duration: jnp.ndarray = eqx.field(converter=as_float)
+    amplitude: jnp.ndarray = eqx.field(converter=as_float)
+    axis: jnp.ndarray = eqx.field(converter=as_float)
 
     def __call__(self, t):
         s = (t - self.start) / self.duration
@@ -163,10 +165,10 @@ class DrydenTurbulence(AbstractWind):
     given the seed. sigma (3,) are the intensities (m/s) and scale (3,) the scale lengths (m)
     along earth x, y, z; frequencies are log-spaced over [omega_min, omega_max] (rad/s)."""
 
-    omegas: jnp.ndarray = eqx.field(converter=_asarray)
-    amplitudes: jnp.ndarray = eqx.field(converter=_asarray)  # (3, K)
-    phases: jnp.ndarray = eqx.field(converter=_asarray)  # (3, K)
-    start: jnp.ndarray = eqx.field(converter=_asarray, default=0.0)
+    omegas: jnp.ndarray = eqx.field(converter=as_float)
+    amplitudes: jnp.ndarray = eqx.field(converter=as_float)  # (3, K)
+    phases: jnp.ndarray = eqx.field(converter=as_float)  # (3, K)
+    start: jnp.ndarray = eqx.field(converter=as_float, default=0.0)
 
     @classmethod
     def from_seed(cls, key, *, sigma=(1.0, 1.0, 0.7), scale=(200.0, 200.0, 50.0), mean_speed=10.0,
@@ -205,6 +207,9 @@ class DrydenTurbulence(AbstractWind):
 SCENARIOS = ("thesis-sim1", "thesis-sim2", "thesis-sim3", "thesis-sim4", "thesis-sim5", "thesis-sim6")
 GUST_START_S = 170.0
 GUST_DURATION_S = 50.0
+GUST_AXES = {"x": (1.0, 0.0, 0.0), "up": (0.0, 0.0, -1.0), "y": (0.0, 1.0, 0.0)}
+"""Gust directions (earth axes, z down): along the wind (thesis simulation 4), upward (5),
+sideways (6)."""
 
 
 def ramp(t0, t1, v0, v1, direction_deg=0.0):
@@ -223,7 +228,7 @@ def thesis_wind(scenario, gust_amplitude=10.0):
     and along +y (6).
     """
     if scenario not in SCENARIOS:
-        raise InputError(f"--scenario {scenario}: must be one of {', '.join(SCENARIOS)}")
+        raise InputError("scenario", f"must be one of {', '.join(SCENARIOS)}, got {scenario!r}")
     k = SCENARIOS.index(scenario) + 1
     # Every scenario has the same pytree structure (a 4-knot horizontal profile plus one
     # gust, of zero amplitude in simulations 1-3), so one compiled solve serves all six
@@ -233,7 +238,7 @@ def thesis_wind(scenario, gust_amplitude=10.0):
     final_speed = 20.0 if k in (2, 3) else 10.0
     base = HorizontalWind(times=[0.0, 10.0, GUST_START_S, 180.0], speeds=[0.0, 10.0, 10.0, final_speed],
                           directions=[d, d, d, final_direction])
-    axis = {4: (1.0, 0.0, 0.0), 5: (0.0, 0.0, -1.0), 6: (0.0, 1.0, 0.0)}.get(k, (1.0, 0.0, 0.0))
+    axis = GUST_AXES[{4: "x", 5: "up", 6: "y"}.get(k, "x")]
     amplitude = jnp.asarray(gust_amplitude, float) * (1.0 if k >= 4 else 0.0)
     return WindSum((base, OneMinusCosineGust(start=GUST_START_S, duration=GUST_DURATION_S, amplitude=amplitude,
                                              axis=axis)))
@@ -248,9 +253,9 @@ def read_wind_csv(path):
         with open(path, newline="") as f:
             rows = list(csv.DictReader(f))
     except OSError as e:
-        raise InputError(f"--wind-csv {path}: cannot read ({e.strerror})") from None
+        raise InputError("path", f"cannot read {path} ({e.strerror})") from None
     if not rows or "t_s" not in rows[0]:
-        raise InputError(f"--wind-csv {path}: need a header with t_s and speed_ms or wx_ms, wy_ms")
+        raise InputError("path", f"{path}: need a header with t_s and speed_ms or wx_ms, wy_ms")
     try:
         t = np.array([float(r["t_s"]) for r in rows])
         if "speed_ms" in rows[0]:
@@ -260,7 +265,7 @@ def read_wind_csv(path):
         else:
             vel = np.stack([[float(r.get(k) or 0.0) for k in ("wx_ms", "wy_ms", "wz_ms")] for r in rows])
     except (KeyError, ValueError):
-        raise InputError(f"--wind-csv {path}: every row needs numbers in the wind columns") from None
+        raise InputError("path", f"{path}: every row needs numbers in the wind columns") from None
     if t.size < 2 or np.any(np.diff(t) <= 0) or not np.all(np.isfinite(vel)):
-        raise InputError(f"--wind-csv {path}: t_s must increase and the values must be finite")
+        raise InputError("path", f"{path}: t_s must increase and the values must be finite")
     return TabulatedWind(times=t, velocities=vel)

@@ -1,6 +1,6 @@
 """Rodas4: a linearly implicit (Rosenbrock) solver for diffrax, with a pluggable linear solve.
 
-The tether makes chapter 5's system stiff. An ESDIRK solver (diffrax's Kvaerno family) solves
+For stiff systems (the tethered aerostat's, chapter 5), an ESDIRK solver (diffrax's Kvaerno family) solves
 a nonlinear system at every stage by Newton iterations; under ``vmap`` its per-stage
 ``cond``s (converged? recompute the Jacobian?) become ``select``s that every batch member
 pays for. A Rosenbrock method needs no iteration: one Jacobian J and one factorisation of
@@ -19,8 +19,8 @@ y1 = y0 + sum_j a_6j k_j + k_6 and the error estimate is k_6.
 
 The linear solve is a small protocol (``AbstractStageSolve``): ``factor(vf, t, y, args, c)``
 returns a state for the matrix (I - c J(t, y)), ``solve(state, b)`` applies its inverse.
-``DenseStageSolve`` materialises J with ``jax.jacfwd``; the chapter-5 model's block-structured
-solve is ``jaxstat.dynamics.structured.TetherStageSolve``.
+``DenseStageSolve`` materialises J with ``jax.jacfwd``; a problem may bring its own structured
+solve (the chapter-5 model's is ``jaxstat.dynamics.TetherStageSolve``).
 """
 
 from __future__ import annotations
@@ -157,3 +157,6 @@ class Rodas4(diffrax.AbstractAdaptiveSolver):
         # iteration of the implicit RK solvers: an infinite error estimate shrinks the step.
         y_error = jnp.where(jnp.all(jnp.isfinite(y1)), ks[5], jnp.inf)
         return y1, y_error, dense_info, None, diffrax.RESULTS.successful
+
+
+__all__ = ["AbstractStageSolve", "DenseStageSolve", "Rodas4", "RodasInterpolation"]

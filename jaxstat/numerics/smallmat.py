@@ -44,3 +44,6 @@ def dot(a, b):
 def mv_unrolled(a, x):
     """``mv`` written out as ``dot`` (for the vmapped batch outside the node scans)."""
     return dot(a, x[..., None, :])
+
+
+__all__ = ["dot", "inv3", "mm", "mv", "mv_unrolled"]

@@ -1,4 +1,4 @@
-"""Linear solves that exploit the structure of the chapter-5 Jacobian.
+"""The Rosenbrock stage solve that exploits the structure of the chapter-5 Jacobian.
 
 The state is ordered node by node (velocity then position, 6 states each, for the N - 1
 moving nodes) with the envelope's 12 states last. Node k's acceleration depends only on
@@ -6,7 +6,7 @@ nodes k - 1, k, k + 1 (the two segments it joins) and the top node's on the enve
 the confluence point; a node's position rate is its velocity. So J is block tridiagonal
 with a bordered 12 x 12 envelope block, and (I - c J) can be factorised in O(N).
 
-``TetherStageSolve`` (for ``rosenbrock.Rodas4``) builds the blocks directly from the SAME
+``TetherStageSolve`` (for ``jaxstat.numerics.Rodas4``) builds the blocks directly from the SAME
 functions as the right-hand side: ``jax.jacrev`` of ``tether.chain_accelerations`` on the
 three-node window around each node (vmapped over the nodes), or in a vmapped batch, where it
 runs faster, Jacobian-vector products of the segment forces and node drags that function is
@@ -19,10 +19,12 @@ system in the node velocities with 3 x 3 blocks
 
 factorised by the block Thomas algorithm (no pivoting: T is I plus c times the damping and
 c^2 times the stiffness of the chain, block diagonally dominant), bordered by the envelope
-through a 12 x 12 Schur complement (inverted with partial pivoting).
+through a 12 x 12 Schur complement (inverted with partial pivoting): the generic
+``jaxstat.numerics.factor_bordered`` / ``solve_bordered`` with elementwise 3 x 3 products.
 
-``BlockTridiagonal`` is the lineax counterpart for diffrax's Kvaerno solvers, which pass a
-generic operator: it extracts the 6 x 6 blocks with 30 Jacobian-vector products.
+``jaxstat.numerics.BlockTridiagonal`` is the lineax counterpart for diffrax's Kvaerno solvers,
+which pass a generic operator: it extracts the 6 x 6 blocks with 30 Jacobian-vector products
+and factorises with the same functions.
 """
 
 from __future__ import annotations
@@ -30,13 +32,13 @@ from __future__ import annotations
 import equinox as eqx
 import jax
 import jax.numpy as jnp
-import lineax as lx
-from jax import lax
 
+from ..errors import InputError
+from ..numerics.block_tridiagonal import factor_bordered, solve_bordered
+from ..numerics.rosenbrock import AbstractStageSolve
+from ..numerics.smallmat import inv3, mm as _mm, mv as _mv, mv_unrolled as _mvu
 from . import tether as tether_mod
 from .model import ENVELOPE_STATES, NODE_STATES, DynamicsModel
-from .rosenbrock import AbstractStageSolve
-from .smallmat import inv3, mm as _mm, mv as _mv, mv_unrolled as _mvu
 from .winds import wind_and_rate
 
 
@@ -64,7 +66,8 @@ class TetherStageSolve(AbstractStageSolve):
 
     def __check_init__(self):
         if self.model.nodes < 2:
-            raise ValueError("TetherStageSolve needs nodes >= 2 (one moving tether node); use DenseStageSolve")
+            raise InputError("model", f"TetherStageSolve needs nodes >= 2 (one moving tether node), got "
+                                      f"{self.model.nodes}; use DenseStageSolve")
 
     def _window_blocks(self, P, V, w, params, pretension):
         """(Jx, Jv) by reverse mode over the three-node window around each node (3 outputs,
@@ -163,26 +166,18 @@ class TetherStageSolve(AbstractStageSolve):
         del vf  # the vector field is self.model.rhs (tests check the blocks against jacfwd of it)
         Jx, Jv, J_ee, J_ex, J_ev, J_ve = self.jacobian_blocks(t, y, args)
         Tw = -c * Jv - (c * c) * Jx
-        D = jnp.eye(3) + Tw[1]
-        L = Tw[0]  # L[0] couples to the anchor: multiplied by zero below
-        U = Tw[2].at[-1].set(0.0)  # the top node's upper neighbour is the envelope (bordered)
-
-        def fwd(c_prev, x):
-            d, lo, up = x
-            dinv = inv3(d - _mm(lo, c_prev))
-            ck = _mm(dinv, up)
-            return ck, (dinv, ck)
-
-        _, (Dinv, Cs) = lax.scan(fwd, jnp.zeros((3, 3)), (D, L, U), unroll=self.unroll)
-        # The envelope enters the top node's rows through P = c J_ve: after forward
-        # elimination the top unknown is g_top + Z_top de with Z_top = Dinv_top P.
-        z_top = _mm(Dinv[-1], c * J_ve)
+        # The system in the node velocities and the envelope, a bordered block-tridiagonal
+        # matrix: diagonal blocks I + Tw[1], neighbours Tw[0] (below; Tw[0][0] couples to the
+        # anchor, which does not move) and Tw[2] (above; the top node's upper neighbour is the
+        # envelope, the border); the top node's rows see the envelope through -c J_ve, the
+        # envelope's rows the top node's velocity through -Q.
         Q = c * J_ev + (c * c) * J_ex
-        schur = jnp.eye(ENVELOPE_STATES) - c * J_ee - Q @ z_top
-        return c, Jx, L, Dinv, Cs, z_top, Q, J_ex, jnp.linalg.inv(schur)
+        factors = factor_bordered(jnp.eye(3) + Tw[1], Tw[0], Tw[2], -(c * J_ve), -Q,
+                                  jnp.eye(ENVELOPE_STATES) - c * J_ee, inv=inv3, mm=_mm, unroll=self.unroll)
+        return c, Jx, J_ex, factors
 
     def solve(self, state, b):
-        c, Jx, L, Dinv, Cs, z_top, Q, J_ex, schur_inv = state
+        c, Jx, J_ex, factors = state
         n = self.model.nodes - 1
         bn = b[:NODE_STATES * n].reshape(n, NODE_STATES)
         b1, b2 = bn[:, 0:3], bn[:, 3:6]
@@ -192,149 +187,8 @@ class TetherStageSolve(AbstractStageSolve):
         b2_hi = jnp.concatenate([b2[1:], zero])
         mv = _mvu if self.batched else _mv
         r = b1 + c * (mv(Jx[0], b2_lo) + mv(Jx[1], b2) + mv(Jx[2], b2_hi))
-
-        def fwd(g_prev, x):
-            dinv, lo, rk = x
-            g = _mv(dinv, rk - _mv(lo, g_prev))
-            return g, g
-
-        _, g = lax.scan(fwd, jnp.zeros(3), (Dinv, L, r), unroll=self.unroll)
-        de = mv(schur_inv, f + c * mv(J_ex, b2[-1]) + mv(Q, g[-1]))
-        dv_top = g[-1] + mv(z_top, de)
-
-        def bwd(v_next, x):
-            gk, ck = x
-            vk = gk - _mv(ck, v_next)
-            return vk, vk
-
-        _, dv = lax.scan(bwd, dv_top, (g[:-1], Cs[:-1]), reverse=True, unroll=self.unroll)
-        dv = jnp.concatenate([dv, dv_top[None]])
+        dv, de = solve_bordered(factors, r, f + c * mv(J_ex, b2[-1]), mv=_mv, border_mv=mv, unroll=self.unroll)
         dx = b2 + c * dv
         return jnp.concatenate([jnp.concatenate([dv, dx], axis=1).reshape(-1), de])
 
-
-class BlockTridiagonal(lx.AbstractLinearSolver):
-    """A lineax linear solver for the chapter-5 model's Newton matrices (I - h gamma J).
-
-    The state is ordered node by node (6 states each for the N - 1 moving nodes) with the
-    envelope's 12 states last; node k couples only to nodes k - 1 and k + 1 and the envelope
-    only to the top node, so J is block tridiagonal with a 12 x 12 last block. ``init``
-    extracts the blocks with 30 Jacobian-vector products whatever N is (the node columns
-    coloured by k mod 3, plus the 12 envelope columns) instead of materialising the dense
-    matrix (6 (N - 1) + 12 products), and factorises by block Gaussian elimination (block
-    Thomas algorithm; the 6 x 6 and 12 x 12 pivots inverted with partial pivoting): O(N)
-    work and memory instead of O(N^3). The vectors are the flat state arrays.
-    """
-
-    nodes: int = eqx.field(static=True)
-
-    def _blocks(self, operator):
-        n = self.nodes - 1
-        size = NODE_STATES * n + ENVELOPE_STATES
-        eye6 = jnp.eye(NODE_STATES)
-        seeds = []
-        for c in range(3):
-            mask = (jnp.arange(n) % 3 == c).astype(float)
-            for i in range(NODE_STATES):
-                node_part = (mask[:, None] * eye6[i][None, :]).reshape(-1)
-                seeds.append(jnp.concatenate([node_part, jnp.zeros(ENVELOPE_STATES)]))
-        for i in range(ENVELOPE_STATES):
-            seeds.append(jnp.zeros(size).at[NODE_STATES * n + i].set(1.0))
-        seeds = jnp.stack(seeds)
-        cols = jax.vmap(operator.mv)(seeds)  # (30, size): A @ seed
-        node_cols = cols[:18].reshape(3, NODE_STATES, size)  # [colour, component, row]
-        env_cols = cols[18:]  # [env component, row]
-        rows_nodes = node_cols[:, :, :NODE_STATES * n].reshape(3, NODE_STATES, n, NODE_STATES)
-        # block[k, j] = A[rows of node k, cols of node j] for j of colour j % 3: rows_nodes[j % 3, :, k, :].T
-        k = jnp.arange(n)
-        diag = jnp.transpose(rows_nodes[k % 3, :, k, :], (0, 2, 1))  # (n, 6, 6)
-        lower = jnp.transpose(rows_nodes[(k[1:] - 1) % 3, :, k[1:], :], (0, 2, 1))  # A[k, k-1], k = 1..n-1
-        upper = jnp.transpose(rows_nodes[(k[:-1] + 1) % 3, :, k[:-1], :], (0, 2, 1))  # A[k, k+1], k = 0..n-2
-        top = (n - 1) % 3
-        a_et = node_cols[top, :, NODE_STATES * n:].T  # (12, 6) A[env, top node]
-        a_te = env_cols[:, NODE_STATES * (n - 1):NODE_STATES * n].T  # (6, 12) A[top node, env]
-        a_ee = env_cols[:, NODE_STATES * n:].T  # (12, 12)
-        return diag, lower, upper, a_te, a_et, a_ee
-
-    @staticmethod
-    def _factor(blocks):
-        diag, lower, upper, a_te, a_et, a_ee = blocks
-        n = diag.shape[0]
-        inv0 = jnp.linalg.inv(diag[0])
-        if n > 1:
-            def fwd(carry, x):
-                c_prev = carry
-                d, lo, up = x
-                dinv = jnp.linalg.inv(d - lo @ c_prev)
-                return dinv @ up, (dinv, dinv @ up)
-
-            # nodes 1..n-2 have a node above them; the top node's upper block is a_te.
-            c0 = inv0 @ upper[0]
-            if n > 2:
-                _, (dinvs, cs) = lax.scan(fwd, c0, (diag[1:n - 1], lower[:n - 2], upper[1:]))
-                dinvs = jnp.concatenate([inv0[None], dinvs])
-                cs = jnp.concatenate([c0[None], cs])
-            else:
-                dinvs, cs = inv0[None], c0[None]
-            dinv_top = jnp.linalg.inv(diag[n - 1] - lower[n - 2] @ cs[-1])
-            dinvs = jnp.concatenate([dinvs, dinv_top[None]])
-        else:
-            dinv_top = inv0
-            dinvs, cs = inv0[None], jnp.zeros((0, NODE_STATES, NODE_STATES))
-        c_top = dinv_top @ a_te  # (6, 12)
-        env_inv = jnp.linalg.inv(a_ee - a_et @ c_top)
-        return dinvs, cs, c_top, env_inv
-
-    def init(self, operator, options):
-        del options
-        if self.nodes < 2:
-            raise ValueError("BlockTridiagonal needs nodes >= 2 (one moving tether node)")
-        blocks = self._blocks(operator)
-        return blocks, self._factor(blocks)
-
-    def compute(self, state, vector, options):
-        del options
-        (diag, lower, upper, a_te, a_et, a_ee), (dinvs, cs, c_top, env_inv) = state
-        n = self.nodes - 1
-        b = vector[:NODE_STATES * n].reshape(n, NODE_STATES)
-        b_env = vector[NODE_STATES * n:]
-        g0 = dinvs[0] @ b[0]
-        if n > 1:
-            def fwd(g_prev, x):
-                dinv, lo, bk = x
-                g = dinv @ (bk - lo @ g_prev)
-                return g, g
-
-            _, gs = lax.scan(fwd, g0, (dinvs[1:], lower, b[1:]))
-            gs = jnp.concatenate([g0[None], gs])
-        else:
-            gs = g0[None]
-        x_env = env_inv @ (b_env - a_et @ gs[-1])
-        x_top = gs[-1] - c_top @ x_env
-        if n > 1:
-            def bwd(x_next, x):
-                g, c = x
-                xk = g - c @ x_next
-                return xk, xk
-
-            _, xs = lax.scan(bwd, x_top, (gs[:-1], cs), reverse=True)
-            xs = jnp.concatenate([xs, x_top[None]])
-        else:
-            xs = x_top[None]
-        solution = jnp.concatenate([xs.reshape(-1), x_env])
-        ok = jnp.all(jnp.isfinite(solution))
-        return solution, lx.RESULTS.where(ok, lx.RESULTS.successful, lx.RESULTS.singular), {}
-
-    def transpose(self, state, options):
-        (diag, lower, upper, a_te, a_et, a_ee), _ = state
-        t = lambda a: jnp.swapaxes(a, -1, -2)  # noqa: E731
-        blocks = (t(diag), t(upper), t(lower), t(a_et), t(a_te), t(a_ee))
-        return (blocks, self._factor(blocks)), options
-
-    def conj(self, state, options):
-        return state, options
-
-    def assume_full_rank(self):
-        return True
-
-
+__all__ = ["TetherStageSolve"]

@@ -1,0 +1,78 @@
+"""The settled state of the chapter-5 model in a steady wind (Newton on the full right-hand
+side), and its first guess: a straight tether at the statics' trim."""
+
+from __future__ import annotations
+
+import math
+
+import equinox as eqx
+import jax.numpy as jnp
+import optimistix as optx
+
+from .model import DynamicsModel, body_to_earth
+from .winds import ConstantWind
+
+
+@eqx.filter_jit
+def equilibrium_state(model: DynamicsModel, wind_velocity, *, guess=None, rtol=1e-10, atol=1e-8, max_steps=100):
+    """The state at rest in a constant wind (3,) (m/s, earth axes): every velocity and rate
+    zero, and the Euler angles, the CM position and the node positions such that every
+    acceleration vanishes. Newton's method from ``guess`` (default: ``straight_tether_guess``);
+    differentiable by the implicit function theorem.
+
+    Returns (state, result): result is optimistix's ``optx.RESULTS`` item
+    (``optx.RESULTS.successful`` when converged).
+    """
+    wind = ConstantWind(velocity=wind_velocity)
+    N = model.nodes
+    n_moving = N - 1
+    if guess is None:
+        guess = straight_tether_guess(model, wind_velocity)
+    _, pos0, env0 = model.split(guess)
+
+    def unpack(z):
+        angles = z[0:3]
+        cm = z[3:6]
+        nodes = z[6:].reshape(n_moving, 3)
+        env = jnp.concatenate([jnp.zeros(6), angles, cm])
+        return model.join(jnp.zeros((n_moving, 3)), nodes, env)
+
+    def residual(z, args):
+        y = unpack(z)
+        dy = model.rhs(0.0, y, wind)
+        acc, _, env_dot = model.split(dy)
+        # Scale the accelerations to forces so that Newton's tolerance is in Newtons.
+        m = model.envelope_mass + model.vehicle.mass.apparent_mass
+        J = model.inertia_matrix()
+        return jnp.concatenate([env_dot[0:3] * m, J @ env_dot[3:6] / model.vehicle.envelope.reference_length,
+                                (acc * model.segment_mass).reshape(-1)])
+
+    z0 = jnp.concatenate([env0[6:9], env0[9:12], pos0.reshape(-1)])
+    sol = optx.root_find(residual, optx.Newton(rtol=rtol, atol=atol), z0, max_steps=max_steps, throw=False)
+    return unpack(sol.value), sol.result
+
+
+def straight_tether_guess(model: DynamicsModel, wind_velocity):
+    """A state at rest with a straight tether at the statics' trim tension angle gamma1
+    (``jaxstat.statics.trim`` at the model's density) and the envelope at trim, facing the
+    horizontal wind ``wind_velocity`` (3,)."""
+    from ..statics import trim
+
+    wind_velocity = jnp.asarray(wind_velocity, float)
+    speed = jnp.linalg.norm(wind_velocity[:2])
+    chi = jnp.arctan2(wind_velocity[1], wind_velocity[0])
+    tr = trim(model.vehicle, speed, rho=model.rho, throw=False)
+    L = model.vehicle.tether.length
+    N = model.nodes
+    s = jnp.arange(1, N + 1, dtype=float) / N * L
+    horiz = s * jnp.cos(tr.gamma1)
+    nodes = jnp.stack([horiz * jnp.cos(chi), horiz * jnp.sin(chi), -s * jnp.sin(tr.gamma1)], axis=1)
+    yaw = chi + math.pi
+    r_cp, _ = model.arms()
+    R = body_to_earth(yaw, tr.alpha, 0.0)
+    cm = nodes[-1] - R @ r_cp
+    env = jnp.concatenate([jnp.zeros(6), jnp.stack([yaw, tr.alpha, 0.0]), cm])
+    return model.join(jnp.zeros((N - 1, 3)), nodes[:-1], env)
+
+
+__all__ = ["equilibrium_state", "straight_tether_guess"]
