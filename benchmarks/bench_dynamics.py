@@ -222,7 +222,8 @@ def main():
 
     import jaxstat
     from jaxstat import dynamics as dyn
-    from jaxstat.dynamics.simulate import simulate_batch, smooth_max, use_cpu_devices
+    from jaxstat.batch import simulate_batch, use_cpu_devices
+    from jaxstat.numerics import smooth_max
 
     # One JAX device per core (before the first computation), so P4 can shard its batches.
     # The single runs of P3 and P5 stay on device 0 (measured: no slower than with one device).

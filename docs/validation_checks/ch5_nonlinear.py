@@ -121,8 +121,6 @@ def rows():
 def _linearisation_rows(v):
     """jax.jacfwd of the nonlinear RHS about the 10 m/s equilibrium vs jaxstat.linear (the
     'thesis' column holds the linear model's value: an internal consistency check)."""
-    import importlib
-
     import equinox as eqx
     import jax.numpy as jnp
 
@@ -130,7 +128,6 @@ def _linearisation_rows(v):
     from jaxstat import linear
     from jaxstat.constants import G
 
-    sim = importlib.import_module("jaxstat.dynamics.simulate")
     d = v.aero.derivatives
     z = 0.0 * d.CLq
     vc = eqx.tree_at(lambda q: (q.aero.derivatives.CLq, q.aero.derivatives.CYp, q.aero.derivatives.CYr,
@@ -142,8 +139,8 @@ def _linearisation_rows(v):
     model = dyn.make_model(vn, nodes=10, tether_unit_mass=vc.tether.unit_weight / G)
     wv = jnp.array([10.0, 0.0, 0.0])
     state, _ = dyn.equilibrium_state(model, wv, rtol=1e-8, atol=1e-5, max_steps=300)
-    J, _ = sim.linearise(model, wv, state=state)
-    fam = sim.family_eigenvalues(sim.quasi_static_envelope_matrix(model, J))
+    J, _ = dyn.linearise(model, wv, state=state)
+    fam = dyn.family_eigenvalues(dyn.quasi_static_envelope_matrix(model, J))
     lin = linear.modes(vc, 10.0)
 
     def pairs(lam):
@@ -166,9 +163,9 @@ def _linearisation_rows(v):
                              tolerance=tols[family][k], note=note if not rows else "as above"))
     # The full nonlinear model, every difference left in (reported, not tested).
     model = dyn.make_model(v, nodes=10)
-    J, _ = sim.linearise(model, wv)
+    J, _ = dyn.linearise(model, wv)
     lin = linear.modes(v, 10.0)
-    full = sim.envelope_dominated_modes(model, J)
+    full = dyn.envelope_dominated_modes(model, J)
     for family in ("longitudinal", "lateral"):
         for lam_lin, name in zip(pairs(lin[family].eigenvalues), names[family]):
             cands = [lam for lam, _, f in full if f == family]
