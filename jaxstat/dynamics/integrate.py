@@ -23,8 +23,7 @@ import numpy as np
 
 from .._arrays import as_float
 from ..errors import InputError
-from ..numerics.block_tridiagonal import BlockTridiagonal
-from ..numerics.rosenbrock import DenseStageSolve, Rodas4
+from ..numerics import BlockTridiagonal, DenseStageSolve, Rodas4
 from .model import ENVELOPE_STATES, NODE_STATES, DynamicsModel, body_to_earth
 from .stage_solve import TetherStageSolve
 

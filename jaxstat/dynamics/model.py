@@ -32,7 +32,7 @@ from .._arrays import as_float
 from ..aero import transfer_to_cm
 from ..constants import G
 from ..errors import InputError
-from ..numerics.smallmat import inv3, mv
+from ..numerics import inv3, mv
 from ..statics import dynamic_pressure
 from ..vehicle import Aerostat
 from . import tether as tether_mod

@@ -34,9 +34,8 @@ import jax
 import jax.numpy as jnp
 
 from ..errors import InputError
-from ..numerics.block_tridiagonal import factor_bordered, solve_bordered
-from ..numerics.rosenbrock import AbstractStageSolve
-from ..numerics.smallmat import inv3, mm as _mm, mv as _mv, mv_unrolled as _mvu
+from ..numerics import AbstractStageSolve, factor_bordered, inv3, solve_bordered
+from ..numerics import mm as _mm, mv as _mv, mv_unrolled as _mvu
 from . import tether as tether_mod
 from .model import ENVELOPE_STATES, NODE_STATES, DynamicsModel
 from .winds import wind_and_rate

@@ -20,7 +20,7 @@ from __future__ import annotations
 import jax.numpy as jnp
 
 from ..constants import G
-from ..numerics.smallmat import dot
+from ..numerics import dot
 from ..tether import normal_drag_per_length
 
 
