@@ -38,10 +38,12 @@ import equinox as eqx
 import jax
 import jax.numpy as jnp
 import numpy as np
+import optimistix as optx
 
 from jaxstat._arrays import as_float as _asarray
 from jaxstat.errors import InputError
 from jaxstat.linear import MIN_SPEED, margin_of_points
+from jaxstat.numerics import smooth_max
 from jaxstat.operating import OperatingPointResults, operating_point
 from jaxstat.vehicle import Aerostat
 
@@ -295,9 +297,6 @@ class StabilityMargin(AbstractTerm):
         return jnp.maximum(self.min_margin - m, 0.0) ** 2
 
 
-GUST_AXES = {"x": (1.0, 0.0, 0.0), "up": (0.0, 0.0, -1.0), "y": (0.0, 1.0, 0.0)}
-"""Gust directions (earth axes, z down): along the wind (thesis simulation 4), upward (5),
-sideways (6)."""
 
 
 class GustPeakTension(AbstractTerm):
@@ -320,7 +319,7 @@ class GustPeakTension(AbstractTerm):
     objective, which matters to the line search and to finite-difference checks.
 
     The peak is ``width * logsumexp(T / width)`` over the tension sampled every
-    ``save_every`` s (``jaxstat.dynamics.simulate.smooth_max``): above the sampled maximum
+    ``save_every`` s (``jaxstat.numerics.smooth_max``): above the sampled maximum
     by at most width * log(samples) (20 N * log 121 = 96 N at the defaults), smooth in the
     design. The mean over the problem's temperatures (air density at the operating height).
     A failed solve gives NaN (the solver stops on a non-finite objective).
@@ -341,6 +340,8 @@ class GustPeakTension(AbstractTerm):
     unit: ClassVar[str] = "N"
 
     def __check_init__(self):
+        from jaxstat.dynamics import GUST_AXES  # the nonlinear model (diffrax) loads on first use
+
         if self.axis not in GUST_AXES:
             raise InputError("axis", f"{self.axis!r}: choose from {', '.join(GUST_AXES)}")
         if not (isinstance(self.nodes, int) and self.nodes >= 2):
@@ -361,6 +362,7 @@ class GustPeakTension(AbstractTerm):
     def trajectory(self, vehicle, rho):
         """The solved run (``jaxstat.dynamics.Trajectory``) and the equilibrium's result code."""
         from jaxstat import dynamics as dyn
+        from jaxstat.dynamics import GUST_AXES
 
         model = dyn.make_model(vehicle, nodes=self.nodes, rho=rho)
         steady = jnp.stack([self.speed, 0.0 * self.speed, 0.0 * self.speed])
@@ -374,12 +376,10 @@ class GustPeakTension(AbstractTerm):
 
     def peaks(self, ev):
         """(smooth peak, sampled peak) tension (N), one per temperature."""
-        from jaxstat.dynamics.simulate import smooth_max
-
         def one(rho):
             traj, result = self.trajectory(ev.vehicle, rho)
             T = traj.outputs["tension_N"]
-            bad = (traj.result != 0) | (result != 0)
+            bad = ~traj.ok | (result != optx.RESULTS.successful)
             return (jnp.where(bad, jnp.nan, smooth_max(T, self.width)), jnp.where(bad, jnp.nan, jnp.max(T)))
 
         if ev.rho.shape[0] == 1:  # the usual case: no batching of the adaptive solve
