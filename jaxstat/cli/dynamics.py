@@ -1,4 +1,8 @@
-"""``jaxstat simulate`` and ``jaxstat montecarlo``: the chapter-5 nonlinear runs."""
+"""``jaxstat simulate`` and ``jaxstat montecarlo``: the chapter-5 nonlinear runs.
+
+diffrax (through ``jaxstat.dynamics``) is imported inside the handlers only, so that
+``jaxstat --help`` does not load it.
+"""
 
 from __future__ import annotations
 
@@ -6,71 +10,39 @@ import sys
 
 import numpy as np
 
-from .._cli_common import (
+from ..errors import InputError, SolveError, raise_if_failed
+from .common import (
     add_output_options,
     add_vehicle_options,
     atomic_write,
+    check_figure_path,
     emit,
+    note,
     parse_float,
+    parse_int,
+    plotting,
     save_figure,
     tolist,
     vehicle_from_args,
 )
-from ..errors import InputError
 
-EXTRA_SCENARIOS = ("csv", "turbulence")
-
-
-def _int(text, name, minimum):
-    try:
-        value = int(text)
-    except ValueError:
-        raise InputError(f"--{name} {text!r}: not an integer") from None
-    if value < minimum:
-        raise InputError(f"--{name} {value}: must be >= {minimum}")
-    return value
-
-
-def _sim_module():
-    """The module jaxstat.dynamics.simulate (the package re-exports a function of that name)."""
-    import importlib
-
-    return importlib.import_module("jaxstat.dynamics.simulate")
+MAX_SAMPLES = 200_001
 
 
 def _model(args):
-    from .model import make_model
+    from ..dynamics import make_model
 
     vehicle = vehicle_from_args(args)
-    nodes = _int(args.nodes, "nodes", 1)
-    unit = None
-    if args.tether_unit_mass is not None:
-        unit = parse_float(args.tether_unit_mass, "tether-unit-mass")
-        if unit <= 0:
-            raise InputError(f"--tether-unit-mass {unit}: the tether mass per length must be positive (kg/m)")
+    nodes = parse_int(args.nodes, "--nodes")
+    unit = None if args.tether_unit_mass is None else parse_float(args.tether_unit_mass, "--tether-unit-mass")
     return make_model(vehicle, nodes=nodes, tether_unit_mass=unit)
 
 
-def _wind(args):
-    from . import winds
-
-    amplitude = parse_float(args.gust_amplitude, "gust-amplitude")
-    if args.scenario == "csv":
-        if not args.wind_csv:
-            raise InputError("--scenario csv: give the wind table with --wind-csv FILE")
-        return winds.read_wind_csv(args.wind_csv)
-    if args.scenario == "turbulence":
-        mean = parse_float(args.mean_wind, "mean-wind", minimum=0.0)
-        seed = _int(args.seed, "seed", 0)
-        return winds.ramp(0.0, 10.0, 0.0, mean) + winds.DrydenTurbulence.from_seed(seed, mean_speed=max(mean, 1.0))
-    return winds.thesis_wind(args.scenario, amplitude)
-
-
 def _tolerances(args):
-    rtol = parse_float(args.rtol, "rtol")
-    atol = parse_float(args.atol, "atol")
+    rtol = parse_float(args.rtol, "--rtol")
+    atol = parse_float(args.atol, "--atol")
     if not (0 < rtol < 1) or atol <= 0:
-        raise InputError(f"--rtol {args.rtol} --atol {args.atol}: need 0 < rtol < 1 and atol > 0")
+        raise InputError("--rtol", f"{args.rtol} (--atol {args.atol}): need 0 < rtol < 1 and atol > 0")
     return rtol, atol
 
 
@@ -86,42 +58,39 @@ def _write_table(path, payload):
         def write(tmp):
             np.savetxt(tmp, columns, delimiter=",", header=",".join(keys), comments="", fmt="%.10g")
     else:
-        raise InputError(f"--out {path}: the file must end in .npz or .csv")
-    atomic_write(path, write)
+        raise InputError("--out", f"{path}: the file must end in .npz or .csv")
+    atomic_write(path, write, flag="--out")
 
 
 def _simulate(args):
-    sim = _sim_module()
+    from ..dynamics import OUTPUT_KEYS, save_times, scenario_wind, simulate
 
     if args.out and not args.out.lower().endswith((".npz", ".csv")):
-        raise InputError(f"--out {args.out}: the file must end in .npz or .csv")
-    if args.plot and not args.plot.lower().endswith(".png"):
-        raise InputError(f"--plot {args.plot}: the figure file must end in .png")
-    duration = parse_float(args.duration, "duration")
+        raise InputError("--out", f"{args.out}: the file must end in .npz or .csv")
+    if args.plot:
+        check_figure_path(args.plot)
+    duration = parse_float(args.duration, "--duration")
     model = _model(args)
-    wind = _wind(args)
-    save_every = parse_float(args.save_every, "save_every")
+    wind = scenario_wind(args.scenario, gust_amplitude=parse_float(args.gust_amplitude, "--gust-amplitude"),
+                         mean_speed=parse_float(args.mean_wind, "--mean-wind", minimum=0.0),
+                         seed=parse_int(args.seed, "--seed", minimum=0), wind_csv=args.wind_csv)
+    save_every = parse_float(args.save_every, "--save-every")
     rtol, atol = _tolerances(args)
-    if args.solver not in sim.SOLVERS:
-        raise InputError(f"--solver {args.solver}: must be one of {', '.join(sim.SOLVERS)}")
-    ts = sim.save_times(duration, save_every)  # validates duration and save_every
-    if ts.size > 200_001:
-        raise InputError(f"--save-every {save_every}: {ts.size} samples is too many; save less often")
-    traj = sim.simulate(model, wind, duration=duration, save_every=save_every, solver=args.solver, rtol=rtol,
-                        atol=atol, throw=False)
-    if int(traj.result) != 0:
-        raise InputError(f"simulate: the solve failed ({_result_message(traj.result)}); try another --solver or "
-                         "tighter --rtol/--atol")
-    outputs = {k: np.asarray(traj.outputs[k]) for k in sim.OUTPUT_KEYS}
+    ts = save_times(duration, save_every)  # the library checks duration and save_every
+    if ts.size > MAX_SAMPLES:
+        raise InputError("--save-every", f"{save_every:g}: {ts.size} samples is too many (at most {MAX_SAMPLES}); "
+                         "save less often")
+    traj = simulate(model, wind, duration=duration, save_every=save_every, solver=args.solver, rtol=rtol,
+                    atol=atol, throw=False)
+    raise_if_failed(traj.result, "simulate", lambda _: "try another --solver or tighter --rtol/--atol")
+    outputs = {k: np.asarray(traj.outputs[k]) for k in OUTPUT_KEYS}
     if not all(np.all(np.isfinite(v)) for v in outputs.values()):
-        raise InputError("simulate: the solution became non-finite; check the vehicle and the wind")
-    payload = {k: tolist(outputs[k]) for k in sim.OUTPUT_KEYS}
+        raise SolveError("simulate", "the solution became non-finite; check the vehicle and the wind")
+    payload = {k: tolist(outputs[k]) for k in OUTPUT_KEYS}
     if args.out:
         _write_table(args.out, outputs)
     if args.plot:
-        from .plotting import trajectory_figure
-
-        save_figure(trajectory_figure(outputs, title=args.scenario), args.plot)
+        save_figure(plotting().trajectory_figure(outputs, title=args.scenario), args.plot)
     T = outputs["tension_N"]
     lines = [
         f"{args.scenario}: {duration:g} s, N = {model.nodes}, {int(traj.num_steps)} steps ({args.solver})",
@@ -133,53 +102,38 @@ def _simulate(args):
     emit(args, payload, lines)
 
 
-def _result_message(code):
-    import diffrax
-
-    try:
-        return str(diffrax.RESULTS[int(code)])
-    except Exception:  # noqa: BLE001 - a message is all we need
-        return f"diffrax result code {int(code)}"
-
-
 def _montecarlo(args):
     import jax
     import jax.numpy as jnp
 
-    sim = _sim_module()
-    from . import winds
+    from ..batch import simulate_batch, use_cpu_devices
+    from ..dynamics import montecarlo_wind
 
     # Before the first computation: the chunks are sharded over the CPU's cores as JAX devices.
-    devices = None if args.devices == "auto" else _int(args.devices, "devices", 1)
-    if not sim.use_cpu_devices(devices) and devices is not None and devices != jax.local_device_count():
-        sys.stderr.write(f"jaxstat montecarlo: note: JAX already runs on {jax.local_device_count()} device(s); "
-                         f"--devices {devices} takes effect in a fresh process\n")
+    devices = None if args.devices == "auto" else parse_int(args.devices, "--devices", minimum=1)
+    if not use_cpu_devices(devices) and devices is not None and devices != jax.local_device_count():
+        note("jaxstat montecarlo", f"JAX already runs on {jax.local_device_count()} device(s); "
+             f"--devices {devices} takes effect in a fresh process")
     model = _model(args)
-    runs = _int(args.runs, "runs", 1)
-    chunk = _int(args.chunk, "chunk", 1)
-    seed = _int(args.seed, "seed", 0)
-    duration = parse_float(args.duration, "duration")
+    runs = parse_int(args.runs, "--runs", minimum=1)
+    chunk = parse_int(args.chunk, "--chunk", minimum=1)
+    seed = parse_int(args.seed, "--seed", minimum=0)
+    duration = parse_float(args.duration, "--duration")
     rtol, atol = _tolerances(args)
-    mean = parse_float(args.mean_wind, "mean-wind", minimum=0.0)
-    if args.scenario not in ("turbulence", "gust"):
-        raise InputError(f"--scenario {args.scenario}: montecarlo takes turbulence or gust")
+    mean = parse_float(args.mean_wind, "--mean-wind", minimum=0.0)
+    amplitude = parse_float(args.gust_amplitude, "--gust-amplitude")
     keys = jax.random.split(jax.random.PRNGKey(seed), runs)
 
     def make_wind(key):
-        base = winds.ramp(0.0, 10.0, 0.0, mean)
-        if args.scenario == "turbulence":
-            return base + winds.DrydenTurbulence.from_seed(key, mean_speed=max(mean, 1.0))
-        amp = jax.random.uniform(key, (), minval=0.0, maxval=parse_float(args.gust_amplitude, "gust-amplitude"))
-        return base + winds.OneMinusCosineGust(start=min(winds.GUST_START_S, 0.5 * duration),
-                                               duration=winds.GUST_DURATION_S, amplitude=amp, axis=(1.0, 0.0, 0.0))
+        return montecarlo_wind(args.scenario, key, mean_speed=mean, max_gust_amplitude=amplitude, duration=duration)
 
     peaks, failed = [], []
     done = 0
     for start in range(0, runs, chunk):
         batch = keys[start:start + chunk]
         ws = jax.vmap(make_wind)(batch)
-        traj, bad = sim.simulate_batch(model, ws, duration=duration, save_every=args.save_every_mc, solver=args.solver,
-                                       rtol=rtol, atol=atol, pad_to=chunk, outputs=("tension_N",))
+        traj, bad = simulate_batch(model, ws, duration=duration, save_every=args.save_every_mc, solver=args.solver,
+                                   rtol=rtol, atol=atol, pad_to=chunk, outputs=("tension_N",))
         peaks.append(np.asarray(jnp.max(traj.outputs["tension_N"], axis=-1)))
         failed.append(np.asarray(bad))
         done += batch.shape[0]
@@ -225,10 +179,10 @@ def _common(p, duration="350"):
 
 
 def register(subparsers):
-    from .winds import SCENARIOS
-
     p = subparsers.add_parser("simulate", help="nonlinear 6-DOF run on a lumped-mass tether (chapter 5)")
-    p.add_argument("--scenario", default="thesis-sim1", choices=list(SCENARIOS) + list(EXTRA_SCENARIOS))
+    p.add_argument("--scenario", default="thesis-sim1",
+                   help="thesis-sim1 .. thesis-sim6 (the thesis's runs, §5.7), turbulence (Dryden, --mean-wind, "
+                        "--seed) or csv (--wind-csv)")
     p.add_argument("--save-every", default="0.5", help="output interval, s")
     p.add_argument("--wind-csv", default=None, help="wind table for --scenario csv (t_s, speed_ms[, direction_deg])")
     p.add_argument("--out", default=None, metavar="FILE.npz|FILE.csv", help="write the time series")

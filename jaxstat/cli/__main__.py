@@ -1,0 +1,7 @@
+"""``python -m jaxstat.cli``: the ``jaxstat`` command."""
+
+import sys
+
+from . import main
+
+sys.exit(main())
