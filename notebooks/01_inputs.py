@@ -11,7 +11,7 @@ import numpy as np
 
 import jaxstat
 from jaxstat import apparent_mass, geometry, plotting
-from jaxstat.cli import aero_source
+from jaxstat.cli.statics import aero_curves, tension_curves
 
 FIG = pathlib.Path("docs/figures")
 FIG.mkdir(parents=True, exist_ok=True)
@@ -37,12 +37,13 @@ ax.set_xlabel("distance from the nose (m)")
 fig.savefig(FIG / "01_inputs_hull.png", dpi=100)
 
 # %% Figs 2.25-2.27: three sources (and the Table 3.2 fit)
-models = {m: aero_source(m, "test-aerostat") for m in ("semi-empirical", "cfd", "wind-tunnel", "fit")}
-fig = plotting.aero_comparison(models, np.arange(-20.0, 20.1, 1.0))
+alpha_deg = np.arange(-20.0, 20.1, 1.0)
+fig = plotting.aero_figure(alpha_deg, aero_curves("test-aerostat", alpha_deg))
 fig.savefig(FIG / "01_inputs_aero.png", dpi=100)
 
 # %% Tension at the confluence point (Figs 3.2-3.5)
 for name in ("small-aerostat", "test-aerostat"):
     v = jaxstat.load_vehicle(name)
-    plotting.tension_curves(v, v.air_density()).savefig(FIG / f"01_inputs_tension_{name}.png", dpi=100)
+    fig = plotting.tension_figure(*tension_curves(v, v.air_density()), title=f"{v.name}: tension at the confluence point")
+    fig.savefig(FIG / f"01_inputs_tension_{name}.png", dpi=100)
 print("done")

@@ -19,7 +19,7 @@ import numpy as np  # noqa: E402
 
 import jaxstat  # noqa: E402
 from jaxstat import linear as L  # noqa: E402
-from jaxstat.linear.command import damping_frequency_figure, response_figure, root_locus_figure  # noqa: E402
+from jaxstat.plotting import damping_frequency_figure, response_figure, root_locus_figure  # noqa: E402
 
 FIG = pathlib.Path("docs/figures")
 FIG.mkdir(parents=True, exist_ok=True)

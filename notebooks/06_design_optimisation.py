@@ -30,7 +30,13 @@ import numpy as np  # noqa: E402
 
 import jaxstat  # noqa: E402
 import optimize  # noqa: E402
-from optimize.cli import trim_curves_figure  # noqa: E402
+from jaxstat.plotting import design_trim_figure  # noqa: E402
+from optimize.cli import design_trim_curves  # noqa: E402
+
+
+def trim_curves_figure(problem, designs, target_deg):
+    V, curves = design_trim_curves(problem, designs)
+    return design_trim_figure(V, curves, delta_Ts=np.asarray(problem.delta_Ts), target_deg=target_deg)
 
 FIG = ROOT / "docs" / "figures"
 FIG.mkdir(parents=True, exist_ok=True)

@@ -18,7 +18,7 @@ import numpy as np  # noqa: E402
 
 import jaxstat  # noqa: E402
 from jaxstat import dynamics as dyn  # noqa: E402
-from jaxstat.dynamics.plotting import trajectory_figure  # noqa: E402
+from jaxstat.plotting import trajectory_figure  # noqa: E402
 
 FIG = pathlib.Path("docs/figures")
 FIG.mkdir(parents=True, exist_ok=True)

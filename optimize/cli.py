@@ -11,22 +11,27 @@ does not trim at every condition: the JSON document of the best design is still 
 
 from __future__ import annotations
 
-import os
 import sys
 
 import numpy as np
 
-from jaxstat._cli_common import (
+from jaxstat.cli.common import (
     Parser,
     add_vehicle_options,
+    check_figure_path,
     emit,
+    note,
     parse_float,
     parse_range,
+    plotting,
+    run_command,
     save_figure,
     tolist,
     vehicle_from_args,
 )
-from jaxstat.errors import InputError
+from jaxstat.errors import InputError, SolveError
+
+PROG = "jaxstat-optimize"
 
 COMMANDS = {
     # command: (design variables it places, the design variables always reported)
@@ -39,35 +44,27 @@ over the conditions, widened by this much."""
 
 
 def parse_bounds(items, allowed, command):
-    """['XC=5:25', ...] -> {name: (low, high)} (in the order given)."""
+    """['XC=5:25', ...] -> {name: (low, high)} (in the order given). The library
+    (``design_problem``) checks the ranges; this parses them and says which variables the
+    command places."""
     from .problem import DESIGN_VARIABLES
 
     out = {}
     for item in items or []:
         if "=" not in item or ":" not in item.split("=", 1)[1]:
-            raise InputError(f"--bounds {item!r}: expected NAME=LOW:HIGH (e.g. XC=5:25)")
+            raise InputError("--bounds", f"{item!r}: expected NAME=LOW:HIGH (e.g. XC=5:25)")
         name, rng = (s.strip() for s in item.split("=", 1))
-        if name not in DESIGN_VARIABLES:
-            raise InputError(f"--bounds {item}: {name!r} is not a vehicle design parameter "
-                             f"({', '.join(DESIGN_VARIABLES)}); {command} places {' and '.join(allowed)}")
-        if name not in allowed:
-            raise InputError(f"--bounds {item}: {command} places {' and '.join(allowed)}, not {name}")
+        if name not in allowed and name in DESIGN_VARIABLES:  # other names: design_problem says what is allowed
+            raise InputError("--bounds", f"{item}: {command} places {' and '.join(allowed)}, not {name}")
         if name in out:
-            raise InputError(f"--bounds {item}: {name} is bounded twice")
+            raise InputError("--bounds", f"{item}: {name} is bounded twice")
         parts = rng.split(":")
         if len(parts) != 2 or not all(p.strip() for p in parts):
-            raise InputError(f"--bounds {item}: expected NAME=LOW:HIGH (empty bound)")
+            raise InputError("--bounds", f"{item}: expected NAME=LOW:HIGH (empty bound)")
         try:
-            lo, hi = float(parts[0]), float(parts[1])
+            out[name] = (float(parts[0]), float(parts[1]))
         except ValueError:
-            raise InputError(f"--bounds {item}: LOW and HIGH must be numbers") from None
-        if not (np.isfinite(lo) and np.isfinite(hi)):
-            raise InputError(f"--bounds {item}: LOW and HIGH must be finite")
-        if not lo < hi:
-            raise InputError(f"--bounds {item}: empty or inverted range; need LOW < HIGH")
-        out[name] = (lo, hi)
-    if not out:
-        raise InputError(f"--bounds: give at least one of {', '.join(allowed)} as NAME=LOW:HIGH")
+            raise InputError("--bounds", f"{item}: LOW and HIGH must be numbers") from None
     return out
 
 
@@ -75,60 +72,45 @@ def parse_start(items, names):
     out = {}
     for item in items or []:
         if "=" not in item:
-            raise InputError(f"--start {item!r}: expected NAME=VALUE")
+            raise InputError("--start", f"{item!r}: expected NAME=VALUE")
         name, value = (s.strip() for s in item.split("=", 1))
         if name not in names:
-            raise InputError(f"--start {item}: {name} is not one of the design variables ({', '.join(names)})")
-        out[name] = parse_float(value, f"start {name}")
+            raise InputError("--start", f"{item}: {name} is not one of the design variables ({', '.join(names)})")
+        out[name] = parse_float(value, "--start")
     return out
 
 
-def trim_curves_figure(problem, designs, *, target_deg=None, speeds=None):
-    """Trim angle vs speed (at each ISA offset) for each design {label: x}."""
-    import matplotlib.pyplot as plt
-
+def design_trim_curves(problem, designs, *, speeds=None):
+    """(speeds, {label: alpha_t (deg), (ISA offsets, speeds), NaN where it does not trim}) of
+    each design {label: x}: the arrays of ``jaxstat.plotting.design_trim_figure``."""
+    from jaxstat.errors import succeeded
     from jaxstat.statics import trim_sweep
 
     V = np.linspace(float(np.min(problem.speeds)), float(np.max(problem.speeds)), 51) if speeds is None else speeds
-    fig, ax = plt.subplots(figsize=(6.4, 4.2))
-    styles = ["--", "-", ":", "-."]
-    for k, (label, x) in enumerate(designs.items()):
+    curves = {}
+    for label, x in designs.items():
         res = trim_sweep(problem.design_vehicle(x), V, problem.delta_Ts)
-        alpha = np.where(np.asarray(res.result) == 0, np.rad2deg(np.asarray(res.alpha)), np.nan)
-        for i, dT in enumerate(np.asarray(problem.delta_Ts)):
-            suffix = f", ISA{dT:+g}" if len(problem.delta_Ts) > 1 else ""
-            ax.plot(V, alpha[i], styles[k % len(styles)], label=f"{label}{suffix}")
-    if target_deg is not None:
-        ax.axhline(target_deg, color="k", lw=0.8, alpha=0.6, label=f"target {target_deg:g} deg")
-    ax.set_xlabel("wind speed (m/s)")
-    ax.set_ylabel("trim angle alpha_t (deg)")
-    ax.grid(alpha=0.3)
-    ax.legend(fontsize=8)
-    fig.tight_layout()
-    return fig
+        curves[label] = np.where(succeeded(res.result), np.rad2deg(np.asarray(res.alpha)), np.nan)
+    return V, curves
 
 
-def _place(args, stderr):
+def _place(args):
     from .objectives import TrimTracking
     from .problem import UNITS, design_problem, evaluate, project_start, untrimmed_conditions
     from .solvers import solve
 
     allowed, reported = COMMANDS[args.command]
     bounds = parse_bounds(args.bounds, allowed, args.command)
-    speeds = parse_range(args.speeds, "speeds", minimum=0.0)
-    delta_Ts = parse_range(args.delta_t, "delta-t", minimum=-100.0, maximum=100.0)
-    target = parse_float(args.target_trim_deg, "target-trim-deg")
+    speeds = parse_range(args.speeds, "--speeds", minimum=0.0)
+    delta_Ts = parse_range(args.delta_t, "--delta-t", minimum=-100.0, maximum=100.0)
+    target = parse_float(args.target_trim_deg, "--target-trim-deg")
     if abs(target) >= 30.0:
-        raise InputError(f"--target-trim-deg {target:g}: trim angles are searched within |alpha| < 30 deg")
-    max_steps = int(parse_float(args.max_steps, "max-steps", minimum=1, maximum=100000))
-    gtol = parse_float(args.gtol, "gtol", minimum=0.0)
-    lr = parse_float(args.learning_rate, "learning-rate", minimum=0.0)
+        raise InputError("--target-trim-deg", f"{target:g}: trim angles are searched within |alpha| < 30 deg")
+    max_steps = int(parse_float(args.max_steps, "--max-steps", minimum=1, maximum=100000))
+    gtol = parse_float(args.gtol, "--gtol", minimum=0.0)
+    lr = parse_float(args.learning_rate, "--learning-rate", minimum=0.0)
     if args.plot:  # before the solve, not after it
-        if not args.plot.lower().endswith(".png"):
-            raise InputError(f"--plot {args.plot}: the figure file must end in .png")
-        folder = os.path.dirname(os.path.abspath(args.plot))
-        if not os.path.isdir(folder):
-            raise InputError(f"--plot {args.plot}: directory {folder} does not exist")
+        check_figure_path(args.plot)
     vehicle = vehicle_from_args(args)
     problem = design_problem(vehicle, bounds, speeds=speeds, delta_Ts=delta_Ts, objective=TrimTracking(target))
     names = problem.names
@@ -136,9 +118,9 @@ def _place(args, stderr):
     for name, value in parse_start(args.start, names).items():
         x0[names.index(name)] = value
     x0, notes = project_start(problem, x0)
-    prefix = f"jaxstat-optimize {args.command}"
-    for note in notes:
-        stderr.write(f"{prefix}: note: {note}\n")
+    prefix = f"{PROG} {args.command}"
+    for text in notes:
+        note(prefix, text)
 
     sol = solve(problem, x0, method=args.solver, learning_rate=lr, max_steps=max_steps, gtol=gtol)
 
@@ -169,7 +151,9 @@ def _place(args, stderr):
 
     if args.plot:
         labels = {"before": x0, "after": sol.x}
-        save_figure(trim_curves_figure(problem, labels, target_deg=target), args.plot)
+        V, curves = design_trim_curves(problem, labels)
+        figure = plotting().design_trim_figure(V, curves, delta_Ts=np.asarray(problem.delta_Ts), target_deg=target)
+        save_figure(figure, args.plot)
 
     design = ", ".join(f"{n}={sol.x[i]:.4f} {UNITS[n]}" for i, n in enumerate(names))
     lines = [
@@ -180,22 +164,23 @@ def _place(args, stderr):
     emit(args, payload, lines)
 
     if not sol.converged:
-        stderr.write(f"{prefix}: note: not converged after {sol.iterations} iterations "
-                     f"(projected-gradient norm {sol.projected_gradient_norm:.3g} > --gtol {gtol:g})\n")
+        note(prefix, f"not converged after {sol.iterations} iterations "
+             f"(projected-gradient norm {sol.projected_gradient_norm:.3g} > --gtol {gtol:g})")
     failed = untrimmed_conditions(problem, sol.x)
     if failed:
         s, dT, why = failed[0]
-        raise InputError(f"no design inside the bounds trims at every condition: the best found ({design}) "
-                         f"does not trim at {s:g} m/s, ISA{dT:+g} K ({why}; {len(failed)} condition(s) in all)")
+        raise SolveError("design", f"no design inside the bounds trims at every condition: the best found "
+                         f"({design}) does not trim at {s:g} m/s, ISA{dT:+g} K ({why}; {len(failed)} condition(s) "
+                         "in all)")
     alpha = np.rad2deg(np.asarray(evaluate(problem, sol.x).alpha))
     if not (alpha.min() - TARGET_TOLERANCE_DEG <= target <= alpha.max() + TARGET_TOLERANCE_DEG):
-        raise InputError(f"--target-trim-deg {target:g}: target not met: no design inside the bounds trims at it; "
+        raise InputError("--target-trim-deg", f"{target:g}: target not met: no design inside the bounds trims at it; "
                          f"the best found ({design}) trims at {alpha.min():.3f}..{alpha.max():.3f} deg, "
                          f"objective {sol.value:.4g} deg^2")
 
 
 def build_parser():
-    parser = Parser(prog="jaxstat-optimize",
+    parser = Parser(prog=PROG,
                     description="Gradient-based placement of the confluence point or the CG (SI units, degrees).")
     sub = parser.add_subparsers(dest="command", required=True, parser_class=Parser)
     helps = {
@@ -223,14 +208,8 @@ def build_parser():
 
 
 def main(argv=None):
-    parser = build_parser()
-    args = parser.parse_args(argv)
-    try:
-        args.func(args, sys.stderr)
-    except InputError as e:
-        sys.stderr.write(f"jaxstat-optimize {args.command}: error: {e}\n")
-        return 2
-    return 0
+    args = build_parser().parse_args(argv)
+    return run_command(PROG, args.command, args.func, args)
 
 
 if __name__ == "__main__":

@@ -1,5 +1,5 @@
-"""Figures of a nonlinear run in the thesis's sets (Figs 5.3-5.7): velocities, rates, Euler
-angles, CM position and confluence-point tension. Only the CLI and notebooks import this."""
+"""Chapter 5: a nonlinear run in the thesis's sets (Figs 5.3-5.7): velocities, rates, Euler
+angles, CM position and confluence-point tension. Arrays in, Figure out."""
 
 from __future__ import annotations
 
@@ -8,7 +8,7 @@ import numpy as np
 
 def trajectory_figure(outputs, title=None):
     """A 5 x 3 grid of the time histories in ``outputs`` (a dict of arrays with
-    simulate.OUTPUT_KEYS, several runs allowed as a list of dicts with a 'label')."""
+    jaxstat.dynamics.OUTPUT_KEYS, several runs allowed as a list of dicts with a 'label')."""
     import matplotlib.pyplot as plt
 
     runs = outputs if isinstance(outputs, (list, tuple)) else [outputs]
