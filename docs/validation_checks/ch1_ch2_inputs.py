@@ -21,6 +21,7 @@ def _csv(name):
 def rows():
     import jaxstat
     from jaxstat import apparent_mass, atmosphere, geometry, statics
+    from jaxstat.cli import aero_source
 
     tables = json.loads((DATA / "thesis_tables.json").read_text())
     out = []
@@ -64,7 +65,7 @@ def rows():
     add(section="Table 5.1", quantity="Iat, kg m^2", thesis=tables["table_5_1_nonlinear"]["Iat_kgm2"],
         jaxstat=float(inertias[1]), tolerance="1%", note="kr x displaced-air transverse inertia about the CG")
     t24 = _csv("aero_semi_empirical_table_2_4.csv")
-    semi = jaxstat.load_vehicle("test-aerostat", aero_source="semi-empirical").aero
+    semi = aero_source("semi-empirical", "test-aerostat")
     a = np.deg2rad(t24["alpha_deg"])
     CL, CD, Cmn = jax.vmap(semi.coefficients)(a)
     add(section="Table 2.4", quantity="Cmn, max abs error over 21 angles", thesis=0.0,
