@@ -159,7 +159,7 @@ def test_cli_trim_sensitivity_moment_contracts(tmp_path):
         (["tension", "--alpha", "90"], "90"),
         (["trim", "--speed", "0:a:1"], "--speed"),
         (["trim", "--set", "XQ=3"], "did you mean"),
-        (["trim", "--scale", "XG=1.5", "--speed", "0"], "no trim"),
+        (["trim", "--scale", "XG=1.5", "--speed", "0"], "error: trim: "),
         (["atmosphere", "--purity", "0"], "purity"),
         (["hull", "--diameter", "-1"], "diameter"),
     ],
