@@ -72,8 +72,8 @@ def _simulate(args):
     duration = parse_float(args.duration, "--duration")
     model = _model(args)
     wind = scenario_wind(args.scenario, gust_amplitude=parse_float(args.gust_amplitude, "--gust-amplitude"),
-                         mean_speed=parse_float(args.mean_wind, "--mean-wind", minimum=0.0),
-                         seed=parse_int(args.seed, "--seed", minimum=0), wind_csv=args.wind_csv)
+                         mean_speed=parse_float(args.mean_wind, "--mean-wind"),
+                         seed=parse_int(args.seed, "--seed"), wind_csv=args.wind_csv)
     save_every = parse_float(args.save_every, "--save-every")
     rtol, atol = _tolerances(args)
     ts = save_times(duration, save_every)  # the library checks duration and save_every
@@ -110,7 +110,7 @@ def _montecarlo(args):
     from ..dynamics import montecarlo_wind
 
     # Before the first computation: the chunks are sharded over the CPU's cores as JAX devices.
-    devices = None if args.devices == "auto" else parse_int(args.devices, "--devices", minimum=1)
+    devices = None if args.devices == "auto" else parse_int(args.devices, "--devices")
     if not use_cpu_devices(devices) and devices is not None and devices != jax.local_device_count():
         note("jaxstat montecarlo", f"JAX already runs on {jax.local_device_count()} device(s); "
              f"--devices {devices} takes effect in a fresh process")
@@ -120,7 +120,7 @@ def _montecarlo(args):
     seed = parse_int(args.seed, "--seed", minimum=0)
     duration = parse_float(args.duration, "--duration")
     rtol, atol = _tolerances(args)
-    mean = parse_float(args.mean_wind, "--mean-wind", minimum=0.0)
+    mean = parse_float(args.mean_wind, "--mean-wind")
     amplitude = parse_float(args.gust_amplitude, "--gust-amplitude")
     keys = jax.random.split(jax.random.PRNGKey(seed), runs)
 
