@@ -41,7 +41,7 @@ def _check_speeds(speeds, min_speed):
 
 def _where(speeds, delta_T):
     isa = "" if delta_T is None else f", ISA{delta_T:+g} K"
-    return lambda i: f"at {speeds[i]:g} m/s{isa}"
+    return lambda i: f"at speed {speeds[i]:g} m/s{isa}"
 
 
 def _eigen_rows(lam):
@@ -58,13 +58,13 @@ def _stability(args):
         check_figure_path(args.plot)
     lg, la, result = eigenvalue_sweep(vehicle, speeds, delta_T=args.delta_t,
                                       thesis_lateral_quirk=args.thesis_lateral_quirk)
-    raise_if_failed(result, "equilibrium", _where(speeds, args.delta_t))
+    raise_if_failed(result, "operating point", _where(speeds, args.delta_t))
     payload = {"speed_ms": tolist(speeds), "longitudinal": _eigen_rows(lg), "lateral": _eigen_rows(la)}
     if args.plot:
         lo, hi = float(speeds.min()), float(speeds.max())
         dense = np.linspace(lo, hi, 49) if hi > lo else np.array([lo])
         sw = sweep(vehicle, dense, delta_T=args.delta_t, thesis_lateral_quirk=args.thesis_lateral_quirk)
-        raise_if_failed(sw.result, "equilibrium", _where(dense, args.delta_t))
+        raise_if_failed(sw.result, "operating point", _where(dense, args.delta_t))
         save_figure(plotting().root_locus_figure(sw, marked_speeds=speeds), args.plot)
     lines = []
     for V, rl, ra in zip(speeds, np.asarray(lg), np.asarray(la)):
