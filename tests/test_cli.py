@@ -56,6 +56,9 @@ def one_line_error(rc, err, prefix):
     ("tension", "alpha", "--alpha"),
     ("atmosphere", "purity", "--purity"),
     ("hull", "diameter", "--diameter"),
+    ("aero", "aero_source", "--method"),
+    ("trim", "set", "--set"),
+    ("trim", "vehicle", "--vehicle"),
     ("confluence", "bounds", "--bounds"),
     ("confluence", "speeds", "--speeds"),
     ("trim", "mass.XS_m", "mass.XS_m"),          # vehicle keys print as they are

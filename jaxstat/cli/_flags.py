@@ -65,6 +65,8 @@ _OPTIMIZE = {
 }
 
 COMMAND_FLAGS = {
+    # load_vehicle(aero_source=...) is aero's --method
+    "aero": {"aero_source": "--method"},
     # the tether's height to hold is the library's `height`; the wind profile is `wind`
     "cable": {"height": "--hold-height", "wind": "--wind-profile", "spec": "--wind-profile",
               "path": "--wind-profile", "wind_profile": "--wind-profile"},
