@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..errors import raise_if_failed
+from ..errors import SolveError, raise_if_failed
 from .common import (
     add_output_options,
     add_vehicle_options,
@@ -28,7 +28,7 @@ def _cable(args):
     import jax.numpy as jnp
 
     from ..statics import tension, trim
-    from ..tether import ConstantProfile, ISADensityProfile, cable, hold_height, wind_profile
+    from ..tether import ConstantProfile, ISADensityProfile, cable, hold_height, valid_top, wind_profile
 
     vehicle = vehicle_from_args(args)
     V = parse_float(args.speed, "--speed", minimum=0.0)
@@ -52,6 +52,12 @@ def _cable(args):
                         lambda _: f"at {V:g} m/s, ISA{float(dT):+g} K; give --alpha to fix the angle of attack")
         T1, gamma1 = res.T1, res.gamma1
     T1, gamma1 = float(T1), float(gamma1)
+    # The cable models check their top inside jit (equinox.error_if); the CLI asks the
+    # library's predicate on the host first, so the user gets one line, not a JAX traceback.
+    if not bool(valid_top(T1, gamma1)):
+        raise SolveError("tether top", f"top angle gamma1 = {np.rad2deg(gamma1):.3f} deg, T1 = {T1:.1f} N: the "
+                         "tether angle at the confluence point must be in (0, 90] deg and the tension positive (the "
+                         "aerostat's net lift B + L - WS must hold the tether up)")
     if args.method == "neumark" and V == 0.0:
         note("jaxstat cable", "zero wind: Neumark's closed form is singular there (n_d = 0); the tether hangs "
              "vertically and that is what is reported")
