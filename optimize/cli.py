@@ -23,7 +23,7 @@ from jaxstat.cli.common import (
     note,
     parse_float,
     parse_range,
-    plotting,
+    load_plotting,
     run_command,
     save_figure,
     tolist,
@@ -152,7 +152,7 @@ def _place(args):
     if args.plot:
         labels = {"before": x0, "after": sol.x}
         V, curves = design_trim_curves(problem, labels)
-        figure = plotting().design_trim_figure(V, curves, delta_Ts=np.asarray(problem.delta_Ts), target_deg=target)
+        figure = load_plotting().design_trim_figure(V, curves, delta_Ts=np.asarray(problem.delta_Ts), target_deg=target)
         save_figure(figure, args.plot)
 
     design = ", ".join(f"{n}={sol.x[i]:.4f} {UNITS[n]}" for i, n in enumerate(names))

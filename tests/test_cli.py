@@ -46,6 +46,8 @@ def one_line_error(rc, err, prefix):
     ("cable", "height", "--hold-height"),       # hold_height(height=...) is --hold-height
     ("cable", "hold_height", "--hold-height"),
     ("cable", "wind", "--wind-profile"),
+    ("cable", "speeds", "--wind-profile"),      # a wind table's speeds column
+    ("stability", "speeds", "--speed"),
     ("simulate", "duration", "--duration"),
     ("simulate", "save_every", "--save-every"),
     ("simulate", "solver", "--solver"),

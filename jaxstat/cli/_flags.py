@@ -68,10 +68,12 @@ COMMAND_FLAGS = {
     # load_vehicle(aero_source=...) is aero's --method
     "aero": {"aero_source": "--method"},
     # the tether's height to hold is the library's `height`; the wind profile is `wind`
+    # (a wind table's path, heights and speeds come from --wind-profile FILE.csv)
     "cable": {"height": "--hold-height", "wind": "--wind-profile", "spec": "--wind-profile",
-              "path": "--wind-profile", "wind_profile": "--wind-profile"},
+              "path": "--wind-profile", "wind_profile": "--wind-profile", "heights": "--wind-profile",
+              "speeds": "--wind-profile"},
     # simulate's wind file
-    "simulate": {"wind": "--scenario", "path": "--wind-csv"},
+    "simulate": {"wind": "--scenario", "path": "--wind-csv", "times": "--wind-csv", "velocities": "--wind-csv"},
     "montecarlo": {"wind": "--scenario", "mean_speed": "--mean-wind"},
     # jaxstat-optimize
     "confluence": _OPTIMIZE,

@@ -193,7 +193,7 @@ def check_figure_path(path, flag="--plot"):
         raise InputError(flag, f"{path}: directory {folder} does not exist")
 
 
-def plotting():
+def load_plotting():
     """``jaxstat.plotting``, with matplotlib's non-interactive Agg backend selected first
     (once: the CLI only writes files)."""
     import matplotlib
@@ -229,3 +229,10 @@ def run_command(prog, command, func, *args):
         sys.stderr.write(f"{prog} {command}: error: {e.what}: {e.message}\n")
         return 2
     return 0
+
+
+__all__ = [
+    "Parser", "add_output_options", "add_vehicle_options", "atomic_write", "check_figure_path", "emit",
+    "key_values", "load_plotting", "note", "parse_angle_deg", "parse_float", "parse_int", "parse_range",
+    "run_command", "save_figure", "tolist", "vehicle_from_args", "vehicle_options",
+]

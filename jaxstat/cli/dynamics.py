@@ -20,7 +20,7 @@ from .common import (
     note,
     parse_float,
     parse_int,
-    plotting,
+    load_plotting,
     save_figure,
     tolist,
     vehicle_from_args,
@@ -90,7 +90,7 @@ def _simulate(args):
     if args.out:
         _write_table(args.out, outputs)
     if args.plot:
-        save_figure(plotting().trajectory_figure(outputs, title=args.scenario), args.plot)
+        save_figure(load_plotting().trajectory_figure(outputs, title=args.scenario), args.plot)
     T = outputs["tension_N"]
     lines = [
         f"{args.scenario}: {duration:g} s, N = {model.nodes}, {int(traj.num_steps)} steps ({args.solver})",

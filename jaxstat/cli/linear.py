@@ -19,7 +19,7 @@ from .common import (
     emit,
     parse_float,
     parse_range,
-    plotting,
+    load_plotting,
     save_figure,
     tolist,
     vehicle_from_args,
@@ -65,7 +65,7 @@ def _stability(args):
         dense = np.linspace(lo, hi, 49) if hi > lo else np.array([lo])
         sw = sweep(vehicle, dense, delta_T=args.delta_t, thesis_lateral_quirk=args.thesis_lateral_quirk)
         raise_if_failed(sw.result, "operating point", _where(dense, args.delta_t))
-        save_figure(plotting().root_locus_figure(sw, marked_speeds=speeds), args.plot)
+        save_figure(load_plotting().root_locus_figure(sw, marked_speeds=speeds), args.plot)
     lines = []
     for V, rl, ra in zip(speeds, np.asarray(lg), np.asarray(la)):
         lines.append(f"V = {V:g} m/s")
@@ -95,7 +95,7 @@ def _response(args):
         payload[name] = tolist(col)
     if args.plot:
         title = f"{args.case} at {speed:g} m/s ({args.method})"
-        save_figure(plotting().response_figure(family, t, x, title), args.plot)
+        save_figure(load_plotting().response_figure(family, t, x, title), args.plot)
     names = states_of(family)
     lines = ["t (s)  " + "  ".join(f"{n} ({TABLE_UNITS[n]})" for n in names)]
     step = max(1, len(t) // 20)

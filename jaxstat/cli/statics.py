@@ -15,7 +15,7 @@ from .common import (
     parse_angle_deg,
     parse_float,
     parse_range,
-    plotting,
+    load_plotting,
     save_figure,
     tolist,
     vehicle_from_args,
@@ -159,7 +159,7 @@ def _aero(args):
     payload = {"alpha_deg": tolist(alpha_deg), "CL": tolist(CL), "CD": tolist(CD), "Cmn": tolist(Cmn)}
     if args.plot:
         curves = aero_curves(args.vehicle, alpha_deg, **vehicle_options(args))
-        save_figure(plotting().aero_figure(alpha_deg, curves), args.plot)
+        save_figure(load_plotting().aero_figure(alpha_deg, curves), args.plot)
     emit(args, payload)
 
 
@@ -181,7 +181,7 @@ def _tension(args):
     payload = {"speed_ms": tolist(speeds), "T1_N": tolist(T1), "gamma1_deg": tolist(np.rad2deg(g1))}
     if args.plot:
         V, curves = tension_curves(vehicle, rho)
-        save_figure(plotting().tension_figure(V, curves, title=f"{vehicle.name}: tension at the confluence point"),
+        save_figure(load_plotting().tension_figure(V, curves, title=f"{vehicle.name}: tension at the confluence point"),
                     args.plot)
     emit(args, payload)
 
@@ -210,7 +210,7 @@ def _trim(args):
     }
     if args.plot:
         curves = trim_curves(vehicle, speeds)
-        save_figure(plotting().trim_figure(speeds, curves, title=f"{vehicle.name}: trim and static stability"),
+        save_figure(load_plotting().trim_figure(speeds, curves, title=f"{vehicle.name}: trim and static stability"),
                     args.plot)
     lines = [f"{'V (m/s)':>8} {'alpha_t (deg)':>14} {'dCmg/da (/rad)':>15} {'T1 (N)':>10} {'gamma1 (deg)':>13}"]
     for V, a, s, T, g in zip(speeds, payload["alpha_trim_deg"], payload["dCmg_dalpha_per_rad"], payload["T1_N"],
@@ -237,7 +237,7 @@ def _sensitivity(args):
         "slope_units": slope_units,
     }
     if args.plot:
-        save_figure(plotting().sensitivity_figure(**sensitivity_study(vehicle, args.delta_t)), args.plot)
+        save_figure(load_plotting().sensitivity_figure(**sensitivity_study(vehicle, args.delta_t)), args.plot)
     emit(args, payload)
 
 
@@ -260,7 +260,7 @@ def _moment(args):
     payload = {"alpha_deg": tolist(alpha_deg), "Cmg": tolist(Cmg)}
     if args.plot:
         curves = moment_curves(vehicle, V, alpha_deg)
-        save_figure(plotting().moment_figure(alpha_deg, curves, title=f"V = {V:g} m/s"), args.plot)
+        save_figure(load_plotting().moment_figure(alpha_deg, curves, title=f"V = {V:g} m/s"), args.plot)
     emit(args, payload)
 
 

@@ -13,7 +13,7 @@ from .common import (
     note,
     parse_float,
     parse_int,
-    plotting,
+    load_plotting,
     save_figure,
     tolist,
     vehicle_from_args,
@@ -103,7 +103,7 @@ def _cable(args):
     }
     if args.plot:
         title = f"{vehicle.name}, {V:g} m/s, {args.method}, N = {elements}"
-        save_figure(plotting().cable_figure(x, z, T, g, length, title=title), args.plot)
+        save_figure(load_plotting().cable_figure(x, z, T, g, length, title=title), args.plot)
     lines = [
         f"method {args.method}, {elements} elements, wind {args.wind_profile}, density {density_kind}",
         f"height {payload['height_m']:.2f} m, blow-by {payload['blowby_m']:.2f} m, tether {length:.2f} m",
