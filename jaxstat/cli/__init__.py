@@ -12,7 +12,6 @@ Errors are reported by type (``common.run_command``): ``InputError`` as
 
 from __future__ import annotations
 
-
 from . import dynamics, linear, statics, tether
 from .common import Parser, run_command
 
