@@ -8,12 +8,13 @@ import numpy as np
 
 TITLE = "Chapters 1-2 and §3.2: atmosphere, hull, apparent mass, aerodynamics, tension"
 DATA = pathlib.Path(__file__).resolve().parents[2] / "tests" / "data"
+PACKAGE_DATA = pathlib.Path(__file__).resolve().parents[2] / "jaxstat" / "data"  # the aerodynamic tables
 
 
 def _csv(name):
     import csv
 
-    with open(DATA / name) as f:
+    with open((PACKAGE_DATA if name.startswith("aero_") else DATA) / name) as f:
         rows = list(csv.DictReader(f))
     return {k: np.array([float(r[k]) for r in rows]) for k in rows[0]}
 
@@ -21,7 +22,6 @@ def _csv(name):
 def rows():
     import jaxstat
     from jaxstat import apparent_mass, atmosphere, geometry, statics
-    from jaxstat.cli import aero_source
 
     tables = json.loads((DATA / "thesis_tables.json").read_text())
     out = []
@@ -65,7 +65,7 @@ def rows():
     add(section="Table 5.1", quantity="Iat, kg m^2", thesis=tables["table_5_1_nonlinear"]["Iat_kgm2"],
         jaxstat=float(inertias[1]), tolerance="1%", note="kr x displaced-air transverse inertia about the CG")
     t24 = _csv("aero_semi_empirical_table_2_4.csv")
-    semi = aero_source("semi-empirical", "test-aerostat")
+    semi = jaxstat.load_vehicle("test-aerostat", aero_source="semi-empirical").aero.static
     a = np.deg2rad(t24["alpha_deg"])
     CL, CD, Cmn = jax.vmap(semi.coefficients)(a)
     add(section="Table 2.4", quantity="Cmn, max abs error over 21 angles", thesis=0.0,

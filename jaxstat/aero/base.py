@@ -10,7 +10,7 @@ import jax.numpy as jnp
 
 from .tail import DynamicDerivatives
 
-from .._arrays import as_float as _as_float
+from .._arrays import as_float
 
 
 class AbstractAero(eqx.Module):
@@ -41,14 +41,14 @@ def transfer_to_cm(CL, CD, Cmn, alpha, XG, ZG, cbar):
 class AeroModel(eqx.Module):
     """The aerodynamics of one vehicle: a static source, curve scales and derivatives.
 
-    CL_scale, CD_scale, Cmn_scale multiply whole coefficient curves (``--scale CL=1.1``).
+    CL_scale, CD_scale, Cmn_scale multiply whole coefficient curves (``load_vehicle(..., scale={"CL": 1.1})``).
     """
 
     static: AbstractAero
     derivatives: DynamicDerivatives
-    CL_scale: jnp.ndarray = eqx.field(converter=_as_float, default=1.0)
-    CD_scale: jnp.ndarray = eqx.field(converter=_as_float, default=1.0)
-    Cmn_scale: jnp.ndarray = eqx.field(converter=_as_float, default=1.0)
+    CL_scale: jnp.ndarray = eqx.field(converter=as_float, default=1.0)
+    CD_scale: jnp.ndarray = eqx.field(converter=as_float, default=1.0)
+    Cmn_scale: jnp.ndarray = eqx.field(converter=as_float, default=1.0)
 
     def coefficients(self, alpha):
         CL, CD, Cmn = self.static.coefficients(alpha)
