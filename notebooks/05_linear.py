@@ -47,7 +47,7 @@ print("largest real part 1-25 m/s: longitudinal %.2e, lateral %.2e (1/s)"
 Vs = float(L.split_speed(v))
 print(f"longitudinal mode 1 splits into two real roots at {Vs:.3f} m/s (thesis 14.4)")
 
-fig = damping_frequency_figure(sw)
+fig = damping_frequency_figure(sw, L.THESIS_MODE_NUMBERS)
 for ax in fig.axes[:2]:
     ax.set_ylim(-2.5, 0.05)
 for ax in fig.axes[2:]:
@@ -56,7 +56,7 @@ fig.axes[0].axvline(Vs, color="k", ls=":", lw=0.8)
 fig.savefig(FIG / "05_linear_damping_frequency.png", dpi=100)
 
 # %% Root loci with speed as the parameter (Figs 4.9, 4.12), 5 and 20 m/s marked
-fig = root_locus_figure(sw, marked_speeds=(5.0, 20.0))
+fig = root_locus_figure(sw, L.THESIS_MODE_NUMBERS, marked_speeds=(5.0, 20.0))
 fig.axes[0].set_ylim(0, 3.2)
 fig.axes[0].set_xlim(-2.0, 0.05)
 fig.savefig(FIG / "05_linear_root_locus.png", dpi=100)
@@ -86,7 +86,7 @@ for case in ("LO1", "LO5", "LA1", "LA7"):
     A = L.select_family(family, AG, AT)
     x, xe = modal(A, x0, t), expm(A, x0, t)
     print(f"{case}: modal vs expm, largest difference {float(jnp.max(jnp.abs(x - xe))):.1e}")
-    response_figure(family, t, L.to_table_units(family, x), f"{case} at 5 m/s (modal superposition)").savefig(
+    response_figure(t, L.to_table_units(family, x), L.states_of(family), L.TABLE_UNITS, f"{case} at 5 m/s (modal superposition)").savefig(
         FIG / f"05_linear_response_{case}.png", dpi=100)
 plt.close("all")
 

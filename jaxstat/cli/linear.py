@@ -49,7 +49,7 @@ def _eigen_rows(lam):
 
 
 def _stability(args):
-    from ..linear import MIN_SPEED, eigenvalue_sweep, sweep
+    from ..linear import MIN_SPEED, THESIS_MODE_NUMBERS, eigenvalue_sweep, sweep
 
     vehicle = vehicle_from_args(args)
     speeds = parse_range(args.speed, "--speed")
@@ -65,7 +65,7 @@ def _stability(args):
         dense = np.linspace(lo, hi, 49) if hi > lo else np.array([lo])
         sw = sweep(vehicle, dense, delta_T=args.delta_t, thesis_lateral_quirk=args.thesis_lateral_quirk)
         raise_if_failed(sw.result, "operating point", _where(dense, args.delta_t))
-        save_figure(load_plotting().root_locus_figure(sw, marked_speeds=speeds), args.plot)
+        save_figure(load_plotting().root_locus_figure(sw, THESIS_MODE_NUMBERS, marked_speeds=speeds), args.plot)
     lines = []
     for V, rl, ra in zip(speeds, np.asarray(lg), np.asarray(la)):
         lines.append(f"V = {V:g} m/s")
@@ -95,7 +95,8 @@ def _response(args):
         payload[name] = tolist(col)
     if args.plot:
         title = f"{args.case} at {speed:g} m/s ({args.method})"
-        save_figure(load_plotting().response_figure(family, t, x, title), args.plot)
+        figure = load_plotting().response_figure(t, x, states_of(family), TABLE_UNITS, title)
+        save_figure(figure, args.plot)
     names = states_of(family)
     lines = ["t (s)  " + "  ".join(f"{n} ({TABLE_UNITS[n]})" for n in names)]
     step = max(1, len(t) // 20)

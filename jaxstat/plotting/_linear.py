@@ -1,13 +1,12 @@
 """Chapter 4: root loci, damping and frequency over speed, disturbance responses. Arrays
 in, Figure out; a sweep is any object with the arrays ``speeds``, ``longitudinal``,
-``lateral`` (``jaxstat.linear.Sweep``). The state names, units and thesis mode numbers
-label the panels."""
+``lateral`` (a ``jaxstat.linear.Sweep``). The caller passes the labels: the thesis's mode
+numbers (``jaxstat.linear.THESIS_MODE_NUMBERS``), the state names (``states_of(family)``)
+and their units (``TABLE_UNITS``)."""
 
 from __future__ import annotations
 
 import numpy as np
-
-from ..linear import TABLE_UNITS, THESIS_MODE_NUMBERS, states_of
 
 _TITLES = {
     "us": "Forward velocity", "ws": "Vertical velocity", "qs": "Pitch rate", "xs": "Forward position",
@@ -16,11 +15,11 @@ _TITLES = {
 }
 
 
-def _mode_curves(sweep, family):
+def _mode_curves(sweep, family, mode_numbers):
     """(label, eigenvalue column) per mode of a tracked sweep: the +Im member of each pair
     that starts complex, plus its partner where it has become real (modes 1a, 1b)."""
     lam = np.asarray(getattr(sweep, family))
-    numbers = THESIS_MODE_NUMBERS[family]
+    numbers = mode_numbers[family]
     curves = []
     for j in range(0, 6, 2):
         first, second = lam[:, j], lam[:, j + 1]
@@ -35,16 +34,17 @@ def _mode_curves(sweep, family):
     return curves
 
 
-def root_locus_figure(sweep, marked_speeds=()):
+def root_locus_figure(sweep, mode_numbers, marked_speeds=()):
     """Root loci (eta, omega) of both families over a tracked ``Sweep`` (Figs 4.9, 4.12),
-    with the ``marked_speeds`` (m/s) shown as dots. Mode numbers as the thesis's, valid for
-    a sweep that starts below the longitudinal split (~14.4 m/s for the test aerostat)."""
+    with the ``marked_speeds`` (m/s) shown as dots. mode_numbers: {family: the mode number of
+    each eigenvalue column} (the thesis's, valid for a sweep that starts below the
+    longitudinal split, ~14.4 m/s for the test aerostat)."""
     import matplotlib.pyplot as plt
 
     fig, axes = plt.subplots(1, 2, figsize=(11, 4.2))
     speeds = np.asarray(sweep.speeds)
     for ax, name in zip(axes, ("longitudinal", "lateral")):
-        for k, (label, lam) in enumerate(_mode_curves(sweep, name)):
+        for k, (label, lam) in enumerate(_mode_curves(sweep, name, mode_numbers)):
             ax.plot(lam.real, np.abs(lam.imag), lw=1.4, color=f"C{k}", label=label)
         lam = np.asarray(getattr(sweep, name))
         for V in marked_speeds:
@@ -62,14 +62,15 @@ def root_locus_figure(sweep, marked_speeds=()):
     return fig
 
 
-def damping_frequency_figure(sweep):
-    """Damping parameter eta and circular frequency omega vs speed (Figs 4.7-4.8, 4.10-4.11)."""
+def damping_frequency_figure(sweep, mode_numbers):
+    """Damping parameter eta and circular frequency omega vs speed (Figs 4.7-4.8, 4.10-4.11);
+    mode_numbers as ``root_locus_figure``."""
     import matplotlib.pyplot as plt
 
     fig, axes = plt.subplots(2, 2, figsize=(11, 7), sharex=True)
     speeds = np.asarray(sweep.speeds)
     for col, name in enumerate(("longitudinal", "lateral")):
-        for k, (label, lam) in enumerate(_mode_curves(sweep, name)):
+        for k, (label, lam) in enumerate(_mode_curves(sweep, name, mode_numbers)):
             axes[0, col].plot(speeds, lam.real, lw=1.4, color=f"C{k}", label=label)
             axes[1, col].plot(speeds, np.abs(lam.imag), lw=1.4, color=f"C{k}", label=label)
         axes[0, col].set_title(name)
@@ -83,14 +84,16 @@ def damping_frequency_figure(sweep):
     return fig
 
 
-def response_figure(family, t, x, title=""):
-    """Six panels of a disturbance response (Figs 4.13-4.26); x in table units."""
+def response_figure(t, x, states, units, title=""):
+    """Six panels of a disturbance response (Figs 4.13-4.26): x (len(t), 6) in table units,
+    its columns the ``states`` (names, e.g. ``jaxstat.linear.states_of(family)``) in
+    ``units`` ({name: unit})."""
     import matplotlib.pyplot as plt
 
     fig, axes = plt.subplots(2, 3, figsize=(11, 5.5))
-    for ax, name, col in zip(axes.ravel(), states_of(family), np.asarray(x).T):
+    for ax, name, col in zip(axes.ravel(), states, np.asarray(x).T):
         ax.plot(np.asarray(t), col, lw=1.2)
-        ax.set_title(f"{_TITLES[name]} ({TABLE_UNITS[name]})", fontsize=9)
+        ax.set_title(f"{_TITLES[name]} ({units[name]})", fontsize=9)
         ax.set_xlabel("t (s)", fontsize=8)
         ax.grid(True, alpha=0.3)
     if title:
