@@ -21,7 +21,7 @@ from .constants import (
     R_AIR,
 )
 
-from ._arrays import as_float
+from .arrays import as_float
 
 _PRESSURE_EXPONENT = G / (R_AIR * ISA_LAPSE)  # 5.2577; printed "5.3" in eq 1.6
 _DENSITY_EXPONENT = _PRESSURE_EXPONENT - 1.0  # 4.2577; printed "4.3" in eq 1.5

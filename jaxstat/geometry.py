@@ -20,7 +20,7 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
-from ._arrays import as_float
+from .arrays import as_float
 from .errors import InputError
 
 _GL_ORDER = 48

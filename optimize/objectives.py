@@ -40,7 +40,7 @@ import jax.numpy as jnp
 import numpy as np
 import optimistix as optx
 
-from jaxstat._arrays import as_float as _asarray
+from jaxstat.arrays import as_float as _asarray
 from jaxstat.errors import InputError
 from jaxstat.linear import MIN_SPEED, margin_of_points
 from jaxstat.numerics import smooth_max

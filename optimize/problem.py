@@ -4,7 +4,7 @@ and an objective.
 Design variables are the thesis symbols of ``jaxstat.statics.SENSITIVITY_PARAMETERS``
 (XC, ZC, XG, ZG, XB, ZB, CL, CD, Cmn, Bg, WS), set on the vehicle by
 ``jaxstat.statics.equilibrium.apply_parameters`` at the vehicle's operating condition
-(so XG, ZG are the combined CM there, as ``jaxstat trim --set XG=...`` reads them; at
+(so XG, ZG are the combined CM there, as a vehicle loaded with ``set={"XG": ...}`` reads them; at
 another temperature the gas weight, and so the combined CM, moves). Trim at every speed and
 temperature comes from ``jaxstat.statics.trim`` with ``throw=False``; its gradient with
 respect to the design is exact (implicit differentiation of the moment balance).
@@ -24,7 +24,7 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
-from jaxstat._arrays import as_float as _asarray
+from jaxstat.arrays import as_float as _asarray
 from jaxstat.errors import InputError, result_message, succeeded
 from jaxstat.statics import (
     SENSITIVITY_PARAMETERS,

@@ -84,8 +84,6 @@ def test_no_private_name_is_imported_across_packages():
             private_names = [a.name for a in node.names if a.name.startswith("_") and not a.name.startswith("__")]
             if private_module or private_names:
                 offences.append(f"{path.relative_to(ROOT)}:{node.lineno} imports {target} {private_names or ''}")
-    # jaxstat._arrays and jaxstat.errors are the shared base: _arrays is private to jaxstat as a whole
-    offences = [o for o in offences if "jaxstat._arrays" not in o]
     assert not offences, "\n".join(offences)
 
 

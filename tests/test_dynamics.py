@@ -286,7 +286,7 @@ def test_cli_bad_input_one_line():
         assert cli.main(["montecarlo", "--devices", "0"]) == 2
     lines = [ln for ln in err.getvalue().splitlines() if ln]
     assert lines[0].startswith("jaxstat simulate: error: --duration")
-    assert lines[1].startswith("jaxstat simulate: error: --out x.txt")
-    assert lines[2] == "jaxstat montecarlo: error: --devices 0: must be >= 1"
+    assert lines[1].startswith("jaxstat simulate: error: --out: x.txt")
+    assert lines[2].startswith("jaxstat montecarlo: error: --devices: ") and "at least 1" in lines[2]
     r = _cli("simulate", "--scenario", "thesis-sim9")
     assert r.returncode == 2 and len(r.stderr.strip().splitlines()) == 1

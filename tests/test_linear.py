@@ -386,9 +386,9 @@ def test_cli_stability_json(capsys, modes_5):
 
 def test_cli_bad_speed_and_no_trim(capsys):
     rc, _, err = _cli(capsys, "stability", "--speed", "0,5")
-    assert rc == 2 and "0.5 m/s" in err and "--speed 0" in err
+    assert rc == 2 and "0.5 m/s" in err and "--speed" in err
     rc, _, err = _cli(capsys, "stability", "--speed", "5", "--set", "XC=25")
-    assert rc == 2 and "no trim" in err
+    assert rc == 2 and "no stable trim angle" in err
 
 
 def test_cli_response_json(capsys, tmp_path):

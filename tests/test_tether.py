@@ -445,7 +445,7 @@ def test_cli_bad_input(capsys, tmp_path):
         (["--wind-profile", str(bad)], "increase strictly"),
         (["--wind-profile", str(tmp_path / "none.csv")], "cannot read"),
         (["--vehicle", "small-aerostat", "--alpha", "-20"], "top angle"),
-        (["--hold-height", "50000", "--alpha", "5", "--elements", "5"], "no solution"),
+        (["--hold-height", "50000", "--alpha", "5", "--elements", "5"], "no tether length holds"),
         (["--method", "neumark", "--density", "isa"], "uniform"),
     ]
     for argv, message in cases:

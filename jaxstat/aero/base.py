@@ -10,7 +10,7 @@ import jax.numpy as jnp
 
 from .tail import DynamicDerivatives
 
-from .._arrays import as_float
+from ..arrays import as_float
 
 
 class AbstractAero(eqx.Module):

@@ -7,7 +7,7 @@ import jax.numpy as jnp
 
 from .base import AbstractAero
 
-from .._arrays import as_float
+from ..arrays import as_float
 
 
 def _polyval_ascending(coeffs, x):

@@ -8,7 +8,7 @@ import jax.numpy as jnp
 from .. import geometry
 from .base import AbstractAero
 
-from .._arrays import as_float
+from ..arrays import as_float
 
 
 class SemiEmpiricalAero(AbstractAero):

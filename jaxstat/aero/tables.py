@@ -14,7 +14,7 @@ import numpy as np
 
 from .base import AbstractAero
 
-from .._arrays import as_float
+from ..arrays import as_float
 from ..errors import InputError
 
 _TABLE_FILES = {

@@ -21,7 +21,7 @@ import jax.numpy as jnp
 import lineax as lx
 import numpy as np
 
-from .._arrays import as_float
+from ..arrays import as_float
 from ..errors import InputError
 from ..numerics import BlockTridiagonal, DenseStageSolve, Rodas4
 from .model import ENVELOPE_STATES, NODE_STATES, DynamicsModel, body_to_earth

@@ -28,7 +28,7 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
-from .._arrays import as_float
+from ..arrays import as_float
 from ..aero import transfer_to_cm
 from ..constants import G
 from ..errors import InputError

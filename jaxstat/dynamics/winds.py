@@ -22,7 +22,7 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
-from .._arrays import as_float
+from ..arrays import as_float
 from ..errors import InputError
 
 

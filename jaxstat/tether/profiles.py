@@ -26,7 +26,7 @@ import numpy as np
 from ..atmosphere import air_density
 from ..errors import InputError
 
-from .._arrays import as_float as _as_float
+from ..arrays import as_float
 
 
 class AbstractProfile(eqx.Module):
@@ -50,7 +50,7 @@ class AbstractProfile(eqx.Module):
 class ConstantProfile(AbstractProfile):
     """The same value at every altitude (uniform wind, constant density)."""
 
-    value: jnp.ndarray = eqx.field(converter=_as_float)
+    value: jnp.ndarray = eqx.field(converter=as_float)
 
     def __call__(self, altitude_m):
         return self.value + 0.0 * altitude_m
@@ -59,7 +59,7 @@ class ConstantProfile(AbstractProfile):
 class ISADensityProfile(AbstractProfile):
     """ISA + delta_T air density (kg/m^3) at each altitude (eqs 1.4, 1.5, 1.7)."""
 
-    delta_T: jnp.ndarray = eqx.field(converter=_as_float)
+    delta_T: jnp.ndarray = eqx.field(converter=as_float)
 
     def __call__(self, altitude_m):
         return air_density(altitude_m, self.delta_T)
@@ -76,10 +76,10 @@ class PowerLawProfile(AbstractProfile):
     """V(h) = speed (h / reference_height)^exponent, h the height above the anchor; 0 at and
     below the anchor. ``speed`` (m/s) is the wind at ``reference_height`` (m)."""
 
-    speed: jnp.ndarray = eqx.field(converter=_as_float)
-    exponent: jnp.ndarray = eqx.field(converter=_as_float)
-    reference_height: jnp.ndarray = eqx.field(converter=_as_float, default=1.0)
-    anchor_altitude: jnp.ndarray = eqx.field(converter=_as_float, default=0.0)
+    speed: jnp.ndarray = eqx.field(converter=as_float)
+    exponent: jnp.ndarray = eqx.field(converter=as_float)
+    reference_height: jnp.ndarray = eqx.field(converter=as_float, default=1.0)
+    anchor_altitude: jnp.ndarray = eqx.field(converter=as_float, default=0.0)
 
     def __call__(self, altitude_m):
         h, positive = _positive_height(altitude_m, self.anchor_altitude)
@@ -97,10 +97,10 @@ class LogLawProfile(AbstractProfile):
     """V(h) = speed ln(h/z0) / ln(reference_height/z0) above the roughness length z0 (m),
     0 below it; h the height above the anchor."""
 
-    speed: jnp.ndarray = eqx.field(converter=_as_float)
-    roughness_length: jnp.ndarray = eqx.field(converter=_as_float)
-    reference_height: jnp.ndarray = eqx.field(converter=_as_float, default=10.0)
-    anchor_altitude: jnp.ndarray = eqx.field(converter=_as_float, default=0.0)
+    speed: jnp.ndarray = eqx.field(converter=as_float)
+    roughness_length: jnp.ndarray = eqx.field(converter=as_float)
+    reference_height: jnp.ndarray = eqx.field(converter=as_float, default=10.0)
+    anchor_altitude: jnp.ndarray = eqx.field(converter=as_float, default=0.0)
 
     def __call__(self, altitude_m):
         z0 = self.roughness_length
@@ -146,10 +146,10 @@ class TabulatedProfile(AbstractProfile):
     monotone piecewise cubic (PCHIP: continuous slope, no overshoot); held at the end values
     outside the table. The speeds are used as given (not rescaled to the aerostat's speed)."""
 
-    heights: jnp.ndarray = eqx.field(converter=_as_float)
-    speeds: jnp.ndarray = eqx.field(converter=_as_float)
-    slopes: jnp.ndarray = eqx.field(converter=_as_float)
-    anchor_altitude: jnp.ndarray = eqx.field(converter=_as_float, default=0.0)
+    heights: jnp.ndarray = eqx.field(converter=as_float)
+    speeds: jnp.ndarray = eqx.field(converter=as_float)
+    slopes: jnp.ndarray = eqx.field(converter=as_float)
+    anchor_altitude: jnp.ndarray = eqx.field(converter=as_float, default=0.0)
 
     @classmethod
     def from_points(cls, heights, speeds, anchor_altitude=0.0):

@@ -17,7 +17,7 @@ import jax.numpy as jnp
 
 from .. import aero as aero_mod
 from .. import geometry
-from .._arrays import as_float
+from ..arrays import as_float
 from ..atmosphere import Atmosphere, air_density, helium_density
 from ..constants import G
 
