@@ -9,11 +9,15 @@ at the confluence point (eqs 4.23-4.24).
 The tether is PA-2 with ``elements`` elements in a uniform wind equal to ``speed`` and the
 ISA + delta_T density of each element's altitude, the confluence point at ``height`` (m MSL).
 
-Where the result is not successful (speed below MIN_SPEED, no trim, no net lift) every field
-but ``delta_T``, ``height``, ``rho`` and ``result`` holds a harmless substitute state (speed
-MIN_SPEED, alpha 0, the tether top at twice the tether's weight and 45 deg), chosen with a
-double where so that the cable solve gets valid input and no NaN reaches a gradient; the
-caller masks what it computes from such a point. vmap-safe, jit-able, differentiable.
+Where no state exists (no trim, or no net lift to hold the tether up) the state fields
+``alpha``, ``T1``, ``gamma1`` and the cable hold a harmless substitute (alpha 0, the tether top
+at twice the tether's weight and 45 deg), and wherever the result is not successful (also below
+MIN_SPEED, where the linear cable model is 0/0) ``stiffness`` is built from a fixed,
+non-degenerate substitute cable. Both are chosen with a double where, so the cable solve gets
+valid input and no NaN reaches a gradient; ``speed``, ``delta_T``, ``height`` and ``rho`` are
+always the condition asked for. The caller masks what it computes from such a point:
+``has_state`` says where the state (and the cable) is the vehicle's own, ``result`` where the
+whole operating point is. vmap-safe, jit-able, differentiable.
 """
 
 from __future__ import annotations
@@ -77,13 +81,22 @@ class OperatingPoint(eqx.Module):
     result: OperatingPointResults
     elements: int = eqx.field(static=True)
 
+    @property
+    def has_state(self):
+        """True where alpha, T1, gamma1 and the cable are the vehicle's own (trimmed, or at the
+        imposed alpha, with net lift); False where they are the substitute."""
+        R = OperatingPointResults
+        return (self.result == R.successful) | (self.result == R.below_min_speed)
 
-def operating_point(vehicle, speed, *, delta_T=None, height=None, alpha=None, elements=CABLE_ELEMENTS,
+
+def operating_point(vehicle, speed, *, delta_T=None, height=None, rho=None, alpha=None, elements=CABLE_ELEMENTS,
                     throw=True) -> OperatingPoint:
     """The ``OperatingPoint`` of ``vehicle`` at wind speed ``speed`` (m/s).
 
     delta_T (K, default the vehicle's); height (m MSL of the confluence point, default the
-    vehicle's operating height); alpha (rad): None trims (``jaxstat.statics.trim``), a value
+    vehicle's operating height); rho (kg/m^3): the air density at the confluence point, default
+    the ISA + delta_T density at ``height`` (the cable always takes the ISA + delta_T density of
+    each element's altitude); alpha (rad): None trims (``jaxstat.statics.trim``), a value
     is imposed (T1, gamma1 then follow from eqs 3.1-3.2 at it); elements: PA-2 elements
     (static). With ``throw`` a point whose result is not successful raises (inside jit too,
     with the result's message); with ``throw=False`` read ``result``.
@@ -92,7 +105,7 @@ def operating_point(vehicle, speed, *, delta_T=None, height=None, alpha=None, el
     speed = jnp.asarray(speed, dtype=float)
     dT = vehicle.operating.delta_T if delta_T is None else jnp.asarray(delta_T, dtype=float)
     h = vehicle.operating.height_m if height is None else jnp.asarray(height, dtype=float)
-    rho = vehicle.air_density(delta_T=dT, height_m=h)
+    rho = vehicle.air_density(delta_T=dT, height_m=h) if rho is None else jnp.asarray(rho, dtype=float)
     if alpha is None:
         t = trim(vehicle, speed, rho=rho, throw=False)
         alpha = t.alpha
@@ -105,24 +118,31 @@ def operating_point(vehicle, speed, *, delta_T=None, height=None, alpha=None, el
     result = R.where(valid_top(T1, gamma1), R.successful, R.no_net_lift)
     result = R.where(not_converged, R.trim_not_converged, result)
     result = R.where(no_trim, R.no_trim, result)
-    result = R.where(speed < MIN_SPEED, R.below_min_speed, result)
+    result = R.where((speed < MIN_SPEED) & (result == R.successful), R.below_min_speed, result)
 
-    # double where: a point that is not successful gets a harmless state
-    ok = result == R.successful
+    # double where: where no state exists, a harmless one; the cable is solved at the real speed
+    R_ok = result == R.successful
+    state = R_ok | (result == R.below_min_speed)
     tether = vehicle.tether
-    speed = jnp.where(ok, speed, MIN_SPEED)
-    alpha = jnp.where(ok, alpha, 0.0)
-    T1 = jnp.where(ok, T1, 2.0 * tether.unit_weight * tether.length)
-    gamma1 = jnp.where(ok, gamma1, 0.25 * jnp.pi)
+    wl = tether.unit_weight * tether.length
+    alpha = jnp.where(state, alpha, 0.0)
+    T1 = jnp.where(state, T1, 2.0 * wl)
+    gamma1 = jnp.where(state, gamma1, 0.25 * jnp.pi)
     if throw:
-        speed, alpha, T1, gamma1 = result.error_if((speed, alpha, T1, gamma1), ~ok)
+        alpha, T1, gamma1 = result.error_if((alpha, T1, gamma1), ~R_ok)
 
     sol = pa2(T1, gamma1, length=tether.length, unit_weight=tether.unit_weight, diameter=tether.diameter,
               drag_coefficient=tether.drag_coefficient, wind=ConstantProfile(speed), density=ISADensityProfile(dT),
               top_altitude=h, elements=elements)
-    nd = normal_drag_per_length(rho, speed, tether.diameter, tether.drag_coefficient)
-    stiffness = cable_derivatives(T1, gamma1, sol.T0, sol.gamma0, sol.blowby, sol.height, length=tether.length,
-                                  unit_weight=tether.unit_weight, nd=nd)
+    # the stiffnesses of a point that is not successful come from a fixed substitute cable (top at
+    # 45 deg and twice the tether's weight, anchor at 30 deg, the top at (0.5 l, 0.8 l) from it,
+    # MIN_SPEED): not the vehicle's, but finite with finite derivatives
+    l = tether.length
+    nd = normal_drag_per_length(rho, jnp.where(R_ok, speed, MIN_SPEED), tether.diameter, tether.drag_coefficient)
+    sub = (2.0 * wl, 0.25 * jnp.pi, 2.0 * wl - 0.8 * wl, jnp.pi / 6.0, 0.5 * l, 0.8 * l)
+    real = (T1, gamma1, sol.T0, sol.gamma0, sol.blowby, sol.height)
+    k_in = [jnp.where(R_ok, r, s_) for r, s_ in zip(real, sub)]
+    stiffness = cable_derivatives(*k_in, length=l, unit_weight=tether.unit_weight, nd=nd)
     return OperatingPoint(speed=speed, delta_T=jnp.asarray(dT, dtype=float), height=jnp.asarray(h, dtype=float),
                           rho=rho, alpha=alpha, T1=T1, gamma1=gamma1, cable=sol, stiffness=stiffness, result=result,
                           elements=elements)

@@ -44,7 +44,7 @@ from jaxstat.arrays import as_float as _asarray
 from jaxstat.errors import InputError
 from jaxstat.linear import MIN_SPEED, margin_of_points
 from jaxstat.numerics import smooth_max
-from jaxstat.operating import OperatingPointResults, operating_point
+from jaxstat.operating import operating_point
 from jaxstat.vehicle import Aerostat
 
 
@@ -216,13 +216,6 @@ class BlowBy(AbstractTerm):
     name: ClassVar[str] = "blowby"
     unit: ClassVar[str] = "m"
 
-    def check(self, speeds, delta_Ts):
-        top = float(np.max(speeds))
-        if top < MIN_SPEED:
-            raise InputError("speeds", f"the blow-by is taken at the top speed, {top:g} m/s here; it needs a top "
-                             f"speed >= {MIN_SPEED:g} m/s (the operating point's smallest)")
-        return []
-
     def __call__(self, ev):
         i = jnp.argmax(ev.speeds)
 
@@ -232,7 +225,7 @@ class BlowBy(AbstractTerm):
             # shape: count the whole tether length blown downwind
             op = operating_point(ev.vehicle, ev.speeds[i], delta_T=dT, alpha=alpha, elements=self.elements,
                                  throw=False)
-            return jnp.where(op.result == OperatingPointResults.successful, op.cable.blowby, ev.vehicle.tether.length)
+            return jnp.where(op.has_state, op.cable.blowby, ev.vehicle.tether.length)
 
         return jnp.mean(jax.vmap(one)(ev.alpha[:, i], ev.delta_Ts))
 

@@ -326,16 +326,22 @@ def test_stability_margin_and_gradient(test_aerostat):
 
 
 def test_operating_point_results_and_substitute(test_aerostat):
-    """A point below MIN_SPEED or without net lift reports why and carries the substitute state
-    (finite, with finite gradients), so a vmapped, differentiated caller can mask it."""
+    """A point below MIN_SPEED or without net lift reports why. Below MIN_SPEED the state and
+    the cable are the vehicle's own (``has_state``) and only the stiffnesses are the substitute;
+    without net lift the state is the substitute too. Everything stays finite, with finite
+    gradients, so a vmapped, differentiated caller can mask it."""
     R = OperatingPointResults
     v = test_aerostat
     at = eqx.filter_jit(lambda V, a: operating_point(v, V, alpha=a, throw=False))
     assert at(5.0, 0.01).result == R.successful
     low, unheld = at(0.2, 0.01), at(25.0, -0.6)  # -0.6 rad at 25 m/s: the lift pulls the tether down
     assert low.result == R.below_min_speed and unheld.result == R.no_net_lift
+    assert bool(low.has_state) and not bool(unheld.has_state)
+    assert float(low.speed) == 0.2 and float(low.alpha) == 0.01
+    T1, gamma1 = jaxstat.statics.tension(v, 0.01, 0.2, v.air_density())
+    np.testing.assert_allclose([float(low.T1), float(low.gamma1)], [float(T1), float(gamma1)], rtol=1e-15)
+    assert float(unheld.speed) == 25.0 and float(unheld.alpha) == 0.0 and float(unheld.gamma1) == 0.25 * np.pi
     for op in (low, unheld):
-        assert float(op.speed) == L.MIN_SPEED and float(op.alpha) == 0.0 and float(op.gamma1) == 0.25 * np.pi
         assert all(np.all(np.isfinite(np.asarray(x))) for x in jax.tree.leaves(op.stiffness))
     real_parts = lambda a: L.eigenvalues(L.longitudinal_matrix(v, operating_point(v, 25.0, alpha=a, throw=False))).real  # noqa: E731
     assert np.all(np.isfinite(np.asarray(jax.jit(jax.jacfwd(real_parts))(-0.6))))

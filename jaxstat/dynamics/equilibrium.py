@@ -9,6 +9,7 @@ import equinox as eqx
 import jax.numpy as jnp
 import optimistix as optx
 
+from ..operating import operating_point
 from .model import DynamicsModel, body_to_earth
 from .winds import ConstantWind
 
@@ -53,25 +54,24 @@ def equilibrium_state(model: DynamicsModel, wind_velocity, *, guess=None, rtol=1
 
 
 def straight_tether_guess(model: DynamicsModel, wind_velocity):
-    """A state at rest with a straight tether at the statics' trim tension angle gamma1
-    (``jaxstat.statics.trim`` at the model's density) and the envelope at trim, facing the
-    horizontal wind ``wind_velocity`` (3,)."""
-    from ..statics import trim
-
+    """A state at rest with a straight tether at the operating point's tension angle gamma1
+    (``jaxstat.operating.operating_point``: the statics' trim at the model's density) and the
+    envelope at its angle of attack, facing the horizontal wind ``wind_velocity`` (3,). Where
+    the vehicle has no trim, the operating point's substitute state (alpha 0, gamma1 45 deg)."""
     wind_velocity = jnp.asarray(wind_velocity, float)
     speed = jnp.linalg.norm(wind_velocity[:2])
     chi = jnp.arctan2(wind_velocity[1], wind_velocity[0])
-    tr = trim(model.vehicle, speed, rho=model.rho, throw=False)
+    op = operating_point(model.vehicle, speed, rho=model.rho, elements=1, throw=False)
     L = model.vehicle.tether.length
     N = model.nodes
     s = jnp.arange(1, N + 1, dtype=float) / N * L
-    horiz = s * jnp.cos(tr.gamma1)
-    nodes = jnp.stack([horiz * jnp.cos(chi), horiz * jnp.sin(chi), -s * jnp.sin(tr.gamma1)], axis=1)
+    horiz = s * jnp.cos(op.gamma1)
+    nodes = jnp.stack([horiz * jnp.cos(chi), horiz * jnp.sin(chi), -s * jnp.sin(op.gamma1)], axis=1)
     yaw = chi + math.pi
     r_cp, _ = model.arms()
-    R = body_to_earth(yaw, tr.alpha, 0.0)
+    R = body_to_earth(yaw, op.alpha, 0.0)
     cm = nodes[-1] - R @ r_cp
-    env = jnp.concatenate([jnp.zeros(6), jnp.stack([yaw, tr.alpha, 0.0]), cm])
+    env = jnp.concatenate([jnp.zeros(6), jnp.stack([yaw, op.alpha, 0.0]), cm])
     return model.join(jnp.zeros((N - 1, 3)), nodes[:-1], env)
 
 

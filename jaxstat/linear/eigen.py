@@ -299,9 +299,8 @@ def margin_of_points(vehicle, ops, *, temperature=2e-4):
     (unstable). Its eigenvalues come from the operating point's substitute state (double
     where), so gradients stay finite."""
     re = jax.vmap(lambda op: real_parts(vehicle, op))(ops)
-    R = OperatingPointResults
-    ok = ops.result == R.successful
-    linear = ops.result != R.below_min_speed
+    ok = ops.result == OperatingPointResults.successful
+    linear = ops.speed >= MIN_SPEED
     re = jnp.where(ok[:, None], re, jnp.where(linear[:, None], UNHELD_REAL_PART, -jnp.inf))
     return -smooth_max(re.ravel(), temperature)
 
