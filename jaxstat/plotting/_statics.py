@@ -6,6 +6,18 @@ from __future__ import annotations
 import numpy as np
 
 
+def _speed_panels(fig, axes, title):
+    """Finish panels over wind speed: axis label, grid, legend, the figure's title."""
+    for ax in axes:
+        ax.set_xlabel("V (m/s)")
+        ax.grid(True, alpha=0.3)
+        ax.legend()
+    if title:
+        fig.suptitle(title)
+    fig.tight_layout()
+    return fig
+
+
 def aero_figure(alpha_deg, curves):
     """CL, CD, Cmn vs alpha for several sources (Figs 2.25-2.27).
     curves: {label: (CL, CD, Cmn)}, each over ``alpha_deg``."""
@@ -35,14 +47,7 @@ def tension_figure(speeds, curves, title=""):
         ax2.plot(speeds, g1_deg, label=f"alpha = {a:g} deg")
     ax1.set_ylabel("T1 (N)")
     ax2.set_ylabel("gamma1 (deg)")
-    for ax in (ax1, ax2):
-        ax.set_xlabel("V (m/s)")
-        ax.grid(True, alpha=0.3)
-        ax.legend()
-    if title:
-        fig.suptitle(title)
-    fig.tight_layout()
-    return fig
+    return _speed_panels(fig, (ax1, ax2), title)
 
 
 def trim_figure(speeds, curves, title=""):
@@ -60,14 +65,7 @@ def trim_figure(speeds, curves, title=""):
         ax2.plot(speeds[speeds > 0], np.asarray(slope)[speeds > 0], *style, label=label)
     ax1.set_ylabel("trim angle alpha_t (deg)")
     ax2.set_ylabel("dCmg/dalpha (per rad)")
-    for ax in (ax1, ax2):
-        ax.set_xlabel("V (m/s)")
-        ax.grid(True, alpha=0.3)
-        ax.legend()
-    if title:
-        fig.suptitle(title)
-    fig.tight_layout()
-    return fig
+    return _speed_panels(fig, (ax1, ax2), title)
 
 
 def moment_figure(alpha_deg, curves, title=""):
