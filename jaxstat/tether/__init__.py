@@ -14,6 +14,7 @@ from .profiles import (
     wind_profile,
 )
 from ._common import (
+    CableResults,
     CableSolution,
     check_elements,
     check_top,
@@ -32,6 +33,7 @@ from .derivatives import CableDerivatives, cable_derivatives
 __all__ = [
     "AbstractProfile",
     "CableDerivatives",
+    "CableResults",
     "CableSolution",
     "ConstantProfile",
     "HoldResult",

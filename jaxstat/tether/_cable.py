@@ -8,7 +8,14 @@ import jax.numpy as jnp
 import optimistix as optx
 
 from ..errors import InputError
-from ._common import top_and_anchor
+from ._common import (
+    check_elements,
+    check_number,
+    check_profile,
+    check_tether,
+    check_top_host,
+    top_and_anchor,
+)
 from ._neumark import neumark_profiles
 from .polygonal import pa1, pa2
 from .profiles import AbstractProfile, ConstantProfile
@@ -21,7 +28,7 @@ METHODS = tuple(_SOLVERS)
 def method_solver(method):
     """The function that lays out the tether by ``method`` (one of METHODS), with the
     signature of ``pa2``: (T1, gamma1, *, length, unit_weight, diameter, drag_coefficient,
-    wind, density, top_altitude, elements) -> CableSolution."""
+    wind, density, top_altitude, elements, throw) -> CableSolution."""
     try:
         return _SOLVERS[method]
     except (KeyError, TypeError):
@@ -42,6 +49,7 @@ def cable(
     top_altitude=None,
     anchor_altitude=None,
     elements: int = 100,
+    throw: bool = True,
 ):
     """The tether from the confluence point to the anchor by ``method`` ("neumark", "pa1",
     "pa2"), consistent with ground-referenced profiles.
@@ -52,15 +60,32 @@ def cable(
     ``needs_anchor``), or a density by altitude with the anchor fixed, makes the solution
     depend on its own height h: h is then the root of F(h) - h = 0 (Newton, implicit
     differentiation), F(h) being the height the method gives with the profiles anchored at h.
+
+    Concrete inputs out of range raise InputError naming the argument (T1 > 0 N, 0 < gamma1
+    <= 90 deg, length, unit_weight, diameter, drag_coefficient > 0, wind speeds >= 0 m/s,
+    densities > 0, finite altitudes, elements an int >= 1). The solution's ``result``
+    (``CableResults``) says whether it is a tether; with ``throw`` (the default) a failed one
+    raises: on the host InputError("wind") for a wind table that does not cover the anchor to
+    the confluence point, SolveError("cable") for a tether that folds back below -90 deg or a
+    non-finite number; under jit an error_if. With ``throw=False`` read ``result``.
     """
     top_and_anchor(0.0, top_altitude, anchor_altitude)  # exactly one of them, before any solve
     solver = method_solver(method)
+    check_elements(elements)
+    check_top_host(T1, gamma1)
+    check_tether(length, unit_weight, diameter, drag_coefficient)
+    check_profile("wind", wind, "wind")
+    check_profile("density", density, "density")
+    for name, value, what in (("top_altitude", top_altitude, "the altitude of the confluence point"),
+                              ("anchor_altitude", anchor_altitude, "the altitude of the anchor")):
+        if value is not None:
+            check_number(name, value, what=what, unit="m MSL")
     uniform = isinstance(wind, ConstantProfile) and isinstance(density, ConstantProfile)
     needs_root = wind.needs_anchor or density.needs_anchor or (anchor_altitude is not None and not uniform)
     T1 = jnp.asarray(T1, float)
     gamma1 = jnp.asarray(gamma1, float)
 
-    def solve(h):
+    def solve(h, throw=False):
         top, anchor = top_and_anchor(h, top_altitude, anchor_altitude)
         return solver(
             T1,
@@ -73,11 +98,12 @@ def cable(
             density=density.anchored(anchor, h),
             top_altitude=top,
             elements=elements,
+            throw=throw,
         )
 
     h_guess = jnp.asarray(length, float) * jnp.sin(gamma1)
     if not needs_root:
-        return solve(h_guess)
+        return solve(h_guess, throw)
     h0 = jax.lax.stop_gradient(solve(h_guess).height)
     sol = optx.root_find(
         lambda h, _: solve(h).height - h,
@@ -86,4 +112,4 @@ def cable(
         max_steps=50,
         adjoint=optx.ImplicitAdjoint(),
     )
-    return solve(sol.value)
+    return solve(sol.value, throw)

@@ -17,7 +17,8 @@ the root of T1/(n_d tau1) * int_gamma^gamma1 (...) = s, found by bisection in
 
 Zero wind is singular (n_d = 0, p infinite): there the tether hangs vertically,
 T = T1 - wc s, which these functions return in that case (selected with a double where so
-the gradient stays finite; ``NeumarkEnds.vertical`` says so).
+the gradient stays finite; ``NeumarkEnds.vertical`` says so). Only an exact zero selects it:
+a NaN wind is an invalid input, never a calm.
 """
 
 from __future__ import annotations
@@ -28,7 +29,22 @@ import jax.numpy as jnp
 import numpy as np
 import optimistix as optx
 
-from ._common import CableSolution, check_elements, check_top, check_uniform, normal_drag_per_length, tau
+from ._common import (
+    CableResults,
+    CableSolution,
+    check_elements,
+    check_number,
+    check_profile,
+    check_tether,
+    check_top,
+    check_top_host,
+    check_uniform,
+    finish,
+    inputs_ok,
+    node_result,
+    normal_drag_per_length,
+    tau,
+)
 from .profiles import AbstractProfile
 
 _GL_NODES, _GL_WEIGHTS = np.polynomial.legendre.leggauss(64)
@@ -38,13 +54,14 @@ _HALF_PI = 0.5 * np.pi
 class NeumarkEnds(eqx.Module):
     """The closed form's end values: gamma0 (rad) and T0 (N) at the anchor, x1, z1 (m): the
     confluence point's blow-by and height above the anchor; vertical: True where the wind is
-    zero and the vertical tether was returned instead."""
+    zero and the vertical tether was returned instead; result: a ``CableResults`` item."""
 
     gamma0: jnp.ndarray
     T0: jnp.ndarray
     x1: jnp.ndarray
     z1: jnp.ndarray
     vertical: jnp.ndarray
+    result: CableResults
 
 
 def _p(unit_weight, nd):
@@ -80,56 +97,68 @@ def _angle_at(s, gamma1, K, p):
     return sol.value
 
 
-def _setup(T1, gamma1, length, unit_weight, diameter, drag_coefficient, wind_speed, density, throw=True):
+def _check(T1, gamma1, length, unit_weight, diameter, drag_coefficient, wind_speed, density):
+    """The host checks of the closed form's inputs (InputError; traced values pass)."""
+    check_top_host(T1, gamma1)
+    check_tether(length, unit_weight, diameter, drag_coefficient)
+    check_number("wind_speed", wind_speed, what="the wind speed (a magnitude)", unit="m/s", minimum=0.0)
+    check_number("density", density, what="the air density", unit="kg/m^3", above=0.0)
+
+
+def _setup(T1, gamma1, length, unit_weight, diameter, drag_coefficient, wind_speed, density):
     T1, gamma1 = check_top(T1, gamma1)
+    wind_speed = jnp.asarray(wind_speed, float)
+    density = jnp.asarray(density, float)
     nd = normal_drag_per_length(density, wind_speed, diameter, drag_coefficient)
-    windy = nd > 0.0
-    nd_safe = jnp.where(windy, nd, 1.0)  # double where: the vertical branch is used at zero wind
+    windy = ~(nd == 0.0)  # a NaN is windy (and invalid), never the calm branch
+    nd_safe = jnp.where(nd > 0.0, nd, 1.0)  # double where: the vertical branch is used at zero wind
     p = _p(unit_weight, nd_safe)
     K = T1 / (nd_safe * tau(gamma1, p))
     reach = K * _integrals(-_HALF_PI, gamma1, p)[0]
     length = jnp.asarray(length, float)
-    if not throw:
-        return T1, gamma1, nd_safe, windy, p, K, length
-    length = eqx.error_if(
-        length,
-        windy & (reach < length),
-        "no tether solution: the tether is longer than the closed form can lay out from the confluence "
-        "point (it would fold below -90 deg at the anchor); shorten it or raise the top tension",
-    )
-    return T1, gamma1, nd_safe, windy, p, K, length
+    ok = inputs_ok(T1=T1, gamma1=gamma1, length=length, unit_weight=unit_weight, diameter=diameter,
+                   drag_coefficient=drag_coefficient, wind_speeds=wind_speed, densities=density)
+    # too long: in wind it would fold below -90 deg at the anchor; in calm it hangs on no tension
+    fold = jnp.where(windy, reach < length, T1 - unit_weight * length <= 0.0)
+    return T1, gamma1, nd_safe, windy, p, K, length, ok, fold
 
 
 def neumark_ends(T1, gamma1, *, length, unit_weight, diameter, drag_coefficient, wind_speed, density, throw=True):
     """gamma0, T0, x1, z1 of the closed form (eqs 3.28-3.35) as ``NeumarkEnds``.
 
     T1 (N), gamma1 (rad): top tension and angle; length (m); unit_weight wc (N/m);
-    diameter dc (m); drag_coefficient CDc; wind_speed V (m/s); density rho (kg/m^3).
-    With ``throw`` a tether too long for any solution raises; without, gamma0 sticks at -90 deg.
+    diameter dc (m); drag_coefficient CDc; wind_speed V (m/s, >= 0); density rho (kg/m^3).
+    Concrete inputs out of range raise InputError naming the argument. ``result``
+    (``CableResults``): a tether too long for any solution is ``folds_below_anchor`` (gamma0
+    then sticks at -90 deg); with ``throw`` a failed result raises (SolveError on the host,
+    an error_if under jit).
     """
-    T1, gamma1, nd, windy, p, K, length = _setup(
-        T1, gamma1, length, unit_weight, diameter, drag_coefficient, wind_speed, density, throw
+    _check(T1, gamma1, length, unit_weight, diameter, drag_coefficient, wind_speed, density)
+    T1, gamma1, nd, windy, p, K, length, ok, fold = _setup(
+        T1, gamma1, length, unit_weight, diameter, drag_coefficient, wind_speed, density
     )
     gamma0 = _angle_at(length, gamma1, K, p)
     T0 = T1 * tau(gamma0, p) / tau(gamma1, p)
     x1 = K * _integrals(gamma0, gamma1, p)[1]
     z1 = (T1 - T0) / unit_weight
-    return NeumarkEnds(
-        gamma0=jnp.where(windy, gamma0, gamma1),
-        T0=jnp.where(windy, T0, T1 - unit_weight * length),
-        x1=jnp.where(windy, x1, 0.0),
-        z1=jnp.where(windy, z1, length),
-        vertical=~windy,
-    )
+    gamma0 = jnp.where(windy, gamma0, gamma1)
+    T0 = jnp.where(windy, T0, T1 - unit_weight * length)
+    x1 = jnp.where(windy, x1, 0.0)
+    z1 = jnp.where(windy, z1, length)
+    result = node_result(ok, True, jnp.stack([T1, T0]), jnp.stack([gamma1, gamma0]), x1, z1, fold=fold)
+    ends = NeumarkEnds(gamma0=gamma0, T0=T0, x1=x1, z1=z1, vertical=~windy, result=result)
+    return finish(ends, throw)
 
 
-def neumark(T1, gamma1, *, length, unit_weight, diameter, drag_coefficient, wind_speed, density, elements=100):
+def neumark(T1, gamma1, *, length, unit_weight, diameter, drag_coefficient, wind_speed, density, elements=100,
+            throw=True):
     """The closed-form tether at N + 1 nodes equally spaced along it, from the confluence point
     (index 0) to the anchor (index N), as a ``CableSolution`` (positions relative to the
-    anchor). Arguments as ``neumark_ends``; elements: N (static).
+    anchor). Arguments, checks and ``throw`` as ``neumark_ends``; elements: N (static).
     """
     elements = check_elements(elements)
-    T1, gamma1, nd, windy, p, K, length = _setup(
+    _check(T1, gamma1, length, unit_weight, diameter, drag_coefficient, wind_speed, density)
+    T1, gamma1, nd, windy, p, K, length, ok, fold = _setup(
         T1, gamma1, length, unit_weight, diameter, drag_coefficient, wind_speed, density
     )
     s = length * jnp.arange(elements + 1) / elements
@@ -140,19 +169,22 @@ def neumark(T1, gamma1, *, length, unit_weight, diameter, drag_coefficient, wind
     gamma0 = gamma[-1]
     x = jax.vmap(lambda g: K * _integrals(gamma0, g, p)[1])(gamma)
     z = (T - T[-1]) / unit_weight
-    return CableSolution(
-        x=jnp.where(windy, x, 0.0),
-        z=jnp.where(windy, z, length - s),
-        T=jnp.where(windy, T, T1 - unit_weight * s),
-        gamma=jnp.where(windy, gamma, gamma1),
-    )
+    x = jnp.where(windy, x, 0.0)
+    z = jnp.where(windy, z, length - s)
+    T = jnp.where(windy, T, T1 - unit_weight * s)
+    gamma = jnp.where(windy, gamma, gamma1)
+    result = node_result(ok, True, T, gamma, x, z, fold=fold)
+    return finish(CableSolution(x=x, z=z, T=T, gamma=gamma, result=result), throw)
 
 
 def neumark_profiles(T1, gamma1, *, length, unit_weight, diameter, drag_coefficient, wind: AbstractProfile,
-                     density: AbstractProfile, top_altitude=None, elements=100):
+                     density: AbstractProfile, top_altitude=None, elements=100, throw=True):
     """``neumark`` with the polygonal methods' signature; wind and density must be uniform
-    (``ConstantProfile``): the closed form holds only then (``check_uniform``)."""
+    (``ConstantProfile``): the closed form holds only then (``check_uniform``). Errors name
+    ``wind`` and ``density`` (the profiles), not ``wind_speed``."""
     check_uniform(wind, density)
+    check_profile("wind", wind, "wind")
+    check_profile("density", density, "density")
     return neumark(T1, gamma1, length=length, unit_weight=unit_weight, diameter=diameter,
                    drag_coefficient=drag_coefficient, wind_speed=wind.value, density=density.value,
-                   elements=elements)
+                   elements=elements, throw=throw)

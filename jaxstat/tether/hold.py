@@ -16,7 +16,19 @@ import jax.numpy as jnp
 import optimistix as optx
 
 from ._cable import method_solver
-from ._common import CableSolution, check_top, check_uniform, top_and_anchor
+from ._common import (
+    CableResults,
+    CableSolution,
+    check_elements,
+    check_number,
+    check_profile,
+    check_tether,
+    check_top,
+    check_top_host,
+    check_uniform,
+    table_coverage_error,
+    top_and_anchor,
+)
 from ._neumark import neumark_ends
 from .profiles import AbstractProfile
 
@@ -28,6 +40,11 @@ class HoldResults(eqx.Enumeration):
     no_solution = ("no tether length holds the confluence point that high: with this top tension and angle the "
                    "height peaks where the tether leaves the anchor horizontally")
     height_not_positive = "the height of the confluence point above the anchor must be positive"
+    outside_profile = (
+        "the tether reaches altitudes outside the wind profile's table (a table is not extrapolated): give a "
+        "table that covers the anchor to the confluence point")
+    cable_failed = ("the tether at the length found is not a solution (an input out of range, a fold below -90 deg "
+                    "or a non-finite number)")
 
 
 class HoldResult(eqx.Module):
@@ -65,7 +82,20 @@ def hold_height(
     counted from; give ``top_altitude`` (m MSL of the confluence point, the anchor at
     top - height) or ``anchor_altitude`` (m MSL). Other arguments as ``cable``.
     Returns ``HoldResult``; with ``throw`` a height out of reach raises (equinox.error_if).
+    Concrete inputs out of range raise InputError naming the argument (as ``cable``; height
+    > 0 m, nominal_length finite); a wind table that does not cover the anchor to ``height``
+    raises InputError("wind") on the host (``HoldResults.outside_profile`` under jit).
     """
+    check_number("height", height, what="the height to hold above the anchor", unit="m", above=0.0)
+    check_number("nominal_length", nominal_length, what="the nominal tether length", unit="m", above=0.0)
+    check_elements(elements)
+    check_top_host(T1, gamma1)
+    check_tether(1.0, unit_weight, diameter, drag_coefficient)
+    check_profile("wind", wind, "wind")
+    check_profile("density", density, "density")
+    for name, value in (("top_altitude", top_altitude), ("anchor_altitude", anchor_altitude)):
+        if value is not None:
+            check_number(name, value, what="an altitude", unit="m MSL")
     H = jnp.asarray(height, float)
     top, anchor = top_and_anchor(H, top_altitude, anchor_altitude)
     solver = method_solver(method)
@@ -76,7 +106,7 @@ def hold_height(
 
     def solve(length):
         return solver(T1, gamma1, length=length, wind=wind, density=density, top_altitude=top,
-                      elements=elements, **common)
+                      elements=elements, throw=False, **common)
 
     if method == "neumark":  # the root needs only the ends: skip the per-node root finds
         check_uniform(wind, density)
@@ -102,9 +132,18 @@ def hold_height(
     if method == "neumark":  # the nodes only where the root is a solution
         length = jnp.where(sol.result == optx.RESULTS.successful, length, 1e-3)
     solution = solve(length)
-    unreached = (sol.result != optx.RESULTS.successful) | (solution.gamma0 < 0.0)
-    result = HoldResults.where(H <= 0.0, HoldResults.height_not_positive,
-                               HoldResults.where(unreached, HoldResults.no_solution, HoldResults.successful))
+    C = CableResults
+    unreached = ((sol.result != optx.RESULTS.successful) | (solution.gamma0 < 0.0)
+                 | (solution.result == C.folds_below_anchor))
+    result = HoldResults.where(unreached, HoldResults.no_solution, HoldResults.successful)
+    cable_failed = (solution.result == C.invalid_input) | (solution.result == C.non_finite)
+    result = HoldResults.where(cable_failed, HoldResults.cable_failed, result)
+    result = HoldResults.where(solution.result == C.outside_profile, HoldResults.outside_profile, result)
+    result = HoldResults.where(~(H > 0.0), HoldResults.height_not_positive, result)
+    if not isinstance(result._value, jax.core.Tracer) and bool(result == HoldResults.outside_profile):
+        error = table_coverage_error("wind", wind, 0.0, H)
+        if error is not None:
+            raise error
     if throw:
         length = result.error_if(length, result != HoldResults.successful)
     extra = length - nominal_length

@@ -16,7 +16,20 @@ from __future__ import annotations
 import jax
 import jax.numpy as jnp
 
-from ._common import CableSolution, check_elements, check_top, normal_drag_per_length
+from ._common import (
+    CableSolution,
+    check_elements,
+    check_profile,
+    check_tether,
+    check_top,
+    check_top_host,
+    check_number,
+    finish,
+    inputs_ok,
+    node_result,
+    normal_drag_per_length,
+    table_coverage_error,
+)
 from .profiles import AbstractProfile
 
 PA1_NEWTON_ITERATIONS = 6
@@ -30,13 +43,38 @@ def _element_step(T, gamma, delta, dl, nd, wc):
     return jnp.hypot(horizontal, vertical), jnp.arctan2(vertical, horizontal)
 
 
-def _assemble(T1, gamma1, Ts, gammas, dxs, dzs):
+def _check(T1, gamma1, length, unit_weight, diameter, drag_coefficient, wind, density, top_altitude, elements):
+    """The host checks of the polygonal methods' inputs (InputError; traced values pass)."""
+    elements = check_elements(elements)
+    check_top_host(T1, gamma1)
+    check_tether(length, unit_weight, diameter, drag_coefficient)
+    check_profile("wind", wind, "wind")
+    check_profile("density", density, "density")
+    check_number("top_altitude", top_altitude, what="the altitude of the confluence point", unit="m MSL")
+    return elements
+
+
+def _assemble(T1, gamma1, Ts, gammas, dxs, dzs, speeds, densities, *, length, unit_weight, diameter,
+              drag_coefficient, wind, density, top_altitude, throw):
     T = jnp.concatenate([jnp.atleast_1d(T1), Ts])
     gamma = jnp.concatenate([jnp.atleast_1d(gamma1), gammas])
     # positions relative to the anchor: sum the elements below each node
     x_below = jnp.concatenate([jnp.cumsum(dxs[::-1])[::-1], jnp.zeros(1)])
     z_below = jnp.concatenate([jnp.cumsum(dzs[::-1])[::-1], jnp.zeros(1)])
-    return CableSolution(x=x_below, z=z_below, T=T, gamma=gamma)
+    top_altitude = jnp.asarray(top_altitude, float)
+    altitudes = top_altitude - z_below[0] + z_below  # of the nodes, m MSL
+    ok = inputs_ok(T1=T1, gamma1=gamma1, length=length, unit_weight=unit_weight, diameter=diameter,
+                   drag_coefficient=drag_coefficient, wind_speeds=speeds, densities=densities,
+                   top_altitude=top_altitude)
+    covered = jnp.all(wind.covers(altitudes)) & jnp.all(density.covers(altitudes))
+    result = node_result(ok, covered, T, gamma, x_below, z_below)
+    solution = CableSolution(x=x_below, z=z_below, T=T, gamma=gamma, result=result)
+    anchor = getattr(wind, "anchor_altitude", 0.0)
+
+    def coverage():
+        return table_coverage_error("wind", wind, altitudes[-1] - anchor, altitudes[0] - anchor)
+
+    return finish(solution, throw, coverage=coverage)
 
 
 def pa2(
@@ -51,26 +89,40 @@ def pa2(
     density: AbstractProfile,
     top_altitude,
     elements: int = 100,
+    throw: bool = True,
 ):
     """Polygonal approximation 2 (eqs 3.40-3.41): each element lies at its upper angle.
 
     T1 (N), gamma1 (rad): tension and angle at the confluence point; length (m);
     unit_weight wc (N/m); diameter dc (m); wind, density: profiles of altitude; top_altitude:
     altitude MSL of the confluence point (m); elements: N (static).
+
+    Concrete inputs out of range raise InputError naming the argument (T1 > 0, 0 < gamma1 <= 90
+    deg, length, unit_weight, diameter, drag_coefficient > 0, wind speeds >= 0, densities > 0,
+    all finite). The solution's ``result`` (``CableResults``) says whether it is a tether: a
+    tether that folds back below -90 deg before the anchor, a non-finite number, a wind table
+    that does not cover the tether, or (traced) an input out of range is not. With ``throw``
+    such a result raises (on the host: InputError for the table, SolveError otherwise; under
+    jit: an error_if); with ``throw=False`` read ``result`` (vmap, grad, the optimiser).
     """
-    dl = length / check_elements(elements)
+    elements = _check(T1, gamma1, length, unit_weight, diameter, drag_coefficient, wind, density, top_altitude,
+                      elements)
+    dl = length / elements
     T1, gamma1 = check_top(T1, gamma1)
 
     def step(carry, _):
         T, gamma, altitude = carry
-        nd = normal_drag_per_length(density(altitude), wind(altitude), diameter, drag_coefficient)
+        rho, V = density(altitude), wind(altitude)
+        nd = normal_drag_per_length(rho, V, diameter, drag_coefficient)
         T_next, gamma_next = _element_step(T, gamma, gamma, dl, nd, unit_weight)
         dx, dz = dl * jnp.cos(gamma), dl * jnp.sin(gamma)
-        return (T_next, gamma_next, altitude - dz), (T_next, gamma_next, dx, dz)
+        return (T_next, gamma_next, altitude - dz), (T_next, gamma_next, dx, dz, V, rho)
 
     init = (jnp.asarray(T1, float), jnp.asarray(gamma1, float), jnp.asarray(top_altitude, float))
-    _, (Ts, gammas, dxs, dzs) = jax.lax.scan(step, init, None, length=elements)
-    return _assemble(T1, gamma1, Ts, gammas, dxs, dzs)
+    _, (Ts, gammas, dxs, dzs, Vs, rhos) = jax.lax.scan(step, init, None, length=elements)
+    return _assemble(T1, gamma1, Ts, gammas, dxs, dzs, Vs, rhos, length=length, unit_weight=unit_weight,
+                     diameter=diameter, drag_coefficient=drag_coefficient, wind=wind, density=density,
+                     top_altitude=top_altitude, throw=throw)
 
 
 def _pa1_lower_angle(T, gamma, dl, nd, wc):
@@ -105,23 +157,29 @@ def pa1(
     density: AbstractProfile,
     top_altitude,
     elements: int = 100,
+    throw: bool = True,
 ):
     """Polygonal approximation 1 (eqs 3.38-3.39): each element at the mean of its end angles.
 
-    Same arguments and result as ``pa2``.
+    Same arguments, checks and result as ``pa2``.
     """
-    dl = length / check_elements(elements)
+    elements = _check(T1, gamma1, length, unit_weight, diameter, drag_coefficient, wind, density, top_altitude,
+                      elements)
+    dl = length / elements
     T1, gamma1 = check_top(T1, gamma1)
 
     def step(carry, _):
         T, gamma, altitude = carry
-        nd = normal_drag_per_length(density(altitude), wind(altitude), diameter, drag_coefficient)
+        rho, V = density(altitude), wind(altitude)
+        nd = normal_drag_per_length(rho, V, diameter, drag_coefficient)
         gamma_next = _pa1_lower_angle(T, gamma, dl, nd, unit_weight)
         delta = 0.5 * (gamma + gamma_next)
         T_next, _ = _element_step(T, gamma, delta, dl, nd, unit_weight)  # eq 3.39 (as hypot)
         dx, dz = dl * jnp.cos(delta), dl * jnp.sin(delta)
-        return (T_next, gamma_next, altitude - dz), (T_next, gamma_next, dx, dz)
+        return (T_next, gamma_next, altitude - dz), (T_next, gamma_next, dx, dz, V, rho)
 
     init = (T1, gamma1, jnp.asarray(top_altitude, float))
-    _, (Ts, gammas, dxs, dzs) = jax.lax.scan(step, init, None, length=elements)
-    return _assemble(T1, gamma1, Ts, gammas, dxs, dzs)
+    _, (Ts, gammas, dxs, dzs, Vs, rhos) = jax.lax.scan(step, init, None, length=elements)
+    return _assemble(T1, gamma1, Ts, gammas, dxs, dzs, Vs, rhos, length=length, unit_weight=unit_weight,
+                     diameter=diameter, drag_coefficient=drag_coefficient, wind=wind, density=density,
+                     top_altitude=top_altitude, throw=throw)

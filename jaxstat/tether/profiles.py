@@ -46,6 +46,11 @@ class AbstractProfile(eqx.Module):
         ``top_height`` (m) above it."""
         return self
 
+    def covers(self, altitude_m):
+        """True where the profile is defined at ``altitude_m`` (m MSL) without extrapolation
+        (elementwise, traceable). The tether solves refuse a tether that reaches beyond it."""
+        return jnp.ones(jnp.shape(altitude_m), bool)
+
 
 class ConstantProfile(AbstractProfile):
     """The same value at every altitude (uniform wind, constant density)."""
@@ -141,10 +146,18 @@ def _pchip_slopes(x, y):
     return d
 
 
+COVER_TOLERANCE_M = 1e-6
+"""How far (m) beyond its first and last heights a wind table still counts as covering a node
+(the self-consistent anchor is found to about 1e-9 m)."""
+
+
 class TabulatedProfile(AbstractProfile):
     """Wind speed (m/s) tabulated against the height above the anchor (m), interpolated by a
-    monotone piecewise cubic (PCHIP: continuous slope, no overshoot); held at the end values
-    outside the table. The speeds are used as given (not rescaled to the aerostat's speed)."""
+    monotone piecewise cubic (PCHIP: continuous slope, no overshoot). The speeds are used as
+    given (not rescaled to the aerostat's speed). Called outside the table it holds the end
+    values, but a table is not extrapolated over a tether: ``covers`` is False there (within
+    ``COVER_TOLERANCE_M``) and the tether solves report it (``CableResults.outside_profile``;
+    InputError on the host, naming the table's and the tether's height ranges)."""
 
     heights: jnp.ndarray = eqx.field(converter=as_float)
     speeds: jnp.ndarray = eqx.field(converter=as_float)
@@ -184,6 +197,10 @@ class TabulatedProfile(AbstractProfile):
         h11 = t**2 * (t - 1)
         return h00 * y[k] + h10 * dx * d[k] + h01 * y[k + 1] + h11 * dx * d[k + 1]
 
+    def covers(self, altitude_m):
+        h = altitude_m - self.anchor_altitude
+        return (h >= self.heights[0] - COVER_TOLERANCE_M) & (h <= self.heights[-1] + COVER_TOLERANCE_M)
+
     @property
     def needs_anchor(self):
         return True
@@ -192,25 +209,39 @@ class TabulatedProfile(AbstractProfile):
         return TabulatedProfile(self.heights, self.speeds, self.slopes, anchor_altitude)
 
 
+def _number(cell):
+    try:
+        value = float(cell)
+    except ValueError:
+        return None
+    return value
+
+
 def read_wind_table(path, anchor_altitude=0.0) -> TabulatedProfile:
-    """A CSV of (height above the anchor in m, wind speed in m/s); an optional header row."""
+    """A CSV of (height above the anchor in m, wind speed in m/s); an optional header row.
+
+    Only a first row none of whose cells is a number is a header; any other row that is not
+    two finite numbers (a first row with one number and one word included) is an InputError
+    naming its row (the file's line number)."""
     try:
         with open(path, newline="") as f:
-            rows = [r for r in csv.reader(f) if r and any(c.strip() for c in r)]
+            reader = csv.reader(f)
+            rows = [(reader.line_num, r) for r in reader if r and any(c.strip() for c in r)]
     except OSError as e:
         raise InputError("path", f"{path}: cannot read the file ({e.strerror})") from None
+    except (csv.Error, UnicodeDecodeError) as e:
+        raise InputError("path", f"{path}: not a CSV text file ({e})") from None
     heights, speeds = [], []
-    for i, row in enumerate(rows):
-        try:
-            if len(row) < 2:
-                raise ValueError
-            h, s = float(row[0]), float(row[1])
-        except ValueError:
-            if i == 0:
-                continue  # header
-            raise InputError("path", f"{path}: row {i + 1} {row!r}: expected two numbers, height (m), speed (m/s)") from None
+    for i, (line, row) in enumerate(rows):
+        cells = [c.strip() for c in row]
+        values = [_number(c) for c in cells]
+        if i == 0 and all(v is None for v in values):
+            continue  # a header: no cell is a number
+        if len(cells) < 2 or values[0] is None or values[1] is None or any(c for c in cells[2:]):
+            raise InputError("path", f"{path}: row {line} {row!r}: expected two numbers, height (m), speed (m/s)")
+        h, s = values[0], values[1]
         if not (math.isfinite(h) and math.isfinite(s)):
-            raise InputError("path", f"{path}: row {i + 1}: values must be finite")
+            raise InputError("path", f"{path}: row {line}: values must be finite")
         heights.append(h)
         speeds.append(s)
     try:
