@@ -265,7 +265,7 @@ def node_result(ok, covered, T, gamma, x, z, fold=None):
         jnp.isfinite(z))
     result = R.where(folds, R.folds_below_anchor, R.successful)
     result = R.where(~finite, R.non_finite, result)
-    result = R.where(~covered, R.outside_profile, result)
+    result = R.where(~jnp.asarray(covered, bool), R.outside_profile, result)
     return R.where(~ok, R.invalid_input, result)
 
 
