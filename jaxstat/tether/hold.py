@@ -129,11 +129,16 @@ def hold_height(
         adjoint=optx.ImplicitAdjoint(),
     )
     length = sol.value
-    if method == "neumark":  # the nodes only where the root is a solution
-        length = jnp.where(sol.result == optx.RESULTS.successful, length, 1e-3)
-    solution = solve(length)
+    # the nodes only where the root is a solution; elsewhere (the root may be NaN) at a valid
+    # stand-in length, so that a failed root is the result no_solution, not a bad input
+    root_ok = (sol.result == optx.RESULTS.successful) & jnp.isfinite(length) & (length > 0.0)
+    if method == "neumark":
+        length = jnp.where(root_ok, length, 1e-3)
+        solution = solve(length)
+    else:
+        solution = solve(jnp.where(root_ok, length, l0))
     C = CableResults
-    unreached = ((sol.result != optx.RESULTS.successful) | (solution.gamma0 < 0.0)
+    unreached = (~root_ok | (solution.gamma0 < 0.0)
                  | (solution.result == C.folds_below_anchor))
     result = HoldResults.where(unreached, HoldResults.no_solution, HoldResults.successful)
     cable_failed = (solution.result == C.invalid_input) | (solution.result == C.non_finite)
