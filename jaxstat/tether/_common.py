@@ -279,8 +279,9 @@ def table_coverage_error(argument, wind, lowest, highest):
     tol = 1e-6 + 1e-9 * max(abs(a), abs(b), abs(lo), abs(hi))
     if lo >= a - tol and hi <= b + tol:
         return None
+    shown_lo, shown_hi = (0.0 if abs(v) < 1e-6 else v for v in (lo, hi))
     return InputError(argument, f"the wind table covers {a:g} to {b:g} m above the anchor, but the tether spans "
-                      f"{lo:.6g} to {hi:.6g} m above it: a table is not extrapolated; give one that covers the "
+                      f"{shown_lo:.6g} to {shown_hi:.6g} m above it: a table is not extrapolated; give one that covers the "
                       "anchor to the confluence point")
 
 
