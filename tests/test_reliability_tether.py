@@ -211,3 +211,11 @@ def test_hold_height_inputs(setup):
         assert e.value.argument == argument
     res = hold_height(T1, g1, height=500.0, throw=False, **args)
     assert res.result == HoldResults.successful and res.solution.result == CableResults.successful
+
+
+def test_hold_height_out_of_reach_on_the_host(setup):
+    T1, g1, kw = setup
+    with pytest.raises(SolveError, match="no tether length") as e:
+        hold_height(T1, g1, height=50000.0, nominal_length=1000.0, wind=ConstantProfile(25.0),
+                    density=ConstantProfile(1.1), top_altitude=1000.0, elements=5, **kw)
+    assert e.value.what == "hold_height"

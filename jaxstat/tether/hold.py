@@ -15,6 +15,7 @@ import jax
 import jax.numpy as jnp
 import optimistix as optx
 
+from ..errors import raise_if_failed
 from ._cable import method_solver
 from ._common import (
     CableResults,
@@ -81,7 +82,8 @@ def hold_height(
     T1 (N), gamma1 (rad): top tension and angle; nominal_length (m): the tether the extra is
     counted from; give ``top_altitude`` (m MSL of the confluence point, the anchor at
     top - height) or ``anchor_altitude`` (m MSL). Other arguments as ``cable``.
-    Returns ``HoldResult``; with ``throw`` a height out of reach raises (equinox.error_if).
+    Returns ``HoldResult``; with ``throw`` a height out of reach raises (SolveError on the
+    host, an error_if under jit).
     Concrete inputs out of range raise InputError naming the argument (as ``cable``; height
     > 0 m, nominal_length finite); a wind table that does not cover the anchor to ``height``
     raises InputError("wind") on the host (``HoldResults.outside_profile`` under jit).
@@ -149,7 +151,9 @@ def hold_height(
         error = table_coverage_error("wind", wind, 0.0, H)
         if error is not None:
             raise error
-    if throw:
+    if throw and not isinstance(result._value, jax.core.Tracer):
+        raise_if_failed(result, "hold_height")  # on the host: SolveError with the result's message
+    elif throw:
         length = result.error_if(length, result != HoldResults.successful)
     extra = length - nominal_length
     return HoldResult(length=length, extra_length=extra, extra_weight=extra * unit_weight, solution=solution,
