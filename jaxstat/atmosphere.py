@@ -2,12 +2,29 @@
 
 Every function acts on one height/condition and is jit/vmap-able and differentiable.
 Heights are pressure heights above mean sea level in metres; temperatures in kelvin.
+
+The model's range, checked here and only here (``check_condition``, ``valid_condition``):
+
+- heights ``HEIGHT_RANGE_M`` = -500 m to 11000 m: the ISA troposphere (constant lapse rate);
+  above 11 km the ISA is isothermal and eq 1.4 would go on cooling (to 0 K at 44 km, NaN above);
+- ISA offsets ``DELTA_T_RANGE_K`` = -100 K to +100 K. Every air temperature observed in the
+  troposphere lies inside it (Vostok's -89 C at 3.5 km is ISA-82 K, Death Valley's +57 C is
+  ISA+41 K, the coldest tropical tropopause about ISA-40 K); the thesis uses ISA+0..+30 K. It
+  keeps the absolute temperature Th + delta_T >= 116.65 K > 0 everywhere in the height range,
+  so the density of eq 1.7 is finite and positive.
+
+Concrete (host) values outside the range raise ``InputError`` (argument ``height_m`` or
+``delta_T``, or the caller's names); traced values are not checked by the formulas (callers
+with a result code use ``density_and_validity``, which flags them and returns a NaN-free
+substitute density).
 """
 
 from __future__ import annotations
 
 import equinox as eqx
+import jax
 import jax.numpy as jnp
+import numpy as np
 import optimistix as optx
 
 from .constants import (
@@ -22,39 +39,112 @@ from .constants import (
 )
 
 from .arrays import as_float
+from .errors import InputError
+
+HEIGHT_RANGE_M = (-500.0, 11000.0)
+"""Pressure heights (m MSL) of the ISA troposphere model, both ends included."""
+
+DELTA_T_RANGE_K = (-100.0, 100.0)
+"""ISA temperature offsets (K) the model accepts, both ends included (see the module docstring)."""
+
+
+def _concrete(x):
+    return x is not None and not any(isinstance(leaf, jax.core.Tracer) for leaf in jax.tree.leaves(x))
+
+
+def _first_bad(values, ok):
+    bad = np.flatnonzero(~ok.reshape(-1))
+    return values.reshape(-1)[bad[0]] if bad.size else None
+
+
+def check_condition(height_m=None, delta_T=None, *, height_name="height_m", delta_T_name="delta_T"):
+    """Host-side: raise ``InputError`` unless every concrete height is finite and inside
+    HEIGHT_RANGE_M and every concrete ISA offset finite and inside DELTA_T_RANGE_K (scalars or
+    arrays; None and traced values pass: ``valid_condition`` flags those). The error names
+    ``height_name`` / ``delta_T_name`` (the caller's argument or vehicle-file key)."""
+    if _concrete(height_m):
+        h = np.asarray(height_m, dtype=float)
+        lo, hi = HEIGHT_RANGE_M
+        bad = _first_bad(h, np.isfinite(h) & (h >= lo) & (h <= hi))
+        if bad is not None:
+            raise InputError(height_name, f"the ISA troposphere model covers pressure heights from {lo:g} m to "
+                             f"{hi:g} m, got {float(bad):g} m")
+    if _concrete(delta_T):
+        t = np.asarray(delta_T, dtype=float)
+        lo, hi = DELTA_T_RANGE_K
+        bad = _first_bad(t, np.isfinite(t) & (t >= lo) & (t <= hi))
+        if bad is not None:
+            raise InputError(delta_T_name, f"the ISA temperature offset must be finite and within {lo:+g} K to "
+                             f"{hi:+g} K (air between {ISA_T0 - ISA_LAPSE * HEIGHT_RANGE_M[1] + lo:.2f} K and "
+                             f"{ISA_T0 - ISA_LAPSE * HEIGHT_RANGE_M[0] + hi:.2f} K), got {float(bad):g} K")
+
+
+def valid_condition(height_m, delta_T):
+    """True (a jnp bool, elementwise) where the height and ISA offset are finite and inside
+    HEIGHT_RANGE_M and DELTA_T_RANGE_K: the traced counterpart of ``check_condition``."""
+    h, t = jnp.asarray(height_m, dtype=float), jnp.asarray(delta_T, dtype=float)
+    return (jnp.isfinite(h) & jnp.isfinite(t) & (h >= HEIGHT_RANGE_M[0]) & (h <= HEIGHT_RANGE_M[1])
+            & (t >= DELTA_T_RANGE_K[0]) & (t <= DELTA_T_RANGE_K[1]))
+
+
+def _isa_temperature(h):
+    return ISA_T0 - ISA_LAPSE * jnp.asarray(h)
+
+
+def _air_density(h, delta_T):
+    Th = _isa_temperature(h)
+    return ISA_RHO0 * (Th / ISA_T0) ** _DENSITY_EXPONENT * Th / (Th + delta_T)
 
 _PRESSURE_EXPONENT = G / (R_AIR * ISA_LAPSE)  # 5.2577; printed "5.3" in eq 1.6
 _DENSITY_EXPONENT = _PRESSURE_EXPONENT - 1.0  # 4.2577; printed "4.3" in eq 1.5
 
 
 def isa_temperature(height_m):
-    """ISA temperature Th (K) at pressure height hp (m), eq 1.4."""
-    return ISA_T0 - ISA_LAPSE * jnp.asarray(height_m)
+    """ISA temperature Th (K) at pressure height hp (m), eq 1.4 (concrete heights checked)."""
+    check_condition(height_m)
+    return _isa_temperature(height_m)
 
 
 def isa_pressure(height_m):
-    """ISA pressure ph (Pa) at pressure height hp (m), eq 1.6."""
-    return ISA_P0 * (isa_temperature(height_m) / ISA_T0) ** _PRESSURE_EXPONENT
+    """ISA pressure ph (Pa) at pressure height hp (m), eq 1.6 (concrete heights checked)."""
+    check_condition(height_m)
+    return ISA_P0 * (_isa_temperature(height_m) / ISA_T0) ** _PRESSURE_EXPONENT
 
 
 def isa_density(height_m):
-    """ISA air density rho_h (kg/m^3) at pressure height hp (m), eq 1.5."""
-    return ISA_RHO0 * (isa_temperature(height_m) / ISA_T0) ** _DENSITY_EXPONENT
+    """ISA air density rho_h (kg/m^3) at pressure height hp (m), eq 1.5 (concrete heights checked)."""
+    check_condition(height_m)
+    return ISA_RHO0 * (_isa_temperature(height_m) / ISA_T0) ** _DENSITY_EXPONENT
 
 
 def air_density(height_m, delta_T=0.0):
     """Off-standard air density rho_a (kg/m^3) at ISA + delta_T (K), eq 1.7.
 
     The pressure is the ISA pressure at that pressure height; only the temperature
-    differs, so rho_a = rho_h * Th / (Th + delta_T).
+    differs, so rho_a = rho_h * Th / (Th + delta_T). Concrete values outside HEIGHT_RANGE_M /
+    DELTA_T_RANGE_K raise ``InputError``; traced ones are not checked (see
+    ``density_and_validity``).
     """
-    Th = isa_temperature(height_m)
-    return isa_density(height_m) * Th / (Th + delta_T)
+    check_condition(height_m, delta_T)
+    return _air_density(height_m, delta_T)
+
+
+def density_and_validity(height_m, delta_T):
+    """(rho, ok): the air density of ``air_density`` where ``ok`` (``valid_condition``), and the
+    ISA sea-level density where not (a NaN-free substitute with finite gradients: double where),
+    for callers that carry a result code under jit/vmap. Concrete values are checked
+    (``InputError``) as by ``air_density``."""
+    check_condition(height_m, delta_T)
+    ok = valid_condition(height_m, delta_T)
+    h = jnp.where(ok, height_m, 0.0)
+    t = jnp.where(ok, delta_T, 0.0)
+    return jnp.where(ok, _air_density(h, t), ISA_RHO0), ok
 
 
 def air_temperature(height_m, delta_T=0.0):
-    """Actual air temperature Th + delta_T (K)."""
-    return isa_temperature(height_m) + delta_T
+    """Actual air temperature Th + delta_T (K) (concrete values checked)."""
+    check_condition(height_m, delta_T)
+    return _isa_temperature(height_m) + delta_T
 
 
 def helium_density(rho_air, purity):
@@ -124,7 +214,7 @@ def envelope_volume_for_payload(
     V/Dh^3 = 1.4792). Solved by Newton's method (optimistix); differentiable in every
     argument through implicit differentiation.
     """
-    rho_a = air_density(height_m, delta_T)
+    rho_a = air_density(height_m, delta_T)  # checks a concrete condition
     rho_g = helium_density(rho_a, purity)
 
     def residual(V, _):

@@ -22,10 +22,16 @@ whole operating point is. vmap-safe, jit-able, differentiable.
 
 from __future__ import annotations
 
+import math
+
 import equinox as eqx
 import jax.numpy as jnp
+import numpy as np
 
-from .statics import TrimResults, tension, trim
+from .atmosphere import check_condition, density_and_validity, valid_condition
+from .constants import ISA_RHO0
+from .errors import InputError, raise_if_failed
+from .statics import TrimResults, check_speed, net_static_lift, tension, trim, valid_speed
 from .tether import (
     CableDerivatives,
     CableSolution,
@@ -36,7 +42,6 @@ from .tether import (
     pa2,
     valid_top,
 )
-
 
 MIN_SPEED = 0.5
 """Smallest wind speed (m/s) at which the linear cable model is evaluated. As V -> 0 the cable
@@ -58,6 +63,11 @@ class OperatingPointResults(eqx.Enumeration):
     no_net_lift = "the tether top angle gamma1 <= 0: the net lift B + L - WS does not hold the tether up"
     below_min_speed = (f"the wind speed is below {MIN_SPEED} m/s, the smallest at which the linear cable model is "
                        "defined (the cable drag and delta of eq 4.24 vanish as V -> 0)")
+    no_lift = ("the gross lift at this air density is at or below the structural weight: the aerostat cannot fly "
+               "there")
+    invalid_condition = ("the condition is outside the model: the wind speed must be finite, from 0 to 100 m/s, and "
+                         "the air finite (pressure heights -500 to 11000 m, ISA offsets -100 to +100 K, a positive "
+                         "density)")
 
 
 class OperatingPoint(eqx.Module):
@@ -89,6 +99,49 @@ class OperatingPoint(eqx.Module):
         return (self.result == R.successful) | (self.result == R.below_min_speed)
 
 
+def _is_concrete(*xs):
+    import jax
+
+    return not any(isinstance(leaf, jax.core.Tracer) for leaf in jax.tree.leaves(xs))
+
+
+def check_operating_condition(vehicle, speed, *, delta_T=None, height=None, rho=None, alpha=None,
+                              speed_name="speed"):
+    """Host-side checks of an operating condition where it enters the library (concrete values
+    only; traced ones are flagged by ``operating_point``'s result). Raises ``InputError``:
+    speed (argument ``speed_name``) finite in [0, MAX_SPEED] m/s; delta_T and height inside the
+    atmosphere model (``jaxstat.atmosphere``); rho finite and positive; alpha finite with
+    |alpha| < 90 deg; the gross lift at the condition above the structural weight (argument
+    ``delta_T``, ``height``, ``rho`` or ``mass.structural_weight_N``, with the deficit in N)."""
+    check_speed(speed, speed_name)
+    dT = vehicle.operating.delta_T if delta_T is None else delta_T
+    h = vehicle.operating.height_m if height is None else height
+    check_condition(h, dT, height_name="operating.height_m" if height is None else "height",
+                    delta_T_name="operating.delta_T_K" if delta_T is None else "delta_T")
+    if rho is not None and _is_concrete(rho):
+        r = np.asarray(rho, dtype=float)
+        if not np.all(np.isfinite(r) & (r > 0.0)):
+            raise InputError("rho", f"the air density must be a finite positive number (kg/m^3), got {r.tolist()}")
+    if alpha is not None and _is_concrete(alpha):
+        a = np.asarray(alpha, dtype=float)
+        if not np.all(np.isfinite(a) & (np.abs(a) < 0.5 * math.pi)):
+            raise InputError("alpha", f"the angle of attack must be finite with |alpha| < 90 deg (pi/2 rad), got "
+                             f"{a.tolist()} rad")
+    if _is_concrete(vehicle, h, dT, rho):
+        r = vehicle.air_density(delta_T=dT, height_m=h) if rho is None else rho
+        lift = np.asarray(net_static_lift(vehicle, r), dtype=float)
+        if not np.all(lift > 0.0):
+            Bg = float(np.min(np.asarray(vehicle.gross_lift(r))))
+            WS = float(vehicle.mass.structural_weight)
+            argument = ("rho" if rho is not None else "delta_T" if delta_T is not None else "height"
+                        if height is not None else "mass.structural_weight_N")
+            where = (f"at air density {float(np.min(r)):g} kg/m^3" if rho is not None
+                     else f"at ISA{float(np.max(dT)):+g} K, {float(np.max(h)):g} m")
+            raise InputError(argument, f"{where}: the gross lift Bg = {Bg:.1f} N is {WS - Bg:.1f} N short of the "
+                             f"structural weight WS = {WS:.1f} N: the aerostat cannot fly there (raise the gas volume "
+                             "or purity, lower the weight, or choose a colder condition)")
+
+
 def operating_point(vehicle, speed, *, delta_T=None, height=None, rho=None, alpha=None, elements=CABLE_ELEMENTS,
                     throw=True) -> OperatingPoint:
     """The ``OperatingPoint`` of ``vehicle`` at wind speed ``speed`` (m/s).
@@ -98,27 +151,51 @@ def operating_point(vehicle, speed, *, delta_T=None, height=None, rho=None, alph
     the ISA + delta_T density at ``height`` (the cable always takes the ISA + delta_T density of
     each element's altitude); alpha (rad): None trims (``jaxstat.statics.trim``), a value
     is imposed (T1, gamma1 then follow from eqs 3.1-3.2 at it); elements: PA-2 elements
-    (static). With ``throw`` a point whose result is not successful raises (inside jit too,
-    with the result's message); with ``throw=False`` read ``result``.
+    (static). Concrete input is checked first (``check_operating_condition``: InputError);
+    traced input outside the model gives ``invalid_condition``, a gross lift at or below the
+    structural weight ``no_lift``. With ``throw`` a point whose result is not successful raises:
+    ``SolveError`` on the host where the result is concrete (eager calls), inside jit with the
+    result's message; with ``throw=False`` read ``result``.
     """
     R = OperatingPointResults
+    check_operating_condition(vehicle, speed, delta_T=delta_T, height=height, rho=rho, alpha=alpha)
     speed = jnp.asarray(speed, dtype=float)
     dT = vehicle.operating.delta_T if delta_T is None else jnp.asarray(delta_T, dtype=float)
     h = vehicle.operating.height_m if height is None else jnp.asarray(height, dtype=float)
-    rho = vehicle.air_density(delta_T=dT, height_m=h) if rho is None else jnp.asarray(rho, dtype=float)
+    if rho is None:
+        rho, ok = density_and_validity(h, dT)
+    else:
+        rho = jnp.asarray(rho, dtype=float)
+        ok = valid_condition(h, dT) & jnp.isfinite(rho) & (rho > 0.0)
+    ok = ok & valid_speed(speed)
+    # where the condition is outside the model: a harmless one for the solves (double where)
+    V, r = jnp.where(ok, speed, MIN_SPEED), jnp.where(ok, rho, ISA_RHO0)
+    dT_s, h_s = jnp.where(ok, dT, 0.0), jnp.where(ok, h, 0.0)
+    no_lift = ~(net_static_lift(vehicle, r) > 0.0)
     if alpha is None:
-        t = trim(vehicle, speed, rho=rho, throw=False)
-        alpha = t.alpha
+        t = trim(vehicle, V, rho=r, throw=False)
+        # where the trim failed its angle is replaced (the result says so): the tension below is
+        # evaluated at a harmless angle
+        alpha = jnp.where(t.result == TrimResults.successful, t.alpha, 0.0)
         no_trim, not_converged = t.result == TrimResults.no_trim, t.result == TrimResults.not_converged
     else:
         alpha = jnp.asarray(alpha, dtype=float)
         no_trim = not_converged = jnp.asarray(False)
-    T1, gamma1 = tension(vehicle, alpha, speed, rho)
+        ok = ok & jnp.isfinite(alpha)
+        alpha = jnp.where(jnp.isfinite(alpha), alpha, 0.0)
+    T1, gamma1 = tension(vehicle, alpha, V, r)
 
     result = R.where(valid_top(T1, gamma1), R.successful, R.no_net_lift)
     result = R.where(not_converged, R.trim_not_converged, result)
     result = R.where(no_trim, R.no_trim, result)
+    result = R.where(no_lift, R.no_lift, result)
+    result = R.where(ok, result, R.invalid_condition)
     result = R.where((speed < MIN_SPEED) & (result == R.successful), R.below_min_speed, result)
+    if throw and _is_concrete(result):
+        raise_if_failed(result, "operating point",
+                        lambda i: f"at {float(speed):g} m/s, ISA{float(dT):+g} K, {float(h):g} m")
+    speed_asked, rho_asked, dT_asked, h_asked = speed, rho, dT, h
+    speed, rho, dT, h = V, r, dT_s, h_s
 
     # double where: where no state exists, a harmless one; the cable is solved at the real speed
     R_ok = result == R.successful
@@ -143,9 +220,10 @@ def operating_point(vehicle, speed, *, delta_T=None, height=None, rho=None, alph
     real = (T1, gamma1, sol.T0, sol.gamma0, sol.blowby, sol.height)
     k_in = [jnp.where(R_ok, r, s_) for r, s_ in zip(real, sub)]
     stiffness = cable_derivatives(*k_in, length=l, unit_weight=tether.unit_weight, nd=nd)
-    return OperatingPoint(speed=speed, delta_T=jnp.asarray(dT, dtype=float), height=jnp.asarray(h, dtype=float),
-                          rho=rho, alpha=alpha, T1=T1, gamma1=gamma1, cable=sol, stiffness=stiffness, result=result,
+    return OperatingPoint(speed=speed_asked, delta_T=jnp.asarray(dT_asked, dtype=float),
+                          height=jnp.asarray(h_asked, dtype=float), rho=rho_asked, alpha=alpha, T1=T1, gamma1=gamma1, cable=sol, stiffness=stiffness, result=result,
                           elements=elements)
 
 
-__all__ = ["CABLE_ELEMENTS", "MIN_SPEED", "OperatingPoint", "OperatingPointResults", "operating_point"]
+__all__ = ["CABLE_ELEMENTS", "MIN_SPEED", "OperatingPoint", "OperatingPointResults", "check_operating_condition",
+           "operating_point"]

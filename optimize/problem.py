@@ -25,6 +25,7 @@ import jax.numpy as jnp
 import numpy as np
 
 from jaxstat.arrays import as_float as _asarray
+from jaxstat.atmosphere import check_condition
 from jaxstat.errors import InputError, result_message, succeeded
 from jaxstat.statics import (
     SENSITIVITY_PARAMETERS,
@@ -32,6 +33,7 @@ from jaxstat.statics import (
     TRIM_BRACKET,
     TrimResults,
     apply_parameters,
+    check_speed,
     moment_about_cg,
     nominal_parameters,
     tension,
@@ -46,8 +48,9 @@ DESIGN_VARIABLES = SENSITIVITY_PARAMETERS
 UNITS = SENSITIVITY_UNITS
 
 
-def _continued_alpha(vehicle, alpha, ok, speed, rho):
-    """alpha where trimmed; past the bracket end otherwise (rad).
+def _continued_alpha(vehicle, alpha, speed, rho):
+    """alpha where the moment changes sign inside the bracket (trimmed, or a trim solve that
+    did not converge there: its last iterate); past the bracket end otherwise (rad).
 
     No trim with the moment still nose-up at +30 deg: alpha = 30 deg + residual(30 deg);
     still nose-down at -30 deg: alpha = -30 deg + residual(-30 deg) (residual = Mg/(B c),
@@ -59,7 +62,8 @@ def _continued_alpha(vehicle, alpha, ok, speed, rho):
     above = TRIM_BRACKET + jnp.maximum(f_hi, 0.0)
     below = -TRIM_BRACKET + jnp.minimum(f_lo, 0.0)
     beyond = jnp.where(f_hi >= 0.0, above, below)
-    return jnp.where(ok, alpha, beyond)
+    bracketed = (f_lo > 0.0) & (f_hi < 0.0)  # the bracket test of jaxstat.statics.trim_alpha
+    return jnp.where(bracketed, alpha, beyond)
 
 
 class DesignProblem(eqx.Module):
@@ -105,8 +109,7 @@ class DesignProblem(eqx.Module):
         def one(speed, r):
             t = trim(v, speed, rho=r, throw=False)
             ok = t.result == TrimResults.successful
-            bracketed = t.result != TrimResults.no_trim
-            alpha = _continued_alpha(v, t.alpha, bracketed, speed, r)
+            alpha = _continued_alpha(v, t.alpha, speed, r)
             T1, gamma1 = tension(v, alpha, speed, r)  # = t.T1, t.gamma1 where trimmed
             return alpha, ok, t.dCmg_dalpha, T1, gamma1, t.result
 
@@ -162,11 +165,13 @@ def design_problem(vehicle: Aerostat, bounds, *, speeds, objective, delta_Ts=Non
     speeds = np.atleast_1d(np.asarray(speeds, dtype=float))
     if speeds.size == 0 or not np.all(np.isfinite(speeds)) or np.any(speeds < 0):
         raise InputError("speeds", f"{speeds.tolist()}: need at least one finite speed >= 0 m/s")
+    check_speed(speeds, "speeds")  # and at most MAX_SPEED
     if delta_Ts is None:
         delta_Ts = [float(vehicle.operating.delta_T)]
     delta_Ts = np.atleast_1d(np.asarray(delta_Ts, dtype=float))
     if delta_Ts.size == 0 or not np.all(np.isfinite(delta_Ts)):
         raise InputError("delta_Ts", f"{delta_Ts.tolist()}: need at least one finite ISA offset (K)")
+    check_condition(vehicle.operating.height_m, delta_Ts, height_name="operating.height_m", delta_T_name="delta_Ts")
     objective = as_objective(objective)
     for term in objective.terms:
         for note in term.check(speeds, delta_Ts):

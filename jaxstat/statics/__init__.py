@@ -1,6 +1,7 @@
 """Equilibrium of the aerostat: tether tension at the confluence point, trim, static stability,
 and the sensitivities of the trim."""
 
+from ._inputs import MAX_SPEED, check_speed, net_static_lift, valid_speed
 from ._tension import aerodynamic_forces, dynamic_pressure, tension
 from ._equilibrium import (
     TRIM_BRACKET,
@@ -12,12 +13,14 @@ from ._equilibrium import (
     moment_slope_closed_form,
     trim,
     trim_alpha,
+    trim_condition,
     trim_residual_scale,
     trim_sweep,
 )
 from ._sensitivity import (
     SENSITIVITY_PARAMETERS,
     SENSITIVITY_UNITS,
+    Sensitivities,
     apply_parameters,
     nominal_parameters,
     perturbed_trims,
@@ -25,6 +28,12 @@ from ._sensitivity import (
 )
 
 __all__ = [
+    "MAX_SPEED",
+    "Sensitivities",
+    "check_speed",
+    "net_static_lift",
+    "trim_condition",
+    "valid_speed",
     "SENSITIVITY_PARAMETERS",
     "SENSITIVITY_UNITS",
     "TRIM_BRACKET",

@@ -16,11 +16,15 @@ import math
 import equinox as eqx
 import jax
 import jax.numpy as jnp
+import numpy as np
 import optimistix as optx
 
 from ..aero import coefficient_slopes, transfer_to_cm
+from ..atmosphere import check_condition, density_and_validity
+from ..constants import ISA_RHO0
 from ..vehicle import Aerostat
-from ._tension import aerodynamic_forces, dynamic_pressure, tension
+from ._inputs import check_density, check_lift, check_speed, concrete, net_static_lift, valid_density, valid_speed
+from ._tension import aerodynamic_forces, dynamic_pressure, tension_of
 
 TRIM_BRACKET = math.radians(30.0)
 
@@ -31,6 +35,11 @@ class TrimResults(eqx.Enumeration):
     successful = ""
     no_trim = "no stable trim angle inside the bracket (the moment does not change sign from + to -)"
     not_converged = "the trim solve did not converge"
+    no_lift = ("the gross lift at this air density is at or below the structural weight: the aerostat cannot fly "
+               "there")
+    invalid_condition = ("the condition is outside the model: the wind speed must be finite, from 0 to 100 m/s, and "
+                         "the air finite (pressure heights -500 to 11000 m, ISA offsets -100 to +100 K, a positive "
+                         "density)")
 
 
 def moment_about_cg(vehicle: Aerostat, alpha, speed, rho, *, approximate=False):
@@ -168,16 +177,58 @@ def trim_alpha(vehicle: Aerostat, speed, rho, *, approximate=False, bracket=TRIM
     return sol.value, result
 
 
-def trim(vehicle: Aerostat, speed, *, delta_T=None, rho=None, approximate=False, throw=True):
-    """Trim at wind speed ``speed`` (m/s) and ISA+``delta_T`` (K, default the vehicle's).
+def _condition_text(vehicle, delta_T, rho):
+    if rho is not None:
+        return f"at air density {float(rho):g} kg/m^3"
+    dT = vehicle.operating.delta_T if delta_T is None else delta_T
+    return f"at ISA{float(dT):+g} K, {float(vehicle.operating.height_m):g} m"
 
-    Returns a ``TrimResult``. With ``throw`` (the default) a case without trim raises
-    (inside jit too) with its ``TrimResults`` message; under vmap use ``throw=False`` and
-    read ``result``.
+
+def trim_condition(vehicle: Aerostat, speed, *, delta_T=None, rho=None):
+    """Check a trim condition where it enters the library and return (speed, rho, ok).
+
+    Concrete values are checked on the host (``InputError``): speed finite in [0, MAX_SPEED]
+    m/s (argument ``speed``); delta_T (and the vehicle's operating height) inside the
+    atmosphere model, or rho finite and positive; the gross lift there above the structural
+    weight (argument ``delta_T``, ``rho``, or ``mass.structural_weight_N`` at the vehicle's
+    own condition, with the deficit in N). ``ok`` is the traced counterpart of the first two
+    (jnp bool); where it is False, speed and rho are a harmless substitute (0 m/s, the ISA
+    sea-level density), so the solve stays NaN-free and its result says why.
     """
+    check_speed(speed)
     speed = jnp.asarray(speed, dtype=float)
-    rho = vehicle.air_density(delta_T=delta_T) if rho is None else rho
+    if rho is None:
+        dT = vehicle.operating.delta_T if delta_T is None else delta_T
+        check_condition(vehicle.operating.height_m, dT, height_name="operating.height_m",
+                        delta_T_name="operating.delta_T_K" if delta_T is None else "delta_T")
+        rho, ok = density_and_validity(vehicle.operating.height_m, jnp.asarray(dT, dtype=float))
+        argument = "mass.structural_weight_N" if delta_T is None else "delta_T"
+    else:
+        check_density(rho)
+        rho = jnp.asarray(rho, dtype=float)
+        ok = valid_density(rho)
+        argument = "rho"
+    if concrete(vehicle, rho):
+        check_lift(vehicle, rho, argument, lambda i: _condition_text(vehicle, delta_T, None if argument != "rho"
+                                                                     else rho))
+    ok = ok & valid_speed(speed)
+    return jnp.where(ok, speed, 0.0), jnp.where(ok, rho, ISA_RHO0), ok
+
+
+def trim(vehicle: Aerostat, speed, *, delta_T=None, rho=None, approximate=False, throw=True):
+    """Trim at wind speed ``speed`` (m/s) and ISA+``delta_T`` (K, default the vehicle's), or at
+    air density ``rho`` (kg/m^3).
+
+    Returns a ``TrimResult``. Bad concrete input raises ``InputError`` (``trim_condition``);
+    traced input outside the model gives ``TrimResults.invalid_condition``, a gross lift at or
+    below the structural weight ``TrimResults.no_lift``. With ``throw`` (the default) a case
+    without trim raises (inside jit too) with its ``TrimResults`` message; under vmap use
+    ``throw=False`` and read ``result``.
+    """
+    speed, rho, ok = trim_condition(vehicle, speed, delta_T=delta_T, rho=rho)
     alpha, result = trim_alpha(vehicle, speed, rho, approximate=approximate)
+    result = TrimResults.where(net_static_lift(vehicle, rho) > 0.0, result, TrimResults.no_lift)
+    result = TrimResults.where(ok, result, TrimResults.invalid_condition)
     if throw:
         alpha = result.error_if(alpha, result != TrimResults.successful)
     dMg = jax.grad(lambda a: moment_about_cg(vehicle, a, speed, rho, approximate=approximate))(alpha)
@@ -187,19 +238,31 @@ def trim(vehicle: Aerostat, speed, *, delta_T=None, rho=None, approximate=False,
     else:
         slope = dMg / jnp.where(qSc > 0.0, qSc, 1.0)
     slope = jnp.where(qSc > 0.0, slope, -jnp.inf)
-    T1, gamma1 = tension(vehicle, alpha, speed, rho)
+    T1, gamma1 = tension_of(vehicle, alpha, speed, rho)
     return TrimResult(alpha=alpha, dMg_dalpha=dMg, dCmg_dalpha=slope, stable=dMg < 0.0, T1=T1, gamma1=gamma1,
                       result=result)
 
 
-@eqx.filter_jit
 def trim_sweep(vehicle: Aerostat, speeds, delta_Ts, *, approximate=False):
     """Trim over a grid of speeds (m/s) x temperatures (ISA + K) in one jitted call.
 
     Returns a TrimResult whose leaves have shape (len(delta_Ts), len(speeds)); cases that
     do not trim carry a ``result`` other than ``TrimResults.successful`` instead of
-    stopping the batch.
+    stopping the batch. Concrete input is checked first (``InputError``): speeds finite in
+    [0, MAX_SPEED] m/s (argument ``speeds``), delta_Ts inside the atmosphere model and the
+    gross lift at each above the structural weight (argument ``delta_Ts``, with the deficit).
     """
+    check_speed(speeds, "speeds")
+    check_condition(vehicle.operating.height_m, delta_Ts, height_name="operating.height_m", delta_T_name="delta_Ts")
+    if concrete(vehicle, delta_Ts):
+        dTs = np.atleast_1d(np.asarray(delta_Ts, dtype=float))
+        check_lift(vehicle, vehicle.air_density(delta_T=dTs), "delta_Ts",
+                   lambda i: _condition_text(vehicle, dTs[i], None))
+    return _trim_sweep(vehicle, speeds, delta_Ts, approximate=approximate)
+
+
+@eqx.filter_jit
+def _trim_sweep(vehicle: Aerostat, speeds, delta_Ts, *, approximate=False):
     speeds = jnp.asarray(speeds, dtype=float)
     delta_Ts = jnp.asarray(delta_Ts, dtype=float)
 

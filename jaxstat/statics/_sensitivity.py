@@ -9,8 +9,10 @@ import jax.numpy as jnp
 import numpy as np
 
 from ..atmosphere import purity_from_gross_lift
+from ..errors import raise_if_failed
 from ..vehicle import Aerostat, with_combined_cg
-from ._equilibrium import trim, trim_sweep
+from ._equilibrium import TrimResult, TrimResults, trim, trim_condition, trim_sweep
+from ._inputs import check_speed, concrete
 
 
 SENSITIVITY_PARAMETERS = ("XC", "ZC", "XG", "ZG", "XB", "ZB", "CL", "CD", "Cmn", "Bg", "WS")
@@ -52,13 +54,49 @@ def apply_parameters(vehicle: Aerostat, params, rho):
     return with_combined_cg(v, p["XG"], p["ZG"], rho)
 
 
-@eqx.filter_jit
-def sensitivities(vehicle: Aerostat, speeds, *, delta_T=None):
+class Sensitivities(eqx.Module):
+    """The exact sensitivities of the trim over speeds and the trim they are taken at.
+
+    dalpha: {p: d(alpha_t)/dp (n,)} (rad per unit of p); dslope: {p: d(dCmg/dalpha)/dp (n,)};
+    trim: the ``TrimResult`` at each speed (n,): where ``trim.result`` is not
+    ``TrimResults.successful`` there is no trim and the derivatives of that speed mean nothing.
+    Unpacks as ``dalpha, dslope = sensitivities(...)`` (the trim is then checked: see
+    ``sensitivities``)."""
+
+    dalpha: dict
+    dslope: dict
+    trim: TrimResult
+
+    def __iter__(self):
+        return iter((self.dalpha, self.dslope))
+
+
+def sensitivities(vehicle: Aerostat, speeds, *, delta_T=None, throw=True) -> Sensitivities:
     """d(alpha_t)/dp (rad per unit of p) and d(dCmg/dalpha)/dp for every parameter p of
     SENSITIVITY_PARAMETERS, at each speed (m/s), by reverse mode through the implicit trim.
 
-    Returns (dalpha, dslope): dicts of arrays over speeds.
+    Returns ``Sensitivities`` (dalpha, dslope and the trim at each speed). Concrete input is
+    checked as ``trim`` checks it (``InputError``: speeds, delta_T, the lift there). With
+    ``throw`` (the default), a speed without trim raises ``SolveError`` on the host (with the
+    speed and ISA offset) and inside jit; with ``throw=False`` read ``.trim.result``.
     """
+    check_speed(speeds, "speeds")
+    trim_condition(vehicle, 0.0, delta_T=delta_T)  # the atmosphere and the lift (InputError)
+    out = _sensitivities(vehicle, speeds, delta_T=delta_T)
+    if throw:
+        result = out.trim.result
+        if concrete(result):
+            v = np.atleast_1d(np.asarray(speeds, dtype=float))
+            dT = float(vehicle.operating.delta_T if delta_T is None else delta_T)
+            raise_if_failed(result, "trim", lambda i: f"at {v[i]:g} m/s, ISA{dT:+g} K: no sensitivities")
+        else:
+            out = eqx.tree_at(lambda o: o.dalpha, out,
+                              result.error_if(out.dalpha, jnp.any(result != TrimResults.successful)))
+    return out
+
+
+@eqx.filter_jit
+def _sensitivities(vehicle: Aerostat, speeds, *, delta_T=None):
     speeds = jnp.asarray(speeds, dtype=float)
     rho = vehicle.air_density(delta_T=delta_T)
     p0 = nominal_parameters(vehicle, rho)
@@ -71,9 +109,11 @@ def sensitivities(vehicle: Aerostat, speeds, *, delta_T=None):
     def one(speed):
         da = jax.grad(lambda p: outputs(p, speed)[0])(p0)
         ds = jax.grad(lambda p: outputs(p, speed)[1])(p0)
-        return da, ds
+        t = trim(vehicle, speed, rho=rho, throw=False)
+        return da, ds, t
 
-    return jax.vmap(one)(speeds)
+    da, ds, t = jax.vmap(one)(speeds)
+    return Sensitivities(dalpha=da, dslope=ds, trim=t)
 
 
 def perturbed_trims(vehicle: Aerostat, speeds, *, factor=0.1, delta_T=None, parameters=SENSITIVITY_PARAMETERS):

@@ -2,7 +2,13 @@
 
 from __future__ import annotations
 
+import math
+
 import jax.numpy as jnp
+import numpy as np
+
+from ..errors import InputError
+from ._inputs import check_density, check_finite, check_speed, concrete
 
 
 def dynamic_pressure(rho, speed):
@@ -22,7 +28,21 @@ def tension(vehicle, alpha, speed, rho):
 
     alpha: angle of attack (rad); speed: horizontal wind (m/s); rho: air density (kg/m^3).
     gamma1 = atan2(Bg + L - WS, D) is pi/2 at zero wind and stays defined there.
+    Concrete input is checked (``InputError``): alpha finite with |alpha| < 90 deg, speed
+    finite in [0, MAX_SPEED] m/s, rho finite and positive.
     """
+    check_finite(alpha, "alpha", "the angle of attack (rad)")
+    if concrete(alpha):
+        largest = float(np.max(np.abs(np.asarray(alpha, dtype=float))))
+        if not largest < 0.5 * math.pi:
+            raise InputError("alpha", f"|alpha| must be below 90 deg (pi/2 rad), got {largest:g} rad")
+    check_speed(speed)
+    check_density(rho)
+    return tension_of(vehicle, alpha, speed, rho)
+
+
+def tension_of(vehicle, alpha, speed, rho):
+    """``tension`` without the input checks (for solves that pass their own iterates)."""
     L, D, _ = aerodynamic_forces(vehicle, alpha, speed, rho)
     vertical = vehicle.gross_lift(rho) + L - vehicle.mass.structural_weight
     T1 = jnp.sqrt(D**2 + vertical**2)

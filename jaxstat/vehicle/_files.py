@@ -18,7 +18,7 @@ import numpy as np
 
 from .. import aero as aero_mod
 from .. import apparent_mass, geometry
-from ..atmosphere import Atmosphere, air_density, purity_from_gross_lift
+from ..atmosphere import Atmosphere, air_density, check_condition, purity_from_gross_lift
 from ..errors import InputError
 from ._model import Aerostat, Envelope, MassProperties, Tether, with_combined_cg
 
@@ -210,6 +210,9 @@ def validate(data):
                 raise InputError(key, "required key missing from the vehicle file")
             else:
                 out[key] = default
+    # the operating condition must lie inside the atmosphere model (ISA troposphere, ISA offset)
+    check_condition(out["operating.height_m"], out["operating.delta_T_K"], height_name="operating.height_m",
+                    delta_T_name="operating.delta_T_K")
     if out["gas.purity"] is None and out["gas.gross_lift_N"] is None:
         raise InputError("gas.purity", "give either gas.purity or gas.gross_lift_N")
     if out["gas.purity"] is not None and out["gas.gross_lift_N"] is not None:
@@ -300,6 +303,13 @@ def load_vehicle(name_or_path="test-aerostat", *, set=None, scale=None, aero_sou
     flat = validate(data)
     if aero_source is not None:
         flat["aero.source"] = aero_source
+    for k, factor in curve.items():
+        argument = "scale" if k in scale else "set"
+        if not math.isfinite(factor):
+            raise InputError(argument, f"{k}: the curve scale {factor!r} is not a finite number")
+        if k == "CD" and not factor > 0.0:
+            raise InputError(argument, f"CD: the drag curve scale must be positive (a drag against the wind has no "
+                             f"physical meaning), got {factor:g}")
     vehicle = build_vehicle(flat, curve_scales=curve)
     if late_set or late_scale:
         rho = vehicle.air_density()
@@ -307,7 +317,30 @@ def load_vehicle(name_or_path="test-aerostat", *, set=None, scale=None, aero_sou
         target = {"XG": late_set.get("XG", XG), "ZG": late_set.get("ZG", ZG)}
         target = {k: v * late_scale.get(k, 1.0) for k, v in target.items()}
         vehicle = with_combined_cg(vehicle, target["XG"], target["ZG"])
+        XS, ZS = float(vehicle.mass.XS), float(vehicle.mass.ZS)
+        if not (math.isfinite(XS) and math.isfinite(ZS)):
+            k = next(iter({**late_set, **late_scale}))
+            raise InputError("scale" if k in late_scale else "set",
+                             f"{k}: the combined CM ({target['XG']:g}, {target['ZG']:g}) m puts the structural CM "
+                             f"at ({XS:g}, {ZS:g}) m: not a finite position")
+    _check_finite_vehicle(vehicle, [*set, *scale], set_keys=tuple(set))
     return vehicle
+
+
+def _check_finite_vehicle(vehicle, changed, set_keys=()):
+    """Every number of the built vehicle (and its gross lift and combined CM at the operating
+    condition) must be finite: a value that is finite itself can still overflow a derived one."""
+    import jax
+
+    rho = vehicle.air_density()
+    derived = [vehicle.gross_lift(rho), *vehicle.centre_of_mass(rho)]
+    leaves = [np.asarray(x) for x in jax.tree.leaves(vehicle) + derived if hasattr(x, "dtype")]
+    if all(np.all(np.isfinite(x)) for x in leaves if np.issubdtype(x.dtype, np.number)):
+        return
+    if changed:
+        raise InputError("set" if changed[0] in set_keys else "scale", f"{', '.join(changed)}: the vehicle built with these values has a non-finite "
+                         "derived quantity (a value too large or too small)")
+    raise InputError("vehicle", "the vehicle has a non-finite derived quantity (a value too large or too small)")
 
 
 def _build_aero(flat, curve_scales):

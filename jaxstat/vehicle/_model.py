@@ -18,7 +18,7 @@ import jax.numpy as jnp
 from .. import aero as aero_mod
 from .. import geometry
 from ..arrays import as_float
-from ..atmosphere import Atmosphere, air_density, helium_density
+from ..atmosphere import Atmosphere, air_density, check_condition, helium_density
 from ..constants import G
 
 
@@ -121,6 +121,9 @@ class Aerostat(eqx.Module):
         ISA + ``delta_T`` (default: the operating offset)."""
         h = self.operating.height_m if height_m is None else height_m
         dT = self.operating.delta_T if delta_T is None else delta_T
+        # a concrete condition outside the atmosphere model raises InputError naming the argument
+        check_condition(h, dT, height_name="operating.height_m" if height_m is None else "height_m",
+                        delta_T_name="operating.delta_T_K" if delta_T is None else "delta_T")
         return air_density(h, dT)
 
 

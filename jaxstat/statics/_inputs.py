@@ -1,0 +1,95 @@
+"""The statics' input checks: wind speed, air density and the lift to fly at a condition.
+
+Each check raises ``InputError`` on concrete (host) values and passes traced ones; the
+``valid_*`` counterparts give the jnp flag that a solve folds into its result code under
+jit/vmap.
+"""
+
+from __future__ import annotations
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+
+from ..errors import InputError
+
+MAX_SPEED = 100.0
+"""Largest wind speed (m/s) the statics accept. The aerodynamic data (Tables 2.3-2.6) and the
+dynamic pressure q = rho V^2 / 2 are incompressible, which holds to about Mach 0.3 (100 m/s in
+the lower troposphere); the thesis's envelope ends at 25 m/s."""
+
+
+def concrete(*xs):
+    """True where none of the leaves of ``xs`` is a tracer (a host value that can be checked)."""
+    return not any(isinstance(leaf, jax.core.Tracer) for leaf in jax.tree.leaves(xs))
+
+
+def _first_bad(values, ok):
+    bad = np.flatnonzero(~ok.reshape(-1))
+    return None if bad.size == 0 else float(values.reshape(-1)[bad[0]])
+
+
+def check_speed(speed, argument="speed", *, maximum=MAX_SPEED):
+    """Host-side: every concrete wind speed finite and in [0, maximum] m/s (InputError naming
+    ``argument`` otherwise); traced speeds pass (``valid_speed``)."""
+    if not concrete(speed):
+        return
+    s = np.asarray(speed, dtype=float)
+    if s.size == 0:
+        raise InputError(argument, "give at least one wind speed (m/s)")
+    bad = _first_bad(s, np.isfinite(s) & (s >= 0.0) & (s <= maximum))
+    if bad is not None:
+        raise InputError(argument, f"wind speeds must be finite, from 0 to {maximum:g} m/s (the aerodynamic model "
+                         f"is incompressible: about Mach 0.3), got {bad:g} m/s")
+
+
+def valid_speed(speed, maximum=MAX_SPEED):
+    """The traced counterpart of ``check_speed`` (jnp bool)."""
+    return jnp.isfinite(speed) & (speed >= 0.0) & (speed <= maximum)
+
+
+def check_density(rho, argument="rho"):
+    """Host-side: a concrete air density finite and positive (kg/m^3)."""
+    if not concrete(rho):
+        return
+    r = np.asarray(rho, dtype=float)
+    bad = _first_bad(r, np.isfinite(r) & (r > 0.0))
+    if bad is not None:
+        raise InputError(argument, f"the air density must be a finite positive number (kg/m^3), got {bad:g}")
+
+
+def valid_density(rho):
+    return jnp.isfinite(rho) & (rho > 0.0)
+
+
+def check_finite(value, argument, what):
+    """Host-side: a concrete ``value`` (scalar or array) finite; ``what`` says what it is."""
+    if not concrete(value):
+        return
+    v = np.asarray(value, dtype=float)
+    bad = _first_bad(v, np.isfinite(v))
+    if bad is not None:
+        raise InputError(argument, f"{what} must be a finite number, got {bad:g}")
+
+
+def net_static_lift(vehicle, rho):
+    """Bg - WS (N): the gross lift less the structural weight at air density rho."""
+    return vehicle.gross_lift(rho) - vehicle.mass.structural_weight
+
+
+def check_lift(vehicle, rho, argument, condition):
+    """Host-side: where the vehicle and rho are concrete, the gross lift at rho must exceed the
+    structural weight; otherwise InputError naming ``argument`` (``delta_T``, ``rho``, ...), the
+    ``condition`` (text, e.g. "at ISA+40 K, 1000 m") and the deficit in N."""
+    if not concrete(vehicle, rho):
+        return
+    Bg = np.asarray(vehicle.gross_lift(rho), dtype=float)
+    WS = float(vehicle.mass.structural_weight)
+    short = np.flatnonzero(~(Bg.reshape(-1) > WS))
+    if short.size:
+        i = int(short[0])
+        b = float(Bg.reshape(-1)[i])
+        where = condition(i) if callable(condition) else condition
+        raise InputError(argument, f"{where}: the gross lift Bg = {b:.1f} N is {WS - b:.1f} N short of the structural "
+                         f"weight WS = {WS:.1f} N: the aerostat cannot fly there (raise the gas volume or purity, "
+                         "lower the weight, or choose a colder condition)")
