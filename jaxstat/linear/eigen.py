@@ -16,9 +16,9 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
-from ..errors import InputError
+from ..errors import InputError, raise_if_failed
 from ..numerics import smooth_max
-from ..operating import OperatingPointResults, operating_point
+from ..operating import OperatingPointResults, check_operating_condition, operating_point
 from ..statics import apply_parameters
 from .model import CABLE_ELEMENTS, FAMILIES, MIN_SPEED, lateral_matrix, longitudinal_matrix, select_family
 
@@ -94,13 +94,57 @@ class Modes(eqx.Module):
     eigenvectors: jnp.ndarray
 
 
-@eqx.filter_jit
+def _concrete(*xs):
+    return not any(isinstance(leaf, jax.core.Tracer) for leaf in jax.tree.leaves(xs))
+
+
+def _describe(speeds, delta_T):
+    v = np.atleast_1d(np.asarray(speeds, dtype=float))
+    isa = "" if delta_T is None or not _concrete(delta_T) else f", ISA{float(delta_T):+g} K"
+    return lambda i: f"at speed {v[i]:g} m/s{isa}: no linear model"
+
+
+def _check_linear_speeds(vehicle, speeds, delta_T, argument):
+    """Concrete speeds of the linear model: at least MIN_SPEED, and the condition as
+    ``check_operating_condition`` checks it (InputError naming ``argument``, ``delta_T``)."""
+    if _concrete(speeds):
+        v = np.atleast_1d(np.asarray(speeds, dtype=float))
+        low = v[~(v >= MIN_SPEED)]
+        if low.size and np.all(np.isfinite(low)):
+            raise InputError(argument, f"{low[0]:g} m/s is below {MIN_SPEED} m/s, the smallest speed at which the "
+                             "linear cable model is defined")
+    check_operating_condition(vehicle, speeds, delta_T=delta_T, speed_name=argument)
+
+
+def _fail_inside_jit(result, value):
+    return result.error_if(value, jnp.any(result != OperatingPointResults.successful))
+
+
 def modes(vehicle, speed, *, delta_T=None, elements=CABLE_ELEMENTS, thesis_lateral_quirk=False, throw=True):
-    """{"longitudinal": Modes, "lateral": Modes} at wind speed ``speed`` (m/s)."""
-    op = operating_point(vehicle, speed, delta_T=delta_T, elements=elements, throw=throw)
+    """{"longitudinal": Modes, "lateral": Modes} at wind speed ``speed`` (m/s).
+
+    Concrete input is checked (``InputError``). With ``throw`` (the default) a speed whose
+    operating point failed (no trim, no net lift, below MIN_SPEED, ...) raises ``SolveError``
+    on the host (inside jit, an error with the result's message): no eigenvalue is returned for
+    it. With ``throw=False`` the modes of the substitute state come back unchecked (use
+    ``eigenvalue_sweep``, which returns the result beside them)."""
+    _check_linear_speeds(vehicle, speed, delta_T, "speed")
+    out, result = _modes(vehicle, speed, delta_T=delta_T, elements=elements,
+                         thesis_lateral_quirk=thesis_lateral_quirk)
+    if throw:
+        if _concrete(result):
+            raise_if_failed(result, "operating point", _describe(speed, delta_T))
+        else:
+            out = _fail_inside_jit(result, out)
+    return out
+
+
+@eqx.filter_jit
+def _modes(vehicle, speed, *, delta_T=None, elements=CABLE_ELEMENTS, thesis_lateral_quirk=False):
+    op = operating_point(vehicle, speed, delta_T=delta_T, elements=elements, throw=False)
     AG = longitudinal_matrix(vehicle, op)
     AT = lateral_matrix(vehicle, op, thesis_lateral_quirk=thesis_lateral_quirk)
-    return {name: Modes(*eigensystem(A)) for name, A in zip(FAMILIES, (AG, AT))}
+    return {name: Modes(*eigensystem(A)) for name, A in zip(FAMILIES, (AG, AT))}, op.result
 
 
 class Sweep(eqx.Module):
@@ -122,15 +166,31 @@ def _eigenvalues_at(vehicle, speed, delta_T, elements, thesis_lateral_quirk):
     return lg[canonical_order(lg)], la[canonical_order(la)], op.result
 
 
-@eqx.filter_jit
-def eigenvalue_sweep(vehicle, speeds, *, delta_T=None, elements=CABLE_ELEMENTS, thesis_lateral_quirk=False):
+def eigenvalue_sweep(vehicle, speeds, *, delta_T=None, elements=CABLE_ELEMENTS, thesis_lateral_quirk=False,
+                     throw=True):
     """Canonically ordered eigenvalues of AG and AT at every speed, one vmapped call.
 
     Returns (longitudinal (n, 6), lateral (n, 6), result (n,) ``OperatingPointResults``).
-    Speeds below MIN_SPEED raise (inside jit); a speed without an operating point (no trim,
-    no net lift) gives a result that is not successful in its row (and substitute
-    eigenvalues: mask them).
+    Concrete input is checked first (``InputError``: speeds below MIN_SPEED or outside
+    [0, MAX_SPEED], delta_T, the lift). With ``throw`` (the default) a speed without an
+    operating point (no trim, no net lift) raises ``SolveError`` on the host (and inside jit):
+    no eigenvalue is returned for it. With ``throw=False`` such a row carries a result that is
+    not successful (and substitute eigenvalues: mask them). Traced speeds below MIN_SPEED raise
+    inside jit.
     """
+    _check_linear_speeds(vehicle, speeds, delta_T, "speeds")
+    lg, la, result = _eigenvalue_sweep(vehicle, speeds, delta_T=delta_T, elements=elements,
+                                       thesis_lateral_quirk=thesis_lateral_quirk)
+    if throw:
+        if _concrete(result):
+            raise_if_failed(result, "operating point", _describe(speeds, delta_T))
+        else:
+            lg, la = _fail_inside_jit(result, (lg, la))
+    return lg, la, result
+
+
+@eqx.filter_jit
+def _eigenvalue_sweep(vehicle, speeds, *, delta_T=None, elements=CABLE_ELEMENTS, thesis_lateral_quirk=False):
     speeds = jnp.asarray(speeds, dtype=float)
     speeds = eqx.error_if(speeds, jnp.any(speeds < MIN_SPEED),
                           f"speed below {MIN_SPEED} m/s, the smallest at which the linear cable model is defined")
@@ -158,12 +218,13 @@ def track_modes(eigs):
     return jnp.concatenate([eigs[:1], out], axis=0)
 
 
-def sweep(vehicle, speeds, *, delta_T=None, elements=CABLE_ELEMENTS, thesis_lateral_quirk=False):
+def sweep(vehicle, speeds, *, delta_T=None, elements=CABLE_ELEMENTS, thesis_lateral_quirk=False, throw=True):
     """``Sweep`` over ``speeds`` (m/s, increasing): eigenvalues, modes tracked by
-    continuity from the first speed, the operating points' results."""
-    speeds = jnp.asarray(speeds, dtype=float)
+    continuity from the first speed, the operating points' results (``throw`` as
+    ``eigenvalue_sweep``)."""
     lg, la, result = eigenvalue_sweep(vehicle, speeds, delta_T=delta_T, elements=elements,
-                                      thesis_lateral_quirk=thesis_lateral_quirk)
+                                      thesis_lateral_quirk=thesis_lateral_quirk, throw=throw)
+    speeds = jnp.asarray(speeds, dtype=float)
     return Sweep(speeds=speeds, longitudinal=track_modes(lg), lateral=track_modes(la), result=result)
 
 
@@ -305,16 +366,22 @@ def margin_of_points(vehicle, ops, *, temperature=2e-4):
     return -smooth_max(re.ravel(), temperature)
 
 
-def stability_margin(vehicle, speeds, *, temperature=2e-4, delta_T=None, elements=CABLE_ELEMENTS):
+def stability_margin(vehicle, speeds, *, temperature=2e-4, delta_T=None, elements=CABLE_ELEMENTS, throw=True):
     """A smooth stability margin (1/s) of the trimmed vehicle over ``speeds`` (m/s):
     ``margin_of_points`` at the operating points there (speeds below MIN_SPEED raise).
     It is conservative: below the true margin -max Re by at most temperature * log(12 n)
     (1.4e-3/s for 100 speeds at the default 2e-4/s), so positive means every mode is stable;
     the slowest modes of the test aerostat have Re ~ -1.4e-3/s at 1 m/s, so keep
     temperature * log(12 n) well below the margin you need to resolve. Differentiable in every
-    vehicle leaf."""
+    vehicle leaf. Concrete input is checked (``InputError``). Where the operating points are
+    concrete (an eager call) and ``throw`` (the default), a speed without an operating point
+    raises ``SolveError`` (no margin is returned for it); traced (under grad, jit, vmap of the
+    vehicle) such a point counts as UNHELD_REAL_PART, as in ``margin_of_points``."""
+    _check_linear_speeds(vehicle, speeds, delta_T, "speeds")
     speeds = jnp.atleast_1d(jnp.asarray(speeds, dtype=float))
     speeds = eqx.error_if(speeds, jnp.any(speeds < MIN_SPEED),
                           f"speed below {MIN_SPEED} m/s, the smallest at which the linear cable model is defined")
     ops = jax.vmap(lambda V: operating_point(vehicle, V, delta_T=delta_T, elements=elements, throw=False))(speeds)
+    if throw and _concrete(ops.result):
+        raise_if_failed(ops.result, "operating point", _describe(speeds, delta_T))
     return margin_of_points(vehicle, ops, temperature=temperature)
