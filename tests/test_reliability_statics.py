@@ -342,3 +342,11 @@ def test_property_set_values_give_a_valid_vehicle_or_name_the_field(key, value):
     assert float(v.gross_lift(rho)) > float(v.mass.structural_weight)
     lo, hi = atmosphere.HEIGHT_RANGE_M
     assert lo <= float(v.operating.height_m) <= hi
+
+
+@pytest.mark.parametrize("kw, argument", [({"set": {"XG": 1000.0}}, "set"), ({"set": {"ZG": 9.0}}, "set"),
+                                          ({"set": {"XS": -50.0}}, "mass.XS_m"), ({"set": {"XB": 40.0}}, "mass.XB_m")])
+def test_a_centre_of_mass_or_buoyancy_outside_the_hull_is_refused(kw, argument):
+    with pytest.raises(InputError) as e:
+        jaxstat.load_vehicle(**kw)
+    assert e.value.argument == argument and "outside the hull" in e.value.message

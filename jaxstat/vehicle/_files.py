@@ -323,8 +323,21 @@ def load_vehicle(name_or_path="test-aerostat", *, set=None, scale=None, aero_sou
             raise InputError("scale" if k in late_scale else "set",
                              f"{k}: the combined CM ({target['XG']:g}, {target['ZG']:g}) m puts the structural CM "
                              f"at ({XS:g}, {ZS:g}) m: not a finite position")
+        k = next(iter({**late_set, **late_scale}))
+        _check_inside_hull(vehicle, rho, flat["envelope.max_diameter_m"], "scale" if k in late_scale else "set",
+                           f"({', '.join(sorted({**late_set, **late_scale}))} asked)")
     _check_finite_vehicle(vehicle, [*set, *scale], set_keys=tuple(set))
     return vehicle
+
+
+def _check_inside_hull(vehicle, rho, max_diameter, argument, what):
+    """The combined CM at air density rho must lie inside the hull's box: 0 <= XG <= length,
+    |ZG| <= max radius (a CM outside the envelope is a typing error, not a design)."""
+    XG, ZG = (float(x) for x in vehicle.centre_of_mass(rho))
+    L, R = float(vehicle.envelope.hull.length), 0.5 * float(max_diameter)
+    if not (0.0 <= XG <= L and abs(ZG) <= R):
+        raise InputError(argument, f"the combined CM (XG, ZG) = ({XG:g}, {ZG:g}) m {what} is outside the hull "
+                         f"(0 <= XG <= {L:g} m, |ZG| <= {R:g} m)")
 
 
 def _check_finite_vehicle(vehicle, changed, set_keys=()):
@@ -430,6 +443,12 @@ def build_vehicle(flat, curve_scales=None) -> Aerostat:
             f"({lift_key}, envelope.gas_volume_m3, operating.height_m, operating.delta_T_K): "
             "the aerostat cannot fly (lower the weight or raise the gas volume or purity)",
         )
+    _check_inside_hull(vehicle, rho, float(flat["envelope.max_diameter_m"]), "mass.XS_m",
+                       "(from mass.XS_m, mass.ZS_m, mass.XB_m, mass.ZB_m and the gas weight)")
+    XB, ZB, L, R = float(vehicle.mass.XB), float(vehicle.mass.ZB), float(hull.length), 0.5 * flat["envelope.max_diameter_m"]
+    if not (0.0 <= XB <= L and abs(ZB) <= R):
+        raise InputError("mass.XB_m", f"the centre of buoyancy (mass.XB_m, mass.ZB_m) = ({XB:g}, {ZB:g}) m is outside "
+                         f"the hull (0 <= X <= {L:g} m, |Z| <= {R:g} m)")
     XG, _ = vehicle.centre_of_mass(rho)
     masses = flat["mass.apparent_mass_kg"]
     method = flat["mass.apparent_mass_method"]
