@@ -337,7 +337,7 @@ def _check_inside_hull(vehicle, rho, max_diameter, argument, what):
     L, R = float(vehicle.envelope.hull.length), 0.5 * float(max_diameter)
     if not (0.0 <= XG <= L and abs(ZG) <= R):
         raise InputError(argument, f"the combined CM (XG, ZG) = ({XG:g}, {ZG:g}) m {what} is outside the hull "
-                         f"(0 <= XG <= {L:g} m, |ZG| <= {R:g} m)")
+                         f"(0 <= XG <= {L:g} m, |ZG| <= {R:g} m: its length and envelope.max_diameter_m / 2)")
 
 
 def _check_finite_vehicle(vehicle, changed, set_keys=()):
@@ -448,7 +448,7 @@ def build_vehicle(flat, curve_scales=None) -> Aerostat:
     XB, ZB, L, R = float(vehicle.mass.XB), float(vehicle.mass.ZB), float(hull.length), 0.5 * flat["envelope.max_diameter_m"]
     if not (0.0 <= XB <= L and abs(ZB) <= R):
         raise InputError("mass.XB_m", f"the centre of buoyancy (mass.XB_m, mass.ZB_m) = ({XB:g}, {ZB:g}) m is outside "
-                         f"the hull (0 <= X <= {L:g} m, |Z| <= {R:g} m)")
+                         f"the hull (0 <= X <= {L:g} m, |Z| <= {R:g} m: its length and envelope.max_diameter_m / 2)")
     XG, _ = vehicle.centre_of_mass(rho)
     masses = flat["mass.apparent_mass_kg"]
     method = flat["mass.apparent_mass_method"]
