@@ -129,8 +129,9 @@ def check_operating_condition(vehicle, speed, *, delta_T=None, height=None, rho=
                              f"{a.tolist()} rad")
     if _is_concrete(vehicle, h, dT, rho):
         r = vehicle.air_density(delta_T=dT, height_m=h) if rho is None else rho
-        lift = np.asarray(net_static_lift(vehicle, r), dtype=float)
-        if not np.all(lift > 0.0):
+        lift = net_static_lift(vehicle, r)
+        # inside jit even arithmetic on constants is staged (a tracer): the result code says it there
+        if _is_concrete(lift) and not np.all(np.asarray(lift, dtype=float) > 0.0):
             Bg = float(np.min(np.asarray(vehicle.gross_lift(r))))
             WS = float(vehicle.mass.structural_weight)
             argument = ("rho" if rho is not None else "delta_T" if delta_T is not None else "height"

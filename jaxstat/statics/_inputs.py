@@ -83,8 +83,10 @@ def check_lift(vehicle, rho, argument, condition):
     ``condition`` (text, e.g. "at ISA+40 K, 1000 m") and the deficit in N."""
     if not concrete(vehicle, rho):
         return
-    Bg = np.asarray(vehicle.gross_lift(rho), dtype=float)
-    WS = float(vehicle.mass.structural_weight)
+    Bg, WS = vehicle.gross_lift(rho), vehicle.mass.structural_weight
+    if not concrete(Bg, WS):  # inside jit even constant arithmetic is staged: checked by the result code
+        return
+    Bg, WS = np.asarray(Bg, dtype=float), float(WS)
     short = np.flatnonzero(~(Bg.reshape(-1) > WS))
     if short.size:
         i = int(short[0])
