@@ -34,6 +34,7 @@ from .errors import InputError, raise_if_failed
 from .statics import TrimResults, check_speed, net_static_lift, tension, trim, valid_speed
 from .tether import (
     CableDerivatives,
+    CableResults,
     CableSolution,
     ISADensityProfile,
     ConstantProfile,
@@ -65,6 +66,8 @@ class OperatingPointResults(eqx.Enumeration):
                        "defined (the cable drag and delta of eq 4.24 vanish as V -> 0)")
     no_lift = ("the gross lift at this air density is at or below the structural weight: the aerostat cannot fly "
                "there")
+    cable_failed = ("the PA-2 tether at this operating point does not solve: it folds back below the anchor or "
+                    "is not finite (the tether is too long for its top tension)")
     invalid_condition = ("the condition is outside the model: the wind speed must be finite, from 0 to 100 m/s, and "
                          "the air finite (pressure heights -500 to 11000 m, ISA offsets -100 to +100 K, a positive "
                          "density)")
@@ -93,8 +96,9 @@ class OperatingPoint(eqx.Module):
 
     @property
     def has_state(self):
-        """True where alpha, T1, gamma1 and the cable are the vehicle's own (trimmed, or at the
-        imposed alpha, with net lift); False where they are the substitute."""
+        """True where alpha, T1, gamma1 and a solved cable are the vehicle's own (trimmed, or at
+        the imposed alpha, with net lift and a tether that lays out to the anchor); False where
+        they are the substitute or the cable failed."""
         R = OperatingPointResults
         return (self.result == R.successful) | (self.result == R.below_min_speed)
 
@@ -211,7 +215,16 @@ def operating_point(vehicle, speed, *, delta_T=None, height=None, rho=None, alph
 
     sol = pa2(T1, gamma1, length=tether.length, unit_weight=tether.unit_weight, diameter=tether.diameter,
               drag_coefficient=tether.drag_coefficient, wind=ConstantProfile(speed), density=ISADensityProfile(dT),
-              top_altitude=h, elements=elements)
+              top_altitude=h, elements=elements, throw=False)
+    # a state whose tether does not solve (it folds back below the anchor): no operating point
+    cable_failed = state & (sol.result != CableResults.successful)
+    result = R.where(cable_failed, R.cable_failed, result)
+    R_ok = result == R.successful
+    if throw and _is_concrete(result):
+        raise_if_failed(result, "operating point",
+                        lambda i: f"at {float(speed_asked):g} m/s, ISA{float(dT_asked):+g} K, {float(h_asked):g} m")
+    if throw:
+        sol = R.cable_failed.error_if(sol, cable_failed)
     # the stiffnesses of a point that is not successful come from a fixed substitute cable (top at
     # 45 deg and twice the tether's weight, anchor at 30 deg, the top at (0.5 l, 0.8 l) from it,
     # MIN_SPEED): not the vehicle's, but finite with finite derivatives
