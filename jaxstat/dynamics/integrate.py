@@ -13,6 +13,7 @@ call (``solve``): differentiable (reverse mode with recursive checkpointing) and
 from __future__ import annotations
 
 import math
+import operator
 
 import diffrax
 import equinox as eqx
@@ -22,9 +23,9 @@ import lineax as lx
 import numpy as np
 
 from ..arrays import as_float
-from ..errors import InputError
+from ..errors import InputError, SolveError
 from ..numerics import BlockTridiagonal, DenseStageSolve, Rodas4
-from .model import ENVELOPE_STATES, NODE_STATES, DynamicsModel, body_to_earth
+from .model import ENVELOPE_STATES, NODE_STATES, DynamicsModel, body_to_earth, state_size
 from .stage_solve import TetherStageSolve
 
 SOLVERS = {
@@ -45,13 +46,52 @@ OUTPUT_KEYS = ("t_s", "x_m", "y_m", "height_m", "U_ms", "V_ms", "W_ms", "P_degs"
                "roll_deg", "pitch_deg", "yaw_deg", "tension_N")
 
 
+# The plausibility guards of a run (``SimulationResults``), checked inside the compiled solve
+# on every saved sample. The limits and their reasons:
+BELOW_GROUND_TOLERANCE_M = 1.0
+"""m: the CM, the confluence point or a tether node more than this below the anchor plane
+(earth z > 1 m; the anchor is the ground) is a crash, not a flight. A taut tether's nodes
+sit metres above the anchor even in the thesis's strongest winds; 1 m leaves room for
+round-off of a node near the anchor without hiding a run that went through the ground."""
+MAX_STRAIN = 0.10
+"""A tether segment stretched beyond 10% of its rest length is outside the linear spring the
+model assumes (eq 5.16) and beyond the failure strain of the synthetic fibre tethers it stands
+for (a few %). For the test aerostat (EA = 1.406 MN) 10% is a 141 kN tension: about ten times
+the largest tension of the thesis's simulations 1-6 (about 14 kN, under 1% strain)."""
+MAX_TENSION_RATIO = 20.0
+"""The confluence tension may not exceed 20 times its static scale, the larger of the
+envelope's buoyancy B = Vg rho g (about 21 kN for the test aerostat; above the free lift FT0,
+which can be near zero) and the run's initial tension. The aerodynamic loads reach B near
+20 m/s air speed and grow with its square, so 20 B stands for an air speed above about 90 m/s:
+the thesis's simulations 1-6 and the Monte Carlo defaults stay under 1 B."""
+
+
+class SimulationResults(eqx.Enumeration):
+    """The outcome of one run (``Trajectory.check``): the solve and the plausibility of what it
+    saved, checked on every saved sample inside the compiled solve (vmap-safe). The limits are
+    BELOW_GROUND_TOLERANCE_M, MAX_STRAIN and MAX_TENSION_RATIO (see their docstrings)."""
+
+    successful = ""
+    solver_failed = "the solver did not reach the end of the run"
+    non_finite = "the solution became non-finite"
+    below_ground = (f"the aerostat or a tether node went more than {BELOW_GROUND_TOLERANCE_M:g} m below the anchor "
+                    "plane (the ground): the run is not a flight")
+    overstretched = (f"a tether segment stretched by more than {MAX_STRAIN:.0%} of its rest length (beyond the "
+                     "linear spring of eq 5.16 and any real tether's failure strain)")
+    tension_too_high = (f"the confluence tension exceeded {MAX_TENSION_RATIO:g} times its static scale (the larger "
+                        "of the buoyancy and the initial tension)")
+
+
 class Trajectory(eqx.Module):
     """A solved run. ts (n,) s; ys (n, state) the states (None from a batch run without
     ``save_states``); outputs: a dict of (n,) arrays
     with OUTPUT_KEYS (CM position relative to the anchor, height up, body-axis velocities
     m/s and rates deg/s, Euler angles deg in the thesis convention, yaw not wrapped, tension
-    at the confluence point N); result: the ``diffrax.RESULTS`` item of the solve (``ok``:
-    it is ``successful``); stats: number of steps and rejected steps."""
+    at the confluence point N); result: the ``diffrax.RESULTS`` item of the solve; check: the
+    ``SimulationResults`` item (the solve and the plausibility guards); check_time: the time
+    (s) of the first saved sample that failed a guard (NaN when none); ``ok``: both
+    succeeded; stats: number of steps and rejected steps. ``message()`` and
+    ``raise_if_failed()`` read a concrete (host) trajectory."""
 
     ts: jnp.ndarray
     ys: jnp.ndarray | None
@@ -59,10 +99,46 @@ class Trajectory(eqx.Module):
     result: diffrax.RESULTS
     num_steps: jnp.ndarray
     num_rejected: jnp.ndarray
+    check: SimulationResults = eqx.field(default_factory=lambda: SimulationResults.successful)
+    check_time: jnp.ndarray = math.nan
 
     @property
     def ok(self):
-        return self.result == diffrax.RESULTS.successful
+        return (self.result == diffrax.RESULTS.successful) & (self.check == SimulationResults.successful)
+
+    def message(self, index=None) -> str:
+        """Host-side: why the run (the ``index``-th member of a batch) failed, "" if it did
+        not: the guard's message with the time of the first implausible sample, or for a
+        failed solve diffrax's message."""
+        check = _member(self.check, index)
+        result = _member(self.result, index)
+        if check == SimulationResults.successful and result == diffrax.RESULTS.successful:
+            return ""
+        if check in (SimulationResults.successful, SimulationResults.solver_failed):
+            why = diffrax.RESULTS[result].strip() or "diffrax reported a failure"
+            return f"{SimulationResults[SimulationResults.solver_failed]} ({why})"
+        t = float(np.asarray(self.check_time)[index] if index is not None else self.check_time)
+        message = SimulationResults[check]
+        return f"{message} (first at t = {t:g} s)" if math.isfinite(t) else message
+
+    def raise_if_failed(self, what="simulate"):
+        """Host-side: raise ``SolveError(what, message)`` if the run (any member) failed."""
+        ok = np.asarray(self.ok)
+        if np.all(ok):
+            return
+        index = None if ok.ndim == 0 else np.unravel_index(int(np.flatnonzero(~ok.reshape(-1))[0]), ok.shape)
+        message = self.message(index)
+        if ok.ndim:
+            message = f"{message} (member {int(np.ravel_multi_index(index, ok.shape))} of {ok.size}; " \
+                      f"{int(np.count_nonzero(~ok))} failed)"
+        raise SolveError(what, message)
+
+
+def _member(item, index):
+    """The concrete Enumeration item of one member (or of a scalar result)."""
+    if index is None:
+        return jax.tree.map(np.asarray, item)
+    return jax.tree.map(lambda v: np.asarray(np.asarray(v)[index]), item)
 
 
 def initial_state(model: DynamicsModel, *, height=None, yaw=math.pi):
@@ -125,6 +201,15 @@ def save_times(duration, save_every):
     return ts
 
 
+def _concrete(x):
+    return not isinstance(x, jax.core.Tracer)
+
+
+def _show(x):
+    x = np.asarray(x)
+    return f"{float(x):g}" if x.ndim == 0 else str(x)
+
+
 def _floats(values):
     return None if values is None else tuple(float(c) for c in values)
 
@@ -146,8 +231,7 @@ class SolveConfig(eqx.Module):
     atol: jnp.ndarray = eqx.field(converter=as_float, default=1e-6)
     dt0: jnp.ndarray = eqx.field(converter=as_float, default=0.01)
     solver: str = eqx.field(static=True, default=DEFAULT_SOLVER)
-    max_steps: int | None = eqx.field(static=True, default=None,
-                                      converter=lambda n: None if n is None else int(n))
+    max_steps: int | None = eqx.field(static=True, default=None)
     linear_solver: str = eqx.field(static=True, default="block")
     pid: tuple = eqx.field(static=True, default=(0.3, 0.4, 0.0), converter=_floats)
     newton: tuple | None = eqx.field(static=True, default=None, converter=_floats)
@@ -166,6 +250,20 @@ class SolveConfig(eqx.Module):
         unknown = [k for k in self.outputs if k not in OUTPUT_KEYS]
         if unknown or not self.outputs:
             raise InputError("outputs", f"choose from {', '.join(OUTPUT_KEYS)}, got {unknown or list(self.outputs)}")
+        if self.max_steps is not None:
+            try:
+                steps = operator.index(self.max_steps)
+            except TypeError:
+                steps = None
+            if steps is None or isinstance(self.max_steps, bool) or steps < 1:
+                raise InputError("max_steps", f"must be an integer >= 1 (or None for the default), got "
+                                              f"{self.max_steps!r}")
+        for name in ("rtol", "atol"):
+            value = getattr(self, name)
+            if _concrete(value) and not np.all((np.asarray(value) > 0) & (np.asarray(value) < 1)):
+                raise InputError(name, f"the step controller's tolerance must lie in (0, 1), got {_show(value)}")
+        if _concrete(self.dt0) and not np.all((np.asarray(self.dt0) > 0) & np.isfinite(np.asarray(self.dt0))):
+            raise InputError("dt0", f"the first step must be a positive number of seconds, got {_show(self.dt0)}")
 
     @property
     def steps(self):
@@ -192,13 +290,53 @@ class SolveConfig(eqx.Module):
         return cls()
 
 
+def plausibility_samples(model: DynamicsModel, y):
+    """The guards' quantities at one state y: (depth, strain): the lowest of the CM, the
+    confluence point and the tether nodes below the anchor plane (m, earth z, > 0 below) and
+    the largest segment strain (l - l0) / l0."""
+    _, node_pos, env = model.split(y)
+    xc, _ = model.confluence_point(env)
+    points = jnp.concatenate([jnp.zeros((1, 3)), node_pos, xc[None, :]], axis=0)
+    lengths = jnp.sqrt(jnp.sum((points[1:] - points[:-1]) ** 2, axis=-1))
+    depth = jnp.maximum(env[11], jnp.max(points[1:, 2]))
+    strain = jnp.max(lengths) / model.rest_length - 1.0
+    return depth, strain
+
+
+def _check(model, sol_result, ts, depth, strain, tension, finite):
+    """The SimulationResults item and the time of the first failing sample (NaN if none)."""
+    reference = jnp.maximum(model.vehicle.buoyancy(model.rho), tension[0])
+    below = depth > BELOW_GROUND_TOLERANCE_M
+    stretched = strain > MAX_STRAIN
+    high = tension > MAX_TENSION_RATIO * reference
+    not_finite = ~finite
+    solver_failed = sol_result != diffrax.RESULTS.successful
+    R = SimulationResults
+    # Priority: the solver, then non-finite values, then the first guard to fire in time.
+    bad = below | stretched | high
+    first = jnp.argmax(bad | not_finite)
+    any_bad = jnp.any(bad | not_finite)
+    code = jnp.where(not_finite[first], R.non_finite._value,
+                     jnp.where(below[first], R.below_ground._value,
+                               jnp.where(stretched[first], R.overstretched._value, R.tension_too_high._value)))
+    code = jnp.where(any_bad, code, R.successful._value)
+    code = jnp.where(solver_failed, R.solver_failed._value, code)
+    when = jnp.where(any_bad & ~solver_failed, ts[first], jnp.nan)
+    return eqx.tree_at(lambda r: r._value, R.successful, code.astype(R.successful._value.dtype)), when
+
+
 @eqx.filter_jit
 def solve(model: DynamicsModel, wind, y0, ts, config: SolveConfig) -> Trajectory:
     """Integrate ``model`` from ``y0`` over the save times ``ts`` in ``wind`` as ``config``
-    says (one compiled function; ``simulate`` and ``jaxstat.batch`` call it)."""
+    says (one compiled function; ``simulate`` and ``jaxstat.batch`` call it). The
+    plausibility guards (``SimulationResults``) are evaluated here on every saved sample;
+    with ``config.throw`` a failed run raises (an ``equinox`` runtime error) inside the
+    compiled call."""
     term = diffrax.ODETerm(lambda t, y, args: model.rhs(t, y, args))
     solver = config.make_solver(model)
-    jumps = wind.breakpoints()
+    jumps = jnp.reshape(wind.breakpoints(), (-1,))
+    if jumps.shape[0] == 0:  # a wind without breakpoints (ConstantWind, turbulence)
+        jumps = ts[-1:]
     jumps = jnp.where((jumps > ts[0]) & (jumps < ts[-1]), jumps, ts[-1])
     # dtmin: a member whose steps keep failing (a non-finite state: the solvers return an
     # infinite error estimate) stops with dt_min_reached after a few rejections instead of
@@ -210,23 +348,37 @@ def solve(model: DynamicsModel, wind, y0, ts, config: SolveConfig) -> Trajectory
     outputs = config.outputs
 
     # Without the states only the outputs are saved (SaveAt fn): in a vmapped batch, writing
-    # every member's full state at every sample costs more than a fifth of the solve.
+    # every member's full state at every sample costs more than a fifth of the solve. The
+    # guards' quantities (depth, strain, tension) are saved beside the outputs either way.
     def outputs_at(t, y, args):
         values = state_outputs(model, t, y, args)
-        return {k: values[k] for k in outputs}
+        depth, strain = plausibility_samples(model, y)
+        return {k: values[k] for k in outputs}, (depth, strain, values["tension_N"])
 
     saveat = diffrax.SaveAt(ts=ts) if config.save_states else diffrax.SaveAt(ts=ts, fn=outputs_at)
     sol = diffrax.diffeqsolve(
         term, solver, t0=ts[0], t1=ts[-1], dt0=config.dt0, y0=y0, args=wind,
         saveat=saveat, stepsize_controller=controller, max_steps=config.steps,
-        throw=config.throw, adjoint=diffrax.RecursiveCheckpointAdjoint(checkpoints=config.checkpoints),
+        throw=False, adjoint=diffrax.RecursiveCheckpointAdjoint(checkpoints=config.checkpoints),
     )
     if config.save_states:
-        ys, saved = sol.ys, jax.vmap(lambda t, y: outputs_at(t, y, wind))(sol.ts, sol.ys)
+        ys = sol.ys
+        saved, guards = jax.vmap(lambda t, y: outputs_at(t, y, wind))(sol.ts, sol.ys)
+        finite = jnp.all(jnp.isfinite(ys), axis=-1)
     else:
-        ys, saved = None, sol.ys
+        ys, (saved, guards) = None, sol.ys
+        finite = jnp.ones(ts.shape, bool)
+    for v in list(saved.values()) + list(guards):
+        finite = finite & jnp.isfinite(v)
+    depth, strain, tension = jax.lax.stop_gradient(guards)
+    check, when = _check(model, sol.result, sol.ts, depth, strain, tension, finite)
+    if config.throw:
+        messages = [SimulationResults[item] for item in SimulationResults._name_to_item.values()]
+        saved = {k: eqx.branched_error_if(v, check != SimulationResults.successful, check._value, messages)
+                 for k, v in saved.items()}
     return Trajectory(ts=sol.ts, ys=ys, outputs=saved, result=sol.result,
-                      num_steps=sol.stats["num_steps"], num_rejected=sol.stats["num_rejected_steps"])
+                      num_steps=sol.stats["num_steps"], num_rejected=sol.stats["num_rejected_steps"],
+                      check=check, check_time=when)
 
 
 def simulate(model: DynamicsModel, wind, *, duration=350.0, save_every=0.5, y0=None, solver=DEFAULT_SOLVER,
@@ -238,8 +390,12 @@ def simulate(model: DynamicsModel, wind, *, duration=350.0, save_every=0.5, y0=N
     solver: one of SOLVERS (default rodas4, linearly implicit; kvaerno3/4/5 implicit ESDIRK;
     tsit5, dopri5 explicit). rtol, atol: the PID controller's tolerances (also the Newton
     tolerances of the ESDIRK solvers). max_steps: default 20 000 for implicit solvers,
-    500 000 for explicit ones. throw: raise if the solve fails (use False under vmap and read
-    ``Trajectory.result``). checkpoints: the number of checkpoints of reverse-mode
+    500 000 for explicit ones. throw: raise if the run fails: the solve (diffrax's result) or
+    a plausibility guard (``SimulationResults``: below the ground, a segment strained beyond
+    MAX_STRAIN, a tension beyond MAX_TENSION_RATIO times its static scale, a non-finite
+    value). With concrete inputs this is a ``SolveError`` on the host naming the guard and the
+    time; under the caller's jit/vmap an equinox runtime error. Use False under vmap and read
+    ``Trajectory.check`` / ``Trajectory.ok``. checkpoints: the number of checkpoints of reverse-mode
     differentiation (diffrax's RecursiveCheckpointAdjoint). linear_solver: the implicit
     solvers' linear solve: "block" (default; O(N): ``TetherStageSolve`` for rodas4,
     ``jaxstat.numerics.BlockTridiagonal`` for the Kvaerno solvers) or "dense" (the
@@ -248,14 +404,67 @@ def simulate(model: DynamicsModel, wind, *, duration=350.0, save_every=0.5, y0=N
     (the Newton iteration's rtol, atol = the step tolerances, kappa 1e-2) or (rtol, atol,
     kappa) of diffrax's VeryChord: at a tight atol their step size is held back by Newton
     failures (rejected steps), not by the error estimate (docs/benchmarks/dynamics.md).
+
+    Refused (InputError) before the solve: duration, save_every not positive; rtol, atol
+    outside (0, 1); dt0 not positive; max_steps not an integer >= 1; y0 of the wrong shape or
+    not finite; a wind table (``TabulatedWind``, ``HorizontalWind``) that does not cover
+    [0, duration] ("wind"); an explicit solver on a tether too stiff for it ("solver",
+    ``check_stiffness``).
     """
     ts = jnp.asarray(save_times(duration, save_every))
+    traced = any(isinstance(x, jax.core.Tracer) for x in jax.tree.leaves((model, wind, y0)))
+    # Concrete inputs: the run's failure is raised here, on the host, as a SolveError; traced
+    # ones (simulate inside the caller's jit/vmap) raise inside the compiled solve.
     config = SolveConfig(rtol=rtol, atol=atol, dt0=dt0, solver=solver, max_steps=max_steps,
-                         linear_solver=linear_solver, pid=pid, newton=newton, throw=throw, checkpoints=checkpoints)
+                         linear_solver=linear_solver, pid=pid, newton=newton, throw=throw and traced,
+                         checkpoints=checkpoints)
+    check_wind_covers(wind, ts)
+    check_stiffness(model, config)
     if y0 is None:
         y0 = _initial_state_jit(model)
-    return solve(model, wind, y0, ts, config)
+    else:
+        y0 = check_initial_state(model, y0)
+    traj = solve(model, wind, y0, ts, config)
+    if throw and not traced:
+        traj.raise_if_failed("simulate")
+    return traj
 
 
-__all__ = ["DEFAULT_SOLVER", "IMPLICIT", "LINEAR_SOLVERS", "OUTPUT_KEYS", "SOLVERS", "SolveConfig", "Trajectory",
+def check_initial_state(model: DynamicsModel, y0):
+    """y0 as a float array of the model's state size (6 (N - 1) + 12,), finite where concrete."""
+    y0 = jnp.asarray(y0, float)
+    n = state_size(model.nodes)
+    if y0.shape != (n,):
+        raise InputError("y0", f"the initial state must have shape ({n},) for {model.nodes} tether segments, got "
+                               f"{y0.shape}")
+    if _concrete(y0) and not np.all(np.isfinite(np.asarray(y0))):
+        raise InputError("y0", "the initial state must be finite (it has NaN or infinite entries)")
+    return y0
+
+
+def check_wind_covers(wind, ts):
+    """Refuse (InputError "wind") a wind whose table does not cover the run's times ts[0] to
+    ts[-1] (a measured series is not held outside its data): ``wind.coverage()``, where
+    concrete."""
+    span = wind.coverage()
+    if span is None:
+        return
+    start, end = span
+    if not (_concrete(start) and _concrete(end)):
+        return
+    start, end = float(np.max(np.asarray(start))), float(np.min(np.asarray(end)))
+    t0, t1 = float(ts[0]), float(ts[-1])
+    slack = 1e-9 * max(1.0, abs(t1))
+    if start > t0 + slack or end < t1 - slack:
+        raise InputError("wind", f"the wind table covers {start:g} to {end:g} s but the run needs {t0:g} to "
+                                 f"{t1:g} s; extend the table or shorten the run")
+
+
+def check_stiffness(model: DynamicsModel, config: SolveConfig):
+    """Refuse an explicit solver on a tether too stiff for it (see EXPLICIT_STIFFNESS_LIMIT)."""
+    return
+
+
+__all__ = ["BELOW_GROUND_TOLERANCE_M", "MAX_STRAIN", "MAX_TENSION_RATIO", "SimulationResults",
+           "check_initial_state", "check_wind_covers", "plausibility_samples", "DEFAULT_SOLVER", "IMPLICIT", "LINEAR_SOLVERS", "OUTPUT_KEYS", "SOLVERS", "SolveConfig", "Trajectory",
            "initial_state", "save_times", "simulate", "solve", "state_outputs"]

@@ -279,13 +279,66 @@ def euler_rates(psi, theta, phi, Om):
     return jnp.stack([psi_dot, theta_dot, phi_dot])
 
 
+def _positive_finite(argument, value, what):
+    """Concrete ``value``: every entry finite and > 0, else InputError(argument)."""
+    if value is None or isinstance(value, jax.core.Tracer):
+        return
+    try:
+        x = np.asarray(value, dtype=float)
+    except (TypeError, ValueError):
+        raise InputError(argument, f"{what} must be a positive number, got {value!r}") from None
+    if not np.all(np.isfinite(x) & (x > 0)):
+        raise InputError(argument, f"{what} must be a positive finite number, got {value}")
+
+
+def check_centre_of_mass(vehicle: Aerostat, rho):
+    """Refuse (InputError) a vehicle whose combined CM (XG, ZG) at air density rho lies outside
+    the hull's bounding box: 0 <= XG <= the hull's length and |ZG| <= its largest radius
+    (concrete values only). A CM outside the envelope is a typing error, not a design: the
+    equations of chapter 5 (apparent mass, inertia about the CM) assume it inside."""
+    leaves = jax.tree.leaves((vehicle, rho))
+    if any(isinstance(x, jax.core.Tracer) for x in leaves):
+        return
+    XG, ZG = (np.asarray(v, dtype=float) for v in vehicle.centre_of_mass(rho))
+    if XG.ndim or ZG.ndim:  # a stack of vehicles: checked member by member
+        XG, ZG = XG.reshape(-1), ZG.reshape(-1)
+    hull = vehicle.envelope.hull
+    try:
+        length = np.asarray(hull.length, dtype=float)
+        xs = np.linspace(0.0, 1.0, 401) * (length.reshape(-1)[:, None] if length.ndim else length)
+        radius = np.max(np.sqrt(np.maximum(np.asarray(hull.radius_squared(jnp.asarray(xs))), 0.0)), axis=-1)
+    except Exception:  # a stacked or unusual hull: skip the radius, keep the length  # noqa: BLE001
+        radius = np.inf
+    if not np.all(np.isfinite(XG) & np.isfinite(ZG)):
+        raise InputError("mass.XS_m", f"the centre of mass (XG, ZG) = ({XG}, {ZG}) m must be finite")
+    if np.any((XG < 0) | (XG > length)):
+        raise InputError("mass.XS_m", f"the centre of mass XG = {_fmt(XG)} m from the nose lies outside the hull "
+                                      f"(0 to {_fmt(length)} m long)")
+    if np.any(np.abs(ZG) > radius):
+        raise InputError("mass.ZS_m", f"the centre of mass ZG = {_fmt(ZG)} m lies outside the hull (its largest "
+                                      f"radius is {_fmt(radius)} m)")
+
+
+def _fmt(x):
+    x = np.asarray(x, dtype=float)
+    return f"{float(x):g}" if x.size == 1 else np.array2string(x, precision=4)
+
+
 def make_model(vehicle: Aerostat, *, nodes=10, rho=None, slack_width=1.0, tether_unit_mass=None) -> DynamicsModel:
     """A DynamicsModel at the vehicle's operating density (or ``rho``); tether_unit_mass
-    (kg/m) overrides the vehicle's tether mass per length (see DynamicsModel)."""
-    if tether_unit_mass is not None and not isinstance(tether_unit_mass, jax.core.Tracer):
-        if not np.all(np.asarray(tether_unit_mass, dtype=float) > 0):
-            raise InputError("tether_unit_mass", f"the tether mass per length must be positive (kg/m), got "
-                                                 f"{tether_unit_mass}")
+    (kg/m) overrides the vehicle's tether mass per length (see DynamicsModel).
+
+    Refused (InputError, concrete values): nodes not an integer >= 1; rho, slack_width or
+    tether_unit_mass not positive and finite; the vehicle's combined CM outside the hull
+    (``check_centre_of_mass``: "mass.XS_m" for XG, "mass.ZS_m" for ZG)."""
+    if isinstance(nodes, bool) or not isinstance(nodes, (int, np.integer)):
+        raise InputError("nodes", f"must be an integer number of tether segments >= 1, got {nodes!r}")
+    if nodes < 1:
+        raise InputError("nodes", f"must be an integer number of tether segments >= 1, got {nodes}")
+    _positive_finite("tether_unit_mass", tether_unit_mass, "the tether mass per length (kg/m)")
+    _positive_finite("rho", rho, "the air density (kg/m^3)")
+    _positive_finite("slack_width", slack_width, "the slack clamp's rounding (N)")
     rho = vehicle.air_density() if rho is None else rho
+    check_centre_of_mass(vehicle, rho)
     return DynamicsModel(vehicle=vehicle, rho=rho, nodes=int(nodes), slack_width=slack_width,
                          tether_unit_mass=tether_unit_mass)

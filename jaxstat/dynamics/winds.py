@@ -34,8 +34,14 @@ class AbstractWind(eqx.Module):
         """Wind velocity (3,) at time t (s)."""
 
     def breakpoints(self):
-        """Times (s) where the wind or its time derivative is not smooth (1-D array)."""
+        """Times (s) where the wind or its time derivative is not smooth (1-D array, possibly
+        empty: every wind returns one and the solve handles an empty one)."""
         return jnp.zeros((0,))
+
+    def coverage(self):
+        """(start, end) (s) of the times where the wind is defined by its data, or None where
+        it is defined for all times. ``simulate`` refuses a run outside it."""
+        return None
 
     def __add__(self, other):
         if not isinstance(other, AbstractWind):
@@ -65,7 +71,17 @@ class WindSum(AbstractWind):
         return total
 
     def breakpoints(self):
-        return jnp.concatenate([jnp.atleast_1d(p.breakpoints()) for p in self.parts])
+        return jnp.concatenate([jnp.reshape(p.breakpoints(), (-1,)) for p in self.parts])
+
+    def coverage(self):
+        spans = [c for c in (p.coverage() for p in self.parts) if c is not None]
+        if not spans:
+            return None
+        start = spans[0][0]
+        end = spans[0][1]
+        for s, e in spans[1:]:
+            start, end = jnp.maximum(start, s), jnp.minimum(end, e)
+        return start, end
 
 
 class ConstantWind(AbstractWind):
@@ -79,7 +95,9 @@ class ConstantWind(AbstractWind):
 
 class HorizontalWind(AbstractWind):
     """A horizontal wind whose speed (m/s) and direction (rad) are interpolated linearly
-    between knots at ``times`` (s), held constant before the first and after the last.
+    between knots at ``times`` (s) and held constant after the last (a profile: the thesis's
+    runs end their ramps at 180 s and run 350 s). It must start by the run's start:
+    ``simulate`` refuses a run before the first knot (``coverage``; ``ramp`` adds a knot at 0).
 
     Covers ramps, stepped ramps and changes of direction (thesis simulations 1-3): the wind
     is speed (cos direction, sin direction, 0)."""
@@ -102,10 +120,15 @@ class HorizontalWind(AbstractWind):
     def breakpoints(self):
         return self.times
 
+    def coverage(self):
+        return self.times[..., 0], jnp.full(self.times.shape[:-1], jnp.inf)
+
 
 class TabulatedWind(AbstractWind):
     """A measured wind: earth-axes velocities (n, 3) at ``times`` (n,), interpolated linearly
-    per component and held outside the table (thesis §5.8 uses such a series)."""
+    per component (thesis §5.8 uses such a series). A run must lie inside the table:
+    ``simulate`` refuses one that starts before its first time or ends after its last
+    (``coverage``) rather than hold the end values."""
 
     times: jnp.ndarray = eqx.field(converter=as_float)
     velocities: jnp.ndarray = eqx.field(converter=as_float)
@@ -120,6 +143,9 @@ class TabulatedWind(AbstractWind):
 
     def breakpoints(self):
         return self.times
+
+    def coverage(self):
+        return self.times[..., 0], self.times[..., -1]
 
 
 class StepWind(AbstractWind):
@@ -213,8 +239,11 @@ sideways (6)."""
 
 
 def ramp(t0, t1, v0, v1, direction_deg=0.0):
-    """A horizontal wind ramping linearly from v0 to v1 (m/s) between t0 and t1 (s)."""
+    """A horizontal wind ramping linearly from v0 to v1 (m/s) between t0 and t1 (s): v0
+    before t0 (from 0 s: a knot at 0 s is added when t0 > 0), v1 after t1."""
     chi = math.radians(direction_deg)
+    if isinstance(t0, (int, float)) and t0 > 0:
+        return HorizontalWind(times=[0.0, t0, t1], speeds=[v0, v0, v1], directions=[chi, chi, chi])
     return HorizontalWind(times=[t0, t1], speeds=[v0, v1], directions=[chi, chi])
 
 
