@@ -10,13 +10,24 @@ from __future__ import annotations
 
 import os
 
-import diffrax
 import equinox as eqx
 import jax
 import jax.numpy as jnp
 import numpy as np
 
-from .dynamics import DEFAULT_SOLVER, OUTPUT_KEYS, DynamicsModel, SolveConfig, initial_state, save_times, solve
+from .dynamics import (
+    DEFAULT_SOLVER,
+    OUTPUT_KEYS,
+    DynamicsModel,
+    SimulationResults,
+    SolveConfig,
+    check_initial_state,
+    check_stiffness,
+    check_wind_covers,
+    initial_state,
+    save_times,
+    solve,
+)
 from .errors import InputError
 
 
@@ -98,10 +109,28 @@ def _solve_batch(models, winds, y0, ts, config, batch_model, batch_wind):
         return solve(m, w, y, ts, config)
 
     traj = eqx.filter_vmap(one, in_axes=(0 if batch_model else None, 0 if batch_wind else None))(models, winds)
-    finite = jnp.all(jnp.stack([jnp.all(jnp.isfinite(v), axis=-1) for v in traj.outputs.values()]), axis=0)
-    if config.save_states:
-        finite = finite & jnp.all(jnp.isfinite(traj.ys), axis=(-2, -1))
-    return traj, (traj.result != diffrax.RESULTS.successful) | ~finite
+    # traj.check covers the solve, non-finite outputs and states, and the plausibility guards.
+    return traj, ~traj.ok
+
+
+def failure_codes(traj):
+    """Host-side: the ``SimulationResults`` name of each member of a batch's Trajectory
+    (a numpy array of str: "successful", "solver_failed", "non_finite", "below_ground",
+    "overstretched", "tension_too_high")."""
+    names = {int(item._value): name for name, item in SimulationResults._name_to_item.items()}
+    codes = np.asarray(traj.check._value).reshape(-1)
+    return np.array([names[int(c)] for c in codes])
+
+
+def failures(traj):
+    """Host-side: the failed members of a batch's Trajectory, a list of dicts (index order)
+    with "index" (int), "code" (the ``SimulationResults`` name, ``failure_codes``) and
+    "message" (``Trajectory.message``: the guard and the time of its first sample, or
+    diffrax's message for a failed solve). Empty when every member succeeded."""
+    ok = np.asarray(traj.ok).reshape(-1)
+    codes = failure_codes(traj)
+    return [{"index": int(i), "code": str(codes[i]), "message": traj.message(int(i))}
+            for i in np.flatnonzero(~ok)]
 
 
 def simulate_batch(model: DynamicsModel, winds, *, batch_model=False, batch_wind=True, duration=350.0,
@@ -115,9 +144,13 @@ def simulate_batch(model: DynamicsModel, winds, *, batch_model=False, batch_wind
     ``jax.vmap(DrydenTurbulence.from_seed)(keys)``; ``jaxstat.dynamics.montecarlo_wind``), or
     one wind with ``batch_wind=False``.
     model: one DynamicsModel, or with ``batch_model=True`` a stack (``stack_models``) of
-    vehicles. A member that fails (a failed solve: diffrax's result, or a non-finite
-    output) does not stop the others: ``failed`` (bool per member) says which, with
-    ``Trajectory.result``.
+    vehicles. A member that fails does not stop the others: ``failed`` (bool per member,
+    ``~Trajectory.ok``) says which, and ``Trajectory.check`` why (``SimulationResults``: a
+    failed solve, with diffrax's item in ``Trajectory.result``; a non-finite output; a
+    plausibility guard: below the ground, overstretched, tension too high; the first
+    failing sample's time in ``Trajectory.check_time``). ``failures(traj)`` lists the failed
+    members with their codes and messages, ``failure_codes(traj)`` every member's code.
+    No statistic should be taken over a failed member's outputs.
 
     pad_to: pad the batch to this many members (repeats of member 0, dropped again) so a
     short last chunk reuses the compiled solve. mesh: 'auto' shards the batch axis across
@@ -138,6 +171,8 @@ def simulate_batch(model: DynamicsModel, winds, *, batch_model=False, batch_wind
     config = SolveConfig(rtol=rtol, atol=atol, dt0=dt0, solver=solver, max_steps=max_steps,
                          linear_solver=linear_solver, pid=pid, newton=newton, throw=False, save_states=save_states,
                          outputs=outputs, batched=True)
+    check_wind_covers(winds, ts)
+    check_stiffness(model, config)
     B = _batch_size(winds, "winds") if batch_wind else _batch_size(model, "model")
     if batch_model and batch_wind and _batch_size(model, "model") != B:
         raise InputError("model", f"the models and the winds must have the same batch size, got "
@@ -152,7 +187,7 @@ def simulate_batch(model: DynamicsModel, winds, *, batch_model=False, batch_wind
         winds = _pad_and_shard(winds, size, mesh)
     if batch_model:
         model = _pad_and_shard(model, size, mesh)
-    y0 = None if y0 is None else jnp.asarray(y0, float)
+    y0 = None if y0 is None else check_initial_state(model, y0)
     traj, failed = _solve_batch(model, winds, y0, ts, config, bool(batch_model), bool(batch_wind))
     if size != B:
         traj = jax.tree.map(lambda x: x[:B] if eqx.is_array(x) and jnp.ndim(x) > 0 else x, traj)  # ys None stays
@@ -160,4 +195,5 @@ def simulate_batch(model: DynamicsModel, winds, *, batch_model=False, batch_wind
     return traj, failed
 
 
-__all__ = ["available_cores", "batch_mesh", "simulate_batch", "stack_models", "use_cpu_devices"]
+__all__ = ["available_cores", "batch_mesh", "failure_codes", "failures", "simulate_batch", "stack_models",
+           "use_cpu_devices"]

@@ -14,20 +14,38 @@ from ._linearise import (
 )
 from .equilibrium import equilibrium_state, straight_tether_guess
 from .integrate import (
+    BELOW_GROUND_TOLERANCE_M,
     DEFAULT_SOLVER,
+    EXPLICIT_STIFFNESS_LIMIT,
+    MAX_STRAIN,
+    MAX_TENSION_RATIO,
     IMPLICIT,
     LINEAR_SOLVERS,
     OUTPUT_KEYS,
     SOLVERS,
+    SimulationResults,
     SolveConfig,
     Trajectory,
+    check_initial_state,
+    check_stiffness,
+    check_wind_covers,
+    explicit_stiffness,
     initial_state,
+    plausibility_samples,
     save_times,
     simulate,
     solve,
     state_outputs,
 )
-from .model import DynamicsModel, aerodynamic_loads, body_to_earth, euler_rates, make_model, state_size
+from .model import (
+    DynamicsModel,
+    aerodynamic_loads,
+    body_to_earth,
+    check_centre_of_mass,
+    euler_rates,
+    make_model,
+    state_size,
+)
 from .scenarios import MONTECARLO_SCENARIOS, SIMULATION_SCENARIOS, montecarlo_wind, scenario_wind
 from .stage_solve import TetherStageSolve
 from .winds import (
@@ -50,6 +68,9 @@ from .winds import (
 )
 
 __all__ = [
+    "BELOW_GROUND_TOLERANCE_M", "EXPLICIT_STIFFNESS_LIMIT", "MAX_STRAIN", "MAX_TENSION_RATIO", "SimulationResults",
+    "check_centre_of_mass", "check_initial_state", "check_stiffness", "check_wind_covers", "explicit_stiffness",
+    "plausibility_samples",
     "AbstractWind", "ConstantWind", "DEFAULT_SOLVER", "DrydenTurbulence", "DynamicsModel", "GUST_AXES",
     "GUST_DURATION_S", "GUST_START_S", "HorizontalWind", "IMPLICIT", "LATERAL_ENVELOPE", "LINEAR_SOLVERS",
     "LONGITUDINAL_ENVELOPE", "MONTECARLO_SCENARIOS", "OUTPUT_KEYS", "OneMinusCosineGust", "SCENARIOS",
