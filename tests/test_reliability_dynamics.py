@@ -122,13 +122,20 @@ def test_wind_table_must_cover_the_run(model2, tmp_path):
 # --- explicit solvers on stiff tethers (class 4) ------------------------------------------------
 
 def test_explicit_solver_refused_on_a_stiff_tether(vehicle):
-    stiff = dyn.make_model(vehicle, nodes=50)
-    message = _input_error("solver", dyn.simulate, stiff, dyn.ConstantWind(velocity=[5.0, 0, 0]),
-                           **{**SHORT, "solver": "tsit5"})
-    assert "tsit5" in message and "50 segments" in message and "rodas4" in message
-    for nodes in (2, 3, 5, 10):  # the tests', the optimiser's and the CLI's explicit runs stay allowed
-        integrate.check_stiffness(dyn.make_model(vehicle, nodes=nodes), integrate.SolveConfig(solver="tsit5"))
-    integrate.check_stiffness(stiff, integrate.SolveConfig(solver="rodas4"))  # implicit: any stiffness
+    """The measured case: EA x 1000 on 10 segments, tsit5 at rtol 1e-3 gave a tension swinging
+    between 0 and 36 kN in a steady 10 m/s wind (Rodas4: 7.67 kN steady)."""
+    stiff = dyn.make_model(load_vehicle("test-aerostat", scale={"tether.axial_stiffness_N": 1000.0}), nodes=10)
+    message = _input_error("solver", dyn.simulate, stiff, dyn.thesis_wind("thesis-sim1"),
+                           **{**SHORT, "solver": "tsit5", "rtol": 1e-3, "atol": 1e-3})
+    assert "tsit5" in message and "10 segments" in message and "rodas4" in message and "rtol 0.001" in message
+    winds = jax.vmap(lambda a: dyn.thesis_wind("thesis-sim4", a))(jnp.array([5.0, 10.0]))
+    _input_error("solver", batch.simulate_batch, stiff, winds, **{**SHORT, "solver": "dopri5", "rtol": 1e-3,
+                                                                  "atol": 1e-3})
+    config = integrate.SolveConfig(solver="tsit5", rtol=1e-5, atol=1e-5)
+    integrate.check_stiffness(stiff, config)  # 20 N of noise at 1e-5: allowed
+    for nodes in (2, 3, 5, 10, 50):  # the test aerostat's tether: the tests', the optimiser's, the CLI's runs
+        integrate.check_stiffness(dyn.make_model(vehicle, nodes=nodes), config)
+    integrate.check_stiffness(stiff, integrate.SolveConfig(solver="rodas4", rtol=1e-3, atol=1e-3))  # implicit
 
 
 # --- the guards (class 1): one compiled explicit solve on 2 segments ----------------------------
@@ -191,17 +198,18 @@ def test_check_priorities_and_first_time(model2):
 
 def test_thesis_sim4_extreme_gusts_fail_per_member(vehicle):
     """``simulate --scenario thesis-sim4 --gust-amplitude=+-200 --nodes 2 --duration 200``:
-    -200 m/s ends below the ground, +200 stretches the tether; 10 m/s (the thesis's) passes.
-    One vmapped Rodas4 solve (the CLI's solver)."""
+    -200 m/s ended 1515 m below the ground, +200 stretched the tether by 49%; both now fail at
+    the first guard to fire (the tether stretches beyond 10% before the aerostat reaches the
+    ground); 10 m/s (the thesis's) passes. One vmapped Rodas4 solve (the CLI's solver)."""
     model = dyn.make_model(vehicle, nodes=2)
     winds = jax.vmap(lambda a: dyn.thesis_wind("thesis-sim4", a))(jnp.array([10.0, -200.0, 200.0]))
     traj, failed = batch.simulate_batch(model, winds, duration=200.0, save_every=1.0, rtol=1e-5, atol=1e-5,
                                         mesh=None, outputs=("tension_N", "height_m"))
     assert list(np.asarray(failed)) == [False, True, True]
-    assert list(batch.failure_codes(traj)) == ["successful", "below_ground", "overstretched"]
+    assert list(batch.failure_codes(traj)) == ["successful", "overstretched", "overstretched"]
     report = batch.failures(traj)
-    assert [r["index"] for r in report] == [1, 2]
-    assert "below the anchor plane" in report[0]["message"] and "10%" in report[1]["message"]
+    assert [(r["index"], r["code"]) for r in report] == [(1, "overstretched"), (2, "overstretched")]
+    assert all("10% of its rest length" in r["message"] and "first at t = " in r["message"] for r in report)
     assert all(170.0 <= float(traj.check_time[i]) <= 200.0 for i in (1, 2))
     with pytest.raises(SolveError) as info:
         traj.raise_if_failed("montecarlo")

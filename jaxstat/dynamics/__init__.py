@@ -30,6 +30,7 @@ from .integrate import (
     check_stiffness,
     check_wind_covers,
     explicit_stiffness,
+    explicit_tension_noise,
     initial_state,
     plausibility_samples,
     save_times,
@@ -70,7 +71,7 @@ from .winds import (
 __all__ = [
     "BELOW_GROUND_TOLERANCE_M", "EXPLICIT_STIFFNESS_LIMIT", "MAX_STRAIN", "MAX_TENSION_RATIO", "SimulationResults",
     "check_centre_of_mass", "check_initial_state", "check_stiffness", "check_wind_covers", "explicit_stiffness",
-    "plausibility_samples",
+    "explicit_tension_noise", "plausibility_samples",
     "AbstractWind", "ConstantWind", "DEFAULT_SOLVER", "DrydenTurbulence", "DynamicsModel", "GUST_AXES",
     "GUST_DURATION_S", "GUST_START_S", "HorizontalWind", "IMPLICIT", "LATERAL_ENVELOPE", "LINEAR_SOLVERS",
     "LONGITUDINAL_ENVELOPE", "MONTECARLO_SCENARIOS", "OUTPUT_KEYS", "OneMinusCosineGust", "SCENARIOS",

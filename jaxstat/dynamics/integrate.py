@@ -7,7 +7,15 @@ default (``jaxstat.numerics.Rodas4`` with the O(N) ``stage_solve.TetherStageSolv
 is stiff; docs/benchmarks/dynamics.md has the measurement that chose it) and returns a
 ``Trajectory`` sampled every ``save_every`` seconds. The whole solve is one ``eqx.filter_jit``
 call (``solve``): differentiable (reverse mode with recursive checkpointing) and vmappable
-(``throw=False`` in batches, ``jaxstat.batch``: read ``Trajectory.result``).
+(``throw=False`` in batches, ``jaxstat.batch``: read ``Trajectory.ok`` and ``Trajectory.check``).
+
+Every run is checked inside the compiled solve, on every saved sample, for plausibility
+(``SimulationResults``): the solve finished (diffrax's item stays in ``Trajectory.result``),
+every output is finite, nothing went more than BELOW_GROUND_TOLERANCE_M (1 m) below the
+anchor plane, no tether segment is strained beyond MAX_STRAIN (10%), the confluence tension
+stays under MAX_TENSION_RATIO (20) times the envelope's buoyancy. A run that fails a check is
+a failed run: ``simulate`` raises ``SolveError`` (``throw=True``), a batch reports it per
+member. Before the solve, bad input is refused with ``InputError`` (see ``simulate``).
 """
 
 from __future__ import annotations
@@ -410,8 +418,8 @@ def simulate(model: DynamicsModel, wind, *, duration=350.0, save_every=0.5, y0=N
     Refused (InputError) before the solve: duration, save_every not positive; rtol, atol
     outside (0, 1); dt0 not positive; max_steps not an integer >= 1; y0 of the wrong shape or
     not finite; a wind table (``TabulatedWind``, ``HorizontalWind``) that does not cover
-    [0, duration] ("wind"); an explicit solver on a tether too stiff for it ("solver",
-    ``check_stiffness``).
+    [0, duration] ("wind"); an explicit solver on a tether too stiff for it at the tolerances
+    asked ("solver", ``check_stiffness``).
     """
     ts = jnp.asarray(save_times(duration, save_every))
     traced = any(isinstance(x, jax.core.Tracer) for x in jax.tree.leaves((model, wind, y0)))
@@ -462,7 +470,18 @@ def check_wind_covers(wind, ts):
                                  f"{t1:g} s; extend the table or shorten the run")
 
 
-EXPLICIT_STIFFNESS_LIMIT = None  # set below from the measurement
+EXPLICIT_STIFFNESS_LIMIT = 0.01
+"""An explicit solver (tsit5, dopri5) is refused where its predicted tension noise,
+Ks max(rtol, atol) x 1 m (Ks = EA / l0 the segment stiffness), exceeds 1% of the envelope's
+buoyancy B. At its stability limit an explicit solver keeps the tether's fast axial mode (a
+period of milliseconds, lightly damped: damping rate 2 Cv / mt, 5.4/s for the test aerostat's
+10 segments, whatever EA) alive at the amplitude the tolerances allow, and the tension
+Ks (l - l0) turns that into noise. Measured on thesis simulation 1 (60 s, against Rodas4): the
+noise was 0.003-0.9 x Ks rtol x 1 m; EA x 1000 on 10 segments (Ks = 1.4e7 N/m) at rtol 1e-3
+gave a tension swinging between 0 and 36 kN (predicted 14 kN, refused) and at rtol 1e-5 20 N
+of noise (predicted 140 N, 0.6% of B: allowed); the test aerostat's own tether (Ks = 14 kN/m at
+10 segments, 70 kN/m at 50) gives under 1 N at the CLI's rtol 1e-5. Implicit solvers damp that
+mode (L-stable) and are never refused."""
 
 
 def explicit_stiffness(model: DynamicsModel):
@@ -477,22 +496,32 @@ def explicit_stiffness(model: DynamicsModel):
     return jnp.where(disc > 0, (4.0 * Cv + jnp.sqrt(over)) / (2.0 * mt), jnp.sqrt(4.0 * Ks / mt))
 
 
+def explicit_tension_noise(model: DynamicsModel, rtol, atol):
+    """The predicted tension noise (N) of an explicit solver on this tether: Ks max(rtol,
+    atol) x 1 m (see EXPLICIT_STIFFNESS_LIMIT)."""
+    return model.stiffness * jnp.maximum(rtol, atol) * 1.0
+
+
 def check_stiffness(model: DynamicsModel, config: SolveConfig):
-    """Refuse (InputError "solver") an explicit solver (tsit5, dopri5) on a tether whose
-    stiffest rate ``explicit_stiffness`` exceeds EXPLICIT_STIFFNESS_LIMIT (concrete models):
-    there its steps are held at the stability limit and the tension is noise."""
-    if config.solver in IMPLICIT or EXPLICIT_STIFFNESS_LIMIT is None:
+    """Refuse (InputError "solver") an explicit solver (tsit5, dopri5) on a tether too stiff
+    for it at the tolerances asked: a predicted tension noise ``explicit_tension_noise`` above
+    EXPLICIT_STIFFNESS_LIMIT (1%) of the buoyancy (concrete values only)."""
+    if config.solver in IMPLICIT:
         return
-    if any(isinstance(x, jax.core.Tracer) for x in jax.tree.leaves(model)):
+    if any(isinstance(x, jax.core.Tracer) for x in jax.tree.leaves((model, config.rtol, config.atol))):
         return
-    rate = float(np.max(np.asarray(explicit_stiffness(model))))
-    if rate > EXPLICIT_STIFFNESS_LIMIT:
-        raise InputError("solver", f"{config.solver} is explicit and the tether of {model.nodes} segments is stiff "
-                                   f"(its fastest axial rate is {rate:.0f}/s, above {EXPLICIT_STIFFNESS_LIMIT:g}/s): "
-                                   f"use an implicit solver ({', '.join(IMPLICIT)}) or fewer segments")
+    noise = np.asarray(explicit_tension_noise(model, config.rtol, config.atol))
+    B = np.asarray(model.vehicle.buoyancy(model.rho))
+    ratio = float(np.max(noise / B))
+    if ratio > EXPLICIT_STIFFNESS_LIMIT:
+        raise InputError("solver", f"{config.solver} is explicit and the tether of {model.nodes} segments is too stiff "
+                                   f"for it at rtol {_show(config.rtol)}, atol {_show(config.atol)}: its predicted "
+                                   f"tension noise is {ratio:.1%} of the buoyancy (at most "
+                                   f"{EXPLICIT_STIFFNESS_LIMIT:.0%}); use an implicit solver ({', '.join(IMPLICIT)}) "
+                                   f"or tighter tolerances")
 
 
 __all__ = ["BELOW_GROUND_TOLERANCE_M", "MAX_STRAIN", "MAX_TENSION_RATIO", "SimulationResults",
            "EXPLICIT_STIFFNESS_LIMIT", "check_initial_state", "check_stiffness", "check_wind_covers",
-           "explicit_stiffness", "plausibility_samples", "DEFAULT_SOLVER", "IMPLICIT", "LINEAR_SOLVERS", "OUTPUT_KEYS", "SOLVERS", "SolveConfig", "Trajectory",
+           "explicit_stiffness", "explicit_tension_noise", "plausibility_samples", "DEFAULT_SOLVER", "IMPLICIT", "LINEAR_SOLVERS", "OUTPUT_KEYS", "SOLVERS", "SolveConfig", "Trajectory",
            "initial_state", "save_times", "simulate", "solve", "state_outputs"]
