@@ -200,11 +200,11 @@ def test_thesis_sim4_extreme_gusts_fail_per_member(vehicle):
     """``simulate --scenario thesis-sim4 --gust-amplitude=+-200 --nodes 2 --duration 200``:
     -200 m/s ended 1515 m below the ground, +200 stretched the tether by 49%; both now fail at
     the first guard to fire (the tether stretches beyond 10% before the aerostat reaches the
-    ground); 10 m/s (the thesis's) passes. One vmapped Rodas4 solve (the CLI's solver)."""
+    ground); 10 m/s (the thesis's) passes. One vmapped solve (Tsit5: a 2-segment tether is not stiff, and it compiles fast)."""
     model = dyn.make_model(vehicle, nodes=2)
     winds = jax.vmap(lambda a: dyn.thesis_wind("thesis-sim4", a))(jnp.array([10.0, -200.0, 200.0]))
-    traj, failed = batch.simulate_batch(model, winds, duration=200.0, save_every=1.0, rtol=1e-5, atol=1e-5,
-                                        mesh=None, outputs=("tension_N", "height_m"))
+    traj, failed = batch.simulate_batch(model, winds, duration=200.0, save_every=1.0, solver="tsit5", rtol=1e-5,
+                                        atol=1e-5, mesh=None, outputs=("tension_N", "height_m"))
     assert list(np.asarray(failed)) == [False, True, True]
     assert list(batch.failure_codes(traj)) == ["successful", "overstretched", "overstretched"]
     report = batch.failures(traj)
