@@ -64,15 +64,18 @@ round-off of a node near the anchor without hiding a run that went through the g
 MAX_STRAIN = 0.10
 """A tether segment stretched beyond 10% of its rest length is outside the linear spring the
 model assumes (eq 5.16) and beyond the failure strain of the synthetic fibre tethers it stands
-for (a few %). For the test aerostat (EA = 1.406 MN) 10% is a 141 kN tension: about ten times
-the largest tension of the thesis's simulations 1-6 (about 14 kN, under 1% strain)."""
+for (a few %). For the test aerostat (EA = 1.406 MN) 10% is a 141 kN tension: 6.5 times the
+largest tension of the thesis's simulations 1-6 (21.8 kN in simulation 5, 1.6% strain; the
+others 7.7-10.9 kN, under 0.8%; measured at N = 10, rtol 1e-5)."""
 MAX_TENSION_RATIO = 20.0
 """The confluence tension may not exceed 20 times its static scale, the envelope's buoyancy
 B = Vg rho g (21.8 kN for the test aerostat at its operating condition; B is used rather than
 the free lift FT0 = B - mb g, 7.2 kN, which a near-neutral design takes to zero). The
 aerodynamic loads reach about B near 20 m/s air speed and grow with its square, so 20 B stands
-for an air speed near 90 m/s, far beyond any flying condition; the thesis's simulations 1-6
-and the Monte Carlo defaults stay under 1 B."""
+for an air speed near 90 m/s, far beyond any flying condition. The thesis's simulations 1-6
+peak at 0.35-1.00 B (simulation 5's upward gust: 21.8 kN = 1.00 B) and the Monte Carlo
+defaults (10 m/s, gusts up to 10 m/s) below 1 B. On the test aerostat's own tether the strain
+guard (141 kN) fires before this one (436 kN); this one covers stiffer tethers."""
 
 
 class SimulationResults(eqx.Enumeration):
