@@ -22,6 +22,7 @@ from jaxstat.cli.common import (
     emit,
     note,
     parse_float,
+    parse_int,
     parse_range,
     load_plotting,
     run_command,
@@ -106,7 +107,7 @@ def _place(args):
     target = parse_float(args.target_trim_deg, "--target-trim-deg")
     if abs(target) >= 30.0:
         raise InputError("--target-trim-deg", f"{target:g}: trim angles are searched within |alpha| < 30 deg")
-    max_steps = int(parse_float(args.max_steps, "--max-steps", minimum=1, maximum=100000))
+    max_steps = parse_int(args.max_steps, "--max-steps", minimum=1, maximum=100000)
     gtol = parse_float(args.gtol, "--gtol", minimum=0.0)
     lr = parse_float(args.learning_rate, "--learning-rate", minimum=0.0)
     if args.plot:  # before the solve, not after it

@@ -31,10 +31,16 @@ class Parser(argparse.ArgumentParser):
 
 
 # --- parsing strings into numbers -------------------------------------------------------
+MAX_RANGE_VALUES = 100_001
+"""The most values a ``start:stop:step`` range may expand to (a typo like ``0:25:1e-9``
+would otherwise allocate without bound)."""
+
+
 def parse_range(text, flag, *, minimum=None, maximum=None, exclusive_max=False):
     """'start:stop:step' (stop included) or 'a,b,c' or one number -> 1-D numpy array.
 
-    ``flag`` is the command-line flag the text came from (``"--speed"``): errors name it."""
+    ``flag`` is the command-line flag the text came from (``"--speed"``): errors name it.
+    Every value must be finite; a range expands to at most MAX_RANGE_VALUES values."""
     try:
         if ":" in text:
             parts = [float(p) for p in text.split(":")]
@@ -46,13 +52,17 @@ def parse_range(text, flag, *, minimum=None, maximum=None, exclusive_max=False):
     except ValueError:
         raise InputError(flag, f"{text!r} is not a number, a comma list or start:stop:step") from None
     if parts is not None:
+        if not all(math.isfinite(p) for p in parts):
+            raise InputError(flag, f"{text!r}: start, stop and step must be finite numbers")
         start, stop, step = parts
         if not (step > 0 and stop >= start):
             raise InputError(flag, f"{text}: need start <= stop and step > 0 in start:stop:step")
-        n = int(math.floor((stop - start) / step + 1e-9)) + 1
-        values = start + step * np.arange(n)
+        count = math.floor((stop - start) / step + 1e-9) + 1
+        if count > MAX_RANGE_VALUES:
+            raise InputError(flag, f"{text}: {count:g} values, at most {MAX_RANGE_VALUES} (use a larger step)")
+        values = start + step * np.arange(int(count))
     if values.size == 0 or not np.all(np.isfinite(values)):
-        raise InputError(flag, f"{text!r}: no finite values")
+        raise InputError(flag, f"{text!r}: every value must be a finite number")
     if minimum is not None and np.any(values < minimum):
         raise InputError(flag, f"{text}: values must be >= {minimum}")
     if maximum is not None and (np.any(values >= maximum) if exclusive_max else np.any(values > maximum)):
@@ -75,14 +85,31 @@ def parse_float(text, flag, *, minimum=None, maximum=None):
     return value
 
 
-def parse_int(text, flag, *, minimum=None):
-    """One integer from ``text`` ('100', not '100.0'); errors name ``flag``."""
+def parse_int(text, flag, *, minimum=None, maximum=None):
+    """One integer from ``text`` ('100'; not '100.0', '2.7' or '1e3': an integer flag never
+    truncates); errors name ``flag``."""
+    if isinstance(text, bool) or not isinstance(text, (int, str, np.integer)):
+        raise InputError(flag, f"{text!r} is not an integer")
     try:
         value = int(str(text).strip())
     except ValueError:
         raise InputError(flag, f"{text!r} is not an integer") from None
     if minimum is not None and value < minimum:
         raise InputError(flag, f"{value}: must be an integer >= {minimum}")
+    if maximum is not None and value > maximum:
+        raise InputError(flag, f"{value}: must be an integer <= {maximum}")
+    return value
+
+
+def finite_float(text):
+    """argparse ``type=`` of a number flag: a finite float, or a usage error that names the flag
+    (``jaxstat trim: error: argument --delta-t: 'nan' is not a finite number``)."""
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r} is not a number") from None
+    if not math.isfinite(value):
+        raise argparse.ArgumentTypeError(f"{text!r} is not a finite number")
     return value
 
 
@@ -102,9 +129,12 @@ def key_values(items, flag):
             raise InputError(flag, f"{item!r}: expected KEY=VALUE")
         key, value = item.split("=", 1)
         try:
-            out[key.strip()] = float(value)
+            number = float(value)
         except ValueError:
             raise InputError(flag, f"{item!r}: the value must be a number") from None
+        if not math.isfinite(number):
+            raise InputError(flag, f"{item!r}: the value must be a finite number")
+        out[key.strip()] = number
     return out
 
 
@@ -134,28 +164,69 @@ def vehicle_from_args(args, **kwargs):
 
 
 # --- output -----------------------------------------------------------------------------
-def tolist(x):
-    """Arrays -> JSON-ready lists; non-finite floats -> None (JSON has no inf/NaN)."""
+def tolist(x, *, neg_inf_as_null=False):
+    """Arrays -> JSON-ready lists of floats (bools stay bools).
+
+    A non-finite value is kept as it is (float NaN/inf), so that ``check_payload`` (called by
+    ``emit``) refuses it: JSON has no NaN or inf and a silent null would hide a failure.
+    ``neg_inf_as_null``: -inf becomes None, for a quantity that is legitimately -inf and
+    documented as null in the JSON (the trim slope dCmg/dalpha at zero wind); NaN and +inf
+    are still refused."""
     arr = np.asarray(x)
     if arr.dtype == bool:
         return arr.tolist()
-    arr = arr.astype(float)
-    out = arr.tolist()
+    out = arr.astype(float).tolist()
+    if not neg_inf_as_null:
+        return out
 
     def clean(v):
         if isinstance(v, list):
             return [clean(u) for u in v]
-        return v if math.isfinite(v) else None
+        return None if v == -math.inf else v
 
     return clean(out)
 
 
+def _first_non_finite(value, where):
+    if isinstance(value, dict):
+        for k, v in value.items():
+            found = _first_non_finite(v, f"{where}.{k}" if where else str(k))
+            if found:
+                return found
+    elif isinstance(value, (list, tuple)):
+        for i, v in enumerate(value):
+            found = _first_non_finite(v, f"{where}[{i}]")
+            if found:
+                return found
+    elif isinstance(value, (float, np.floating)) and not math.isfinite(float(value)):
+        return where, float(value)
+    return None
+
+
+def check_payload(payload, what="output"):
+    """Raise ``SolveError(what, ...)`` naming the first non-finite number of ``payload`` (a
+    JSON-ready tree); None (a documented null) is allowed."""
+    found = _first_non_finite(payload, "")
+    if found:
+        where, value = found
+        raise SolveError(what, f"{where} is {value} (not a finite number): the computation has no valid "
+                               "result for these inputs; check the inputs and the vehicle")
+
+
+def dumps(payload, **kwargs):
+    """Strict JSON (no NaN, no Infinity): ``check_payload`` first, then ``json.dumps(allow_nan=False)``."""
+    check_payload(payload)
+    return json.dumps(payload, allow_nan=False, **kwargs)
+
+
 def emit(args, payload, text_lines=None):
-    """Print the JSON document (--json) or a human-readable summary."""
+    """Print the JSON document (--json) or a human-readable summary. The payload is checked
+    first (``check_payload``): a non-finite number is an error, nothing is printed."""
+    text = dumps(payload)
     if getattr(args, "json", False):
-        sys.stdout.write(json.dumps(payload) + "\n")
+        sys.stdout.write(text + "\n")
     else:
-        for line in text_lines or [json.dumps(payload, indent=1)]:
+        for line in text_lines or [json.dumps(payload, indent=1, allow_nan=False)]:
             print(line)
 
 
@@ -164,33 +235,70 @@ def note(prog, text):
     sys.stderr.write(f"{prog}: note: {text}\n")
 
 
+def _reason(error):
+    return error.strerror or str(error) or type(error).__name__
+
+
+def check_output_path(path, flag, suffixes):
+    """Before the work: ``path`` can be written -- it ends in one of ``suffixes``
+    (lower-case, with the dot), is not a directory, and its directory exists and accepts a
+    new file (tried: a temporary file is created and removed, which also finds a read-only
+    file system). Raises ``InputError(flag, ...)``."""
+    if not str(path).strip():
+        raise InputError(flag, "empty file name")
+    if not str(path).lower().endswith(tuple(suffixes)):
+        raise InputError(flag, f"{path}: the file must end in {' or '.join(suffixes)}")
+    if os.path.isdir(path):
+        raise InputError(flag, f"{path}: is a directory; give a file name")
+    directory = os.path.dirname(os.path.abspath(path)) or "."
+    if not os.path.isdir(directory):
+        what = "is not a directory" if os.path.exists(directory) else "does not exist"
+        raise InputError(flag, f"{path}: directory {directory} {what}")
+    if os.path.exists(path) and not os.path.isfile(path):
+        raise InputError(flag, f"{path}: exists and is not a regular file")
+    if not os.access(directory, os.W_OK | os.X_OK):
+        raise InputError(flag, f"{path}: directory {directory} is not writable")
+    try:
+        fd, probe = tempfile.mkstemp(dir=directory, prefix=".tmp-")
+        os.close(fd)
+        os.unlink(probe)
+    except OSError as e:
+        raise InputError(flag, f"{path}: cannot create a file in {directory} ({_reason(e)})") from None
+
+
 def atomic_write(path, write_fn, suffix=None, flag="output"):
-    """Write a file whole or not at all: write_fn(tmp_path), then rename over ``path``."""
+    """Write a file whole or not at all: write_fn(tmp_path), then rename over ``path``.
+
+    A write failure (OSError: a full disk, a read-only file system, ...) is
+    ``InputError(flag, ...)`` in one line; the temporary file is removed and a previous
+    file at ``path`` is left as it was."""
     directory = os.path.dirname(os.path.abspath(path)) or "."
     if not os.path.isdir(directory):
         raise InputError(flag, f"{path}: directory {directory} does not exist")
+    if os.path.isdir(path):
+        raise InputError(flag, f"{path}: is a directory; give a file name")
     suffix = suffix if suffix is not None else os.path.splitext(path)[1]
-    fd, tmp = tempfile.mkstemp(dir=directory, suffix=suffix, prefix=".tmp-")
-    os.close(fd)
+    tmp = None
     try:
+        fd, tmp = tempfile.mkstemp(dir=directory, suffix=suffix, prefix=".tmp-")
+        os.close(fd)
         write_fn(tmp)
         umask = os.umask(0)
         os.umask(umask)
         os.chmod(tmp, 0o666 & ~umask)  # mkstemp creates 0600; give the file the usual mode
         os.replace(tmp, path)
-    except BaseException:
-        if os.path.exists(tmp):
+        tmp = None
+    except OSError as e:
+        kept = " (the previous file is unchanged)" if os.path.exists(path) else ""
+        raise InputError(flag, f"{path}: could not write the file: {_reason(e)}{kept}") from None
+    finally:
+        if tmp is not None and os.path.exists(tmp):
             os.unlink(tmp)
-        raise
 
 
 def check_figure_path(path, flag="--plot"):
-    """Before the work: the figure file must end in .png and its directory exist."""
-    if not path.lower().endswith(".png"):
-        raise InputError(flag, f"{path}: the figure file must end in .png")
-    folder = os.path.dirname(os.path.abspath(path))
-    if not os.path.isdir(folder):
-        raise InputError(flag, f"{path}: directory {folder} does not exist")
+    """Before the work: the figure file must end in .png and be writable (``check_output_path``)."""
+    check_output_path(path, flag, (".png",))
 
 
 def load_plotting():
@@ -207,7 +315,7 @@ def load_plotting():
 
 def save_figure(fig, path, flag="--plot"):
     if not path.lower().endswith(".png"):
-        raise InputError(flag, f"{path}: the figure file must end in .png")
+        raise InputError(flag, f"{path}: the file must end in .png")
     atomic_write(path, lambda tmp: fig.savefig(tmp, dpi=120, format="png"), suffix=".png", flag=flag)
     import matplotlib.pyplot as plt
 
@@ -232,7 +340,8 @@ def run_command(prog, command, func, *args):
 
 
 __all__ = [
-    "Parser", "add_output_options", "add_vehicle_options", "atomic_write", "check_figure_path", "emit",
+    "Parser", "add_output_options", "add_vehicle_options", "atomic_write", "check_figure_path", "check_output_path",
+    "check_payload", "dumps", "emit", "finite_float",
     "key_values", "load_plotting", "note", "parse_angle_deg", "parse_float", "parse_int", "parse_range",
     "run_command", "save_figure", "tolist", "vehicle_from_args", "vehicle_options",
 ]

@@ -16,6 +16,8 @@ from .common import (
     add_vehicle_options,
     atomic_write,
     check_figure_path,
+    check_output_path,
+    check_payload,
     emit,
     note,
     parse_float,
@@ -65,8 +67,8 @@ def _write_table(path, payload):
 def _simulate(args):
     from ..dynamics import OUTPUT_KEYS, save_times, scenario_wind, simulate
 
-    if args.out and not args.out.lower().endswith((".npz", ".csv")):
-        raise InputError("--out", f"{args.out}: the file must end in .npz or .csv")
+    if args.out:  # before the run: a bad path must not cost the run's results
+        check_output_path(args.out, "--out", (".npz", ".csv"))
     if args.plot:
         check_figure_path(args.plot)
     duration = parse_float(args.duration, "--duration")
@@ -87,6 +89,7 @@ def _simulate(args):
     if not all(np.all(np.isfinite(v)) for v in outputs.values()):
         raise SolveError("simulate", "the solution became non-finite; check the vehicle and the wind")
     payload = {k: tolist(outputs[k]) for k in OUTPUT_KEYS}
+    check_payload(payload)
     if args.out:
         _write_table(args.out, outputs)
     if args.plot:
@@ -127,16 +130,24 @@ def _montecarlo(args):
     def make_wind(key):
         return montecarlo_wind(args.scenario, key, mean_speed=mean, max_gust_amplitude=amplitude, duration=duration)
 
-    peaks, failed = [], []
+    peaks, failed, messages = [], [], []
     done = 0
     for start in range(0, runs, chunk):
         batch = keys[start:start + chunk]
         ws = jax.vmap(make_wind)(batch)
         traj, bad = simulate_batch(model, ws, duration=duration, save_every=args.save_every_mc, solver=args.solver,
                                    rtol=rtol, atol=atol, pad_to=chunk, outputs=("tension_N",))
+        bad_mask = _failed_mask(bad, batch.shape[0])
         peaks.append(np.asarray(jnp.max(traj.outputs["tension_N"], axis=-1)))
-        failed.append(np.asarray(bad))
+        failed.append(bad_mask)
+        messages.extend(_failure_messages(traj, bad, bad_mask))
         done += batch.shape[0]
+        if args.fail_fast and bad_mask.any():
+            i = int(np.flatnonzero(bad_mask)[0])
+            if not args.json or args.progress:
+                sys.stderr.write("\n")
+            raise SolveError("montecarlo", f"run {start + i} failed: {messages[start + i]} (--fail-fast: any failed "
+                                           f"run is fatal; {done} of {runs} runs done)")
         if not args.json or args.progress:
             width = 30
             filled = int(width * done / runs)
@@ -146,7 +157,13 @@ def _montecarlo(args):
         sys.stderr.write("\n")
     peaks = np.concatenate(peaks)
     failed = np.concatenate(failed)
+    # a member flagged as a success with a non-finite peak is a failure too (never a NaN statistic)
+    failed = failed | ~np.isfinite(peaks)
+    for i in np.flatnonzero(failed):
+        if messages[i] is None:
+            messages[i] = "non-finite tension"
     good = peaks[~failed]
+    indices = [int(i) for i in np.flatnonzero(failed)]
     stats = {"mean": None, "p50": None, "p95": None, "p99": None, "max": None}
     if good.size:
         stats = {
@@ -156,9 +173,67 @@ def _montecarlo(args):
             "p99": float(np.percentile(good, 99)),
             "max": float(np.max(good)),
         }
-    payload = {"runs": runs, "peak_tension_N": stats, "failed_runs": int(np.count_nonzero(failed)),
-               "failed_run_indices": [int(i) for i in np.nonzero(failed)[0]]}
+    kinds = {}
+    for i in indices:
+        kinds[messages[i]] = kinds.get(messages[i], 0) + 1
+    payload = {"runs": runs, "peak_tension_N": stats, "failed_runs": len(indices),
+               "failed_run_indices": indices,
+               # the statistics cover the runs that succeeded only (null when none did)
+               "statistics_exclude_failed": bool(indices), "statistics_runs": int(good.size),
+               "failure_messages": kinds}
+    prefix = "jaxstat montecarlo"
+    if indices and good.size:
+        shown = ", ".join(str(i) for i in indices[:20]) + (", ..." if len(indices) > 20 else "")
+        why = "; ".join(f"{n} x {m}" for m, n in kinds.items())
+        note(prefix, f"{len(indices)} of {runs} runs failed (runs {shown}: {why}); the statistics exclude them and "
+                     f"cover the other {good.size} runs")
     emit(args, payload)
+    if indices and not good.size:
+        why = "; ".join(f"{n} x {m}" for m, n in kinds.items())
+        raise SolveError("montecarlo", f"all {runs} runs failed ({why}); no statistics")
+
+
+def _failed_mask(bad, size):
+    """The failed members of a chunk as a (size,) bool array, from ``simulate_batch``'s second
+    value: a bool array (True = failed) today; an integer code array (0 = success) or an
+    ``eqx.Enumeration`` item (``successful`` = success) are read too."""
+    from ..errors import succeeded
+
+    if hasattr(bad, "_enumeration"):
+        mask = ~succeeded(bad)
+    else:
+        arr = np.asarray(bad)
+        mask = arr if arr.dtype == bool else arr != 0
+    return np.asarray(mask, bool).reshape(-1)[:size]
+
+
+def _failure_messages(traj, bad, mask):
+    """One message per member of a chunk: None where it succeeded, else the reason -- the
+    failure code's message where ``bad`` is an Enumeration item, else the solver's result
+    message, else 'non-finite output'."""
+    from ..errors import result_message
+
+    out = []
+    sources = [r for r in (bad, getattr(traj, "result", None)) if hasattr(r, "_enumeration")]
+    for i, failed_member in enumerate(mask):
+        if not failed_member:
+            out.append(None)
+            continue
+        message = None
+        for result in sources:
+            try:
+                code = int(np.asarray(result._value).reshape(-1)[i])
+            except Exception:  # a result of another shape: not per member
+                continue
+            if code != 0:
+                try:
+                    message = str(result_message(result, i)).strip() or None
+                except Exception:
+                    message = None
+                if message:
+                    break
+        out.append(message or "non-finite output")
+    return out
 
 
 def _common(p, duration="350"):
@@ -197,6 +272,9 @@ def register(subparsers):
     p.add_argument("--devices", default="auto",
                    help="CPU devices to shard each chunk over (default auto: one per core; 1: no sharding)")
     p.add_argument("--progress", action="store_true", help="show the progress bar with --json too")
+    p.add_argument("--fail-fast", "--strict", dest="fail_fast", action="store_true",
+                   help="any failed run is fatal: stop at the first chunk with one, exit 2 (default: report the "
+                        "failed runs, exclude them from the statistics, exit 2 only when all failed)")
     p.set_defaults(save_every_mc=1.0)
     _common(p, duration="350")
     add_output_options(p, plot=False)

@@ -16,8 +16,11 @@ from .common import (
     add_output_options,
     add_vehicle_options,
     check_figure_path,
+    check_payload,
     emit,
+    finite_float,
     parse_float,
+    parse_int,
     parse_range,
     load_plotting,
     save_figure,
@@ -60,6 +63,7 @@ def _stability(args):
                                       thesis_lateral_quirk=args.thesis_lateral_quirk)
     raise_if_failed(result, "operating point", _where(speeds, args.delta_t))
     payload = {"speed_ms": tolist(speeds), "longitudinal": _eigen_rows(lg), "lateral": _eigen_rows(la)}
+    check_payload(payload)
     if args.plot:
         lo, hi = float(speeds.min()), float(speeds.max())
         dense = np.linspace(lo, hi, 49) if hi > lo else np.array([lo])
@@ -82,9 +86,7 @@ def _response(args):
     duration = parse_float(args.duration, "--duration")
     if not duration > 0.0:
         raise InputError("--duration", f"{args.duration}: must be a positive number of seconds")
-    points = int(parse_float(args.points, "--points"))
-    if points < 2 or points > 200001:
-        raise InputError("--points", f"{args.points}: must be an integer from 2 to 200001")
+    points = parse_int(args.points, "--points", minimum=2, maximum=200001)
     if args.plot:
         check_figure_path(args.plot)
     family, t, x = disturbance_response(vehicle, args.case, speed=speed, duration=duration, points=points,
@@ -93,6 +95,7 @@ def _response(args):
     payload = {"t_s": tolist(t)}
     for name, col in zip(states_of(family), np.asarray(x).T):
         payload[name] = tolist(col)
+    check_payload(payload)
     if args.plot:
         title = f"{args.case} at {speed:g} m/s ({args.method})"
         figure = load_plotting().response_figure(t, x, states_of(family), TABLE_UNITS, title)
@@ -110,7 +113,7 @@ def register(subparsers):
 
     p = subparsers.add_parser("stability", help="eigenvalues of the linear longitudinal and lateral models")
     p.add_argument("--speed", default="5,20", help="wind speeds, m/s (>= %g)" % MIN_SPEED)
-    p.add_argument("--delta-t", type=float, default=None, help="ISA offset, K (default: the vehicle's)")
+    p.add_argument("--delta-t", type=finite_float, default=None, help="ISA offset, K (default: the vehicle's)")
     p.add_argument("--thesis-lateral-quirk", action="store_true",
                    help="lateral terms at alpha = 0.05 rad with Ixzb = 0, as the thesis's tables")
     add_vehicle_options(p)
@@ -124,7 +127,7 @@ def register(subparsers):
     p.add_argument("--points", default="1001", help="number of output times")
     p.add_argument("--method", choices=["modal", "expm"], default="modal",
                    help="modal superposition (the thesis's) or the matrix exponential")
-    p.add_argument("--delta-t", type=float, default=None, help="ISA offset, K (default: the vehicle's)")
+    p.add_argument("--delta-t", type=finite_float, default=None, help="ISA offset, K (default: the vehicle's)")
     p.add_argument("--thesis-lateral-quirk", action="store_true",
                    help="lateral terms at alpha = 0.05 rad with Ixzb = 0, as the thesis's tables")
     add_vehicle_options(p)

@@ -11,7 +11,9 @@ from .common import (
     add_output_options,
     add_vehicle_options,
     check_figure_path,
+    check_payload,
     emit,
+    finite_float,
     parse_angle_deg,
     parse_float,
     parse_range,
@@ -117,7 +119,8 @@ def _atmosphere(args):
         "temperature_K": float(atm.air_temperature(h, dT)),
         "pressure_Pa": float(atm.isa_pressure(h)),
         "helium_density_kgm3": float(atm.helium_density(rho, k)),
-        "line_of_sight_km": float(atm.line_of_sight_radius(h)) / 1000.0,
+        # no horizon from below sea level: null (documented), not NaN
+        "line_of_sight_km": float(atm.line_of_sight_radius(h)) / 1000.0 if h >= 0.0 else None,
     }
     emit(args, payload)
 
@@ -157,6 +160,7 @@ def _aero(args):
     model = vehicle_from_args(args, aero_source=args.method).aero
     CL, CD, Cmn = jax.vmap(model.coefficients)(np.deg2rad(alpha_deg))
     payload = {"alpha_deg": tolist(alpha_deg), "CL": tolist(CL), "CD": tolist(CD), "Cmn": tolist(Cmn)}
+    check_payload(payload)
     if args.plot:
         curves = aero_curves(args.vehicle, alpha_deg, **vehicle_options(args))
         save_figure(load_plotting().aero_figure(alpha_deg, curves), args.plot)
@@ -179,6 +183,7 @@ def _tension(args):
     rho = vehicle.air_density(delta_T=args.delta_t)
     T1, g1 = jax.vmap(lambda V: tension(vehicle, np.deg2rad(alpha[0]), V, rho))(speeds)
     payload = {"speed_ms": tolist(speeds), "T1_N": tolist(T1), "gamma1_deg": tolist(np.rad2deg(g1))}
+    check_payload(payload)
     if args.plot:
         V, curves = tension_curves(vehicle, rho)
         save_figure(load_plotting().tension_figure(V, curves, title=f"{vehicle.name}: tension at the confluence point"),
@@ -203,11 +208,13 @@ def _trim(args):
     payload = {
         "speed_ms": tolist(speeds),
         "alpha_trim_deg": tolist(np.rad2deg(res.alpha)),
-        "dCmg_dalpha_per_rad": tolist(res.dCmg_dalpha),
+        # -inf at zero wind (Cmg = Mg/(q0 S c) with q0 = 0): null in the JSON, '-inf' in the table
+        "dCmg_dalpha_per_rad": tolist(res.dCmg_dalpha, neg_inf_as_null=True),
         "stable": [bool(s) for s in np.asarray(res.stable)],
         "T1_N": tolist(res.T1),
         "gamma1_deg": tolist(np.rad2deg(res.gamma1)),
     }
+    check_payload(payload)
     if args.plot:
         curves = trim_curves(vehicle, speeds)
         save_figure(load_plotting().trim_figure(speeds, curves, title=f"{vehicle.name}: trim and static stability"),
@@ -236,6 +243,7 @@ def _sensitivity(args):
         "units": units,
         "slope_units": slope_units,
     }
+    check_payload(payload)
     if args.plot:
         save_figure(load_plotting().sensitivity_figure(**sensitivity_study(vehicle, args.delta_t)), args.plot)
     emit(args, payload)
@@ -258,6 +266,7 @@ def _moment(args):
         np.deg2rad(alpha_deg)
     )
     payload = {"alpha_deg": tolist(alpha_deg), "Cmg": tolist(Cmg)}
+    check_payload(payload)
     if args.plot:
         curves = moment_curves(vehicle, V, alpha_deg)
         save_figure(load_plotting().moment_figure(alpha_deg, curves, title=f"V = {V:g} m/s"), args.plot)
@@ -289,14 +298,14 @@ def register(sub):
     p = sub.add_parser("tension", help="tether tension and angle at the confluence point")
     p.add_argument("--alpha", default="5", help="angle of attack, deg")
     p.add_argument("--speed", default="0:25:5", help="wind speeds, m/s")
-    p.add_argument("--delta-t", type=float, default=None, help="ISA offset, K (default: the vehicle's)")
+    p.add_argument("--delta-t", type=finite_float, default=None, help="ISA offset, K (default: the vehicle's)")
     add_vehicle_options(p)
     add_output_options(p)
     p.set_defaults(func=_tension)
 
     p = sub.add_parser("trim", help="trim angle and static stability over speeds")
     p.add_argument("--speed", default="0:25:1", help="wind speeds, m/s")
-    p.add_argument("--delta-t", type=float, default=15.0, help="ISA offset, K")
+    p.add_argument("--delta-t", type=finite_float, default=15.0, help="ISA offset, K")
     p.add_argument("--approximate", action="store_true", help="use the approximate eqs 3.20-3.22")
     add_vehicle_options(p)
     add_output_options(p)
@@ -304,7 +313,7 @@ def register(sub):
 
     p = sub.add_parser("sensitivity", help="exact derivatives of trim and slope w.r.t. parameters")
     p.add_argument("--speed", default="25", help="wind speeds, m/s")
-    p.add_argument("--delta-t", type=float, default=15.0, help="ISA offset, K")
+    p.add_argument("--delta-t", type=finite_float, default=15.0, help="ISA offset, K")
     add_vehicle_options(p)
     add_output_options(p)
     p.set_defaults(func=_sensitivity)
@@ -312,7 +321,7 @@ def register(sub):
     p = sub.add_parser("moment", help="Cmg vs alpha at one speed")
     p.add_argument("--speed", default="5", help="wind speed, m/s")
     p.add_argument("--alpha", default="-10:10:0.5", help="angles of attack, deg")
-    p.add_argument("--delta-t", type=float, default=15.0, help="ISA offset, K")
+    p.add_argument("--delta-t", type=finite_float, default=15.0, help="ISA offset, K")
     p.add_argument("--approximate", action="store_true", help="use the approximate eq 3.21")
     add_vehicle_options(p)
     add_output_options(p)

@@ -9,7 +9,9 @@ from .common import (
     add_output_options,
     add_vehicle_options,
     check_figure_path,
+    check_payload,
     emit,
+    finite_float,
     note,
     parse_float,
     parse_int,
@@ -101,6 +103,7 @@ def _cable(args):
         "gamma_deg": tolist(np.rad2deg(g)),
         **extra,
     }
+    check_payload(payload)
     if args.plot:
         title = f"{vehicle.name}, {V:g} m/s, {args.method}, N = {elements}"
         save_figure(load_plotting().cable_figure(x, z, T, g, length, title=title), args.plot)
@@ -131,7 +134,7 @@ def register(subparsers):
                         f"below {CONSTANT_DENSITY_MAX_HEIGHT_M:g} m)")
     p.add_argument("--anchor-altitude", default=None,
                    help="anchor altitude MSL, m (default: the confluence point at the vehicle's operating height)")
-    p.add_argument("--delta-t", type=float, default=None, help="ISA offset, K (default: the vehicle's)")
+    p.add_argument("--delta-t", type=finite_float, default=None, help="ISA offset, K (default: the vehicle's)")
     add_vehicle_options(p)
     add_output_options(p)
     p.set_defaults(func=_cable)
