@@ -240,3 +240,291 @@ def test_json_contract_unchanged():
     assert rc == 0, err
     assert set(json.loads(out)) == {"density_kgm3", "temperature_K", "pressure_Pa", "helium_density_kgm3",
                                     "line_of_sight_km"}
+
+
+# --- issue 13: no plausible wrong answer at the command line ------------------------------
+def strict_json(text):
+    """json.loads that refuses NaN/Infinity (Python's json accepts them by default)."""
+    def refuse(name):
+        raise AssertionError(f"not strict JSON: {name}")
+
+    return json.loads(text, parse_constant=refuse)
+
+
+def run_optimize(*argv):
+    from optimize import cli as ocli
+
+    out, err = io.StringIO(), io.StringIO()
+    with redirect_stdout(out), redirect_stderr(err):
+        try:
+            rc = ocli.main(list(argv))
+        except SystemExit as e:
+            rc = e.code
+    return rc, out.getvalue(), err.getvalue()
+
+
+def test_wind_csv_without_scenario_csv_is_refused_even_when_the_file_is_valid(tmp_path):
+    f = tmp_path / "w.csv"
+    f.write_text("t_s,speed_ms\n0,5\n10,6\n")
+    rc, out, err = run_cli("simulate", "--wind-csv", str(f), "--duration", "10")
+    one_line_error(rc, err, "jaxstat simulate: error: --wind-csv: ")
+    assert "csv" in err and "thesis-sim1" in err and out == ""
+
+
+# parse_range / parse_int (items 11, 12)
+@pytest.mark.parametrize("argv, prefix, needle", [
+    (["response", "--points", "2.7"], "jaxstat response: error: --points: ", "not an integer"),
+    (["response", "--points", "1e3"], "jaxstat response: error: --points: ", "not an integer"),
+    (["response", "--points", "1"], "jaxstat response: error: --points: ", ">= 2"),
+    (["cable", "--elements", "2.7", "--alpha", "5"], "jaxstat cable: error: --elements: ", "not an integer"),
+    (["simulate", "--nodes", "2.5"], "jaxstat simulate: error: --nodes: ", "not an integer"),
+    (["montecarlo", "--runs", "10.5"], "jaxstat montecarlo: error: --runs: ", "not an integer"),
+    (["trim", "--speed", "nan:1:1"], "jaxstat trim: error: --speed: ", "finite"),
+    (["trim", "--speed", "0:25:1e-9"], "jaxstat trim: error: --speed: ", "at most"),
+    (["trim", "--speed", "5,inf"], "jaxstat trim: error: --speed: ", "finite"),
+    (["trim", "--delta-t", "nan"], "jaxstat trim: error: argument --delta-t: ", "finite"),
+    (["tension", "--set", "CL=nan"], "jaxstat tension: error: --set: ", "finite"),
+    (["trim", "--scale", "CL=inf"], "jaxstat trim: error: --scale: ", "finite"),
+])
+def test_integer_and_finite_flags(argv, prefix, needle):
+    rc, out, err = run_cli(*argv)
+    one_line_error(rc, err, prefix)
+    assert needle in err and out == ""
+
+
+def test_parse_int_never_truncates():
+    for text in ("2.7", "2.0", "1e3", "", "nan", 2.7, True):
+        with pytest.raises(InputError) as e:
+            parse_int(text, "--points")
+        assert e.value.argument == "--points"
+    assert parse_int("12", "--points", minimum=2, maximum=20) == 12
+    with pytest.raises(InputError, match="<= 20"):
+        parse_int("21", "--points", maximum=20)
+
+
+def test_optimize_max_steps_and_nan_set_are_refused_before_any_output():
+    rc, out, err = run_optimize("confluence", "--target-trim-deg", "3", "--bounds", "XC=5:25", "--max-steps", "2.7",
+                                "--json")
+    one_line_error(rc, err, "jaxstat-optimize confluence: error: --max-steps: ")
+    assert out == ""
+    rc, out, err = run_optimize("confluence", "--target-trim-deg", "3", "--bounds", "XC=5:25", "--set", "XG=nan",
+                                "--json")
+    one_line_error(rc, err, "jaxstat-optimize confluence: error: --set: ")
+    assert out == ""
+
+
+# strict JSON (item 10)
+def test_tolist_keeps_non_finite_and_the_payload_check_refuses_it():
+    from jaxstat.cli.common import check_payload, dumps, tolist
+
+    import numpy as np
+
+    assert tolist(np.array([1.0, np.nan]))[0] == 1.0 and np.isnan(tolist(np.array([1.0, np.nan]))[1])
+    assert tolist(np.array([-np.inf, 2.0]), neg_inf_as_null=True) == [None, 2.0]
+    assert np.isnan(tolist(np.array([np.nan]), neg_inf_as_null=True)[0])
+    with pytest.raises(SolveError) as e:
+        check_payload({"a": [1.0, 2.0], "b": {"c": [0.0, float("nan")]}})
+    assert e.value.what == "output" and "b.c[1]" in e.value.message
+    with pytest.raises(SolveError):
+        dumps({"x": float("inf")})
+    assert dumps({"x": None, "y": [1.0], "z": True}) == '{"x": null, "y": [1.0], "z": true}'
+
+
+def test_atmosphere_below_sea_level_is_strict_json():
+    rc, out, err = run_cli("atmosphere", "--height", "-100", "--json")
+    assert rc == 0, err
+    d = strict_json(out)
+    assert d["line_of_sight_km"] is None and d["density_kgm3"] > 0
+
+
+def test_non_finite_result_is_one_line_not_null(monkeypatch):
+    """A NaN the library lets through (here forced) is an error naming the key, not a null."""
+    import jax.numpy as jnp
+
+    import jaxstat.statics as statics
+
+    monkeypatch.setattr(statics, "tension", lambda v, a, V, rho: (jnp.nan * V, 0.1 + 0 * V))
+    rc, out, err = run_cli("tension", "--alpha", "5", "--speed", "5", "--json")
+    one_line_error(rc, err, "jaxstat tension: error: output: ")
+    assert "T1_N[0]" in err and out == ""
+
+
+def test_trim_at_zero_wind_keeps_its_documented_null():
+    rc, out, err = run_cli("trim", "--speed", "0,5", "--json")
+    assert rc == 0, err
+    d = strict_json(out)
+    assert d["dCmg_dalpha_per_rad"][0] is None and d["dCmg_dalpha_per_rad"][1] < 0
+
+
+# errors inside jit never reach the user as "Above is the stack outside of JIT" (item 7)
+@pytest.mark.parametrize("argv, prefix", [
+    (["trim", "--speed", "5", "--set", "WS=18000"], "jaxstat trim: error: trim: "),
+    (["stability", "--speed", "5", "--set", "WS=18000"], "jaxstat stability: error: operating point: "),
+    (["response", "--speed", "5", "--set", "WS=18000"], "jaxstat response: error: "),
+    (["cable", "--hold-height", "1e6", "--alpha", "5"], "jaxstat cable: error: --hold-height: "),
+    (["cable", "--speed", "5", "--set", "WS=18000"], "jaxstat cable: error: trim: "),
+    (["cable", "--alpha", "-80"], "jaxstat cable: error: "),
+    pytest.param(["sensitivity", "--speed", "5", "--set", "WS=18000"], "jaxstat sensitivity: error: ",
+                 marks=pytest.mark.xfail(strict=False, reason="library: sensitivities of a failed trim (issue 13 "
+                                                              "item 1, another branch)")),
+])
+def test_no_jit_stack_message_reaches_the_user(argv, prefix):
+    rc, out, err = run_cli(*argv, "--json")
+    assert "JIT" not in err and "Traceback" not in err, err
+    one_line_error(rc, err, prefix)
+    assert out == ""
+
+
+# output paths checked before the run, write failures in one line (item 8)
+def _must_not_run(monkeypatch):
+    import jaxstat.dynamics as dynamics
+
+    def boom(*a, **k):
+        raise AssertionError("the run started before the output path was checked")
+
+    monkeypatch.setattr(dynamics, "simulate", boom)
+
+
+@pytest.mark.parametrize("make, needle", [
+    (lambda d: d, "is a directory"),                                              # --out names a directory
+    (lambda d: d / "file.txt" / "out.npz", "not a directory"),                   # a path under a file
+    (lambda d: d / "missing" / "out.npz", "does not exist"),
+    (lambda d: d / "out.txt", ".npz or .csv"),
+])
+def test_simulate_out_checked_before_the_run(tmp_path, monkeypatch, make, needle):
+    (tmp_path / "file.txt").write_text("x")
+    _must_not_run(monkeypatch)
+    out_path = make(tmp_path)
+    if out_path == tmp_path:
+        out_path = tmp_path / "dir.npz"
+        out_path.mkdir()
+    rc, out, err = run_cli("simulate", "--duration", "2", "--out", str(out_path))
+    one_line_error(rc, err, "jaxstat simulate: error: --out: ")
+    assert needle in err and out == ""
+
+
+def test_read_only_directory_checked_before_the_run(tmp_path, monkeypatch):
+    """Tests run as root, where chmod does not make a directory read-only: os.access is forced."""
+    import os
+
+    _must_not_run(monkeypatch)
+    real = os.access
+    monkeypatch.setattr(os, "access", lambda p, mode, **k: False if str(p) == str(tmp_path) else real(p, mode, **k))
+    rc, out, err = run_cli("simulate", "--duration", "2", "--out", str(tmp_path / "o.npz"))
+    one_line_error(rc, err, "jaxstat simulate: error: --out: ")
+    assert "not writable" in err
+    rc, out, err = run_cli("simulate", "--duration", "2", "--plot", str(tmp_path / "o.png"))
+    one_line_error(rc, err, "jaxstat simulate: error: --plot: ")
+    rc, out, err = run_cli("tension", "--plot", str(tmp_path / "o.png"))
+    one_line_error(rc, err, "jaxstat tension: error: --plot: ")
+
+
+@pytest.mark.parametrize("argv", [
+    ["tension"], ["trim", "--speed", "5"], ["aero"], ["moment"], ["sensitivity"], ["stability", "--speed", "5"],
+    ["response"], ["cable", "--alpha", "5", "--elements", "10"], ["simulate", "--duration", "2"],
+])
+def test_plot_under_a_file_refused_before_the_work(tmp_path, argv):
+    (tmp_path / "file.txt").write_text("x")
+    rc, out, err = run_cli(*argv, "--plot", str(tmp_path / "file.txt" / "f.png"))
+    one_line_error(rc, err, f"jaxstat {argv[0]}: error: --plot: ")
+    assert "not a directory" in err and out == ""
+
+
+def test_full_disk_is_one_line_and_keeps_the_previous_file(tmp_path, monkeypatch):
+    import errno
+
+    import numpy as np
+
+    target = tmp_path / "run.csv"
+    target.write_text("previous\n")
+
+    def full(*a, **k):
+        raise OSError(errno.ENOSPC, "No space left on device")
+
+    monkeypatch.setattr(np, "savetxt", full)
+    rc, out, err = run_cli("simulate", "--duration", "2", "--save-every", "1", "--nodes", "2", "--out", str(target),
+                           "--json")
+    one_line_error(rc, err, "jaxstat simulate: error: --out: ")
+    assert "No space left on device" in err and "previous file is unchanged" in err and out == ""
+    assert target.read_text() == "previous\n" and not list(tmp_path.glob(".tmp-*"))
+
+
+def test_figure_write_failure_is_one_line(tmp_path, monkeypatch):
+    import errno
+
+    import matplotlib.figure
+
+    def full(self, *a, **k):
+        raise OSError(errno.ENOSPC, "No space left on device")
+
+    monkeypatch.setattr(matplotlib.figure.Figure, "savefig", full)
+    rc, out, err = run_cli("tension", "--plot", str(tmp_path / "t.png"))
+    one_line_error(rc, err, "jaxstat tension: error: --plot: ")
+    assert "No space left" in err and not list(tmp_path.iterdir())
+
+
+# montecarlo failures are loud (item 6); simulate_batch is replaced by a fake (no solve)
+def _fake_batch(monkeypatch, failed_members, peak=1000.0):
+    import jax.numpy as jnp
+    import numpy as np
+
+    import jaxstat.batch as batch
+
+    class Traj:
+        def __init__(self, outputs):
+            self.outputs = outputs
+
+    def fake(model, winds, *, pad_to=None, **kwargs):
+        import jax
+
+        B = jax.tree.leaves(winds)[0].shape[0]
+        offset = fake.done
+        fake.done += B
+        idx = np.arange(offset, offset + B)
+        bad = np.isin(idx, failed_members)
+        T = np.where(bad[:, None], np.nan, peak + idx[:, None] + np.zeros((B, 3)))
+        return Traj({"tension_N": jnp.asarray(T)}), jnp.asarray(bad)
+
+    fake.done = 0
+    monkeypatch.setattr(batch, "simulate_batch", fake)
+
+
+MC = ("montecarlo", "--runs", "6", "--chunk", "3", "--duration", "20", "--nodes", "2", "--devices", "1", "--json")
+
+
+def test_montecarlo_some_failed_is_said_and_excluded(monkeypatch):
+    _fake_batch(monkeypatch, [1, 4])
+    rc, out, err = run_cli(*MC)
+    assert rc == 0, err
+    d = strict_json(out)
+    assert d["runs"] == 6 and d["failed_runs"] == 2 and d["failed_run_indices"] == [1, 4]
+    assert d["statistics_exclude_failed"] is True and d["statistics_runs"] == 4
+    assert set(d["peak_tension_N"]) == {"mean", "p50", "p95", "p99", "max"}
+    assert d["peak_tension_N"]["max"] == 1005.0
+    assert sum(d["failure_messages"].values()) == 2
+    lines = err.strip().splitlines()
+    assert len(lines) == 1 and lines[0].startswith("jaxstat montecarlo: note: 2 of 6 runs failed (runs 1, 4")
+
+
+def test_montecarlo_all_failed_exits_2(monkeypatch):
+    _fake_batch(monkeypatch, list(range(6)))
+    rc, out, err = run_cli(*MC)
+    one_line_error(rc, err, "jaxstat montecarlo: error: montecarlo: all 6 runs failed")
+    d = strict_json(out)
+    assert d["failed_runs"] == 6 and d["peak_tension_N"]["mean"] is None and d["statistics_runs"] == 0
+
+
+@pytest.mark.parametrize("flag", ["--fail-fast", "--strict"])
+def test_montecarlo_fail_fast(monkeypatch, flag):
+    _fake_batch(monkeypatch, [4])
+    rc, out, err = run_cli(*MC, flag)
+    one_line_error(rc, err, "jaxstat montecarlo: error: montecarlo: run 4 failed")
+    assert out == ""
+
+
+def test_montecarlo_no_failure_says_nothing(monkeypatch):
+    _fake_batch(monkeypatch, [])
+    rc, out, err = run_cli(*MC)
+    assert rc == 0 and err == ""
+    d = strict_json(out)
+    assert d["failed_runs"] == 0 and d["statistics_exclude_failed"] is False and d["failure_messages"] == {}

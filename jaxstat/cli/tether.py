@@ -27,9 +27,10 @@ CONSTANT_DENSITY_MAX_HEIGHT_M = 200.0
 
 
 def _cable(args):
+    import jax
     import jax.numpy as jnp
 
-    from ..statics import tension, trim
+    from ..statics import tension, trim_sweep
     from ..tether import ConstantProfile, ISADensityProfile, cable, hold_height, valid_top, wind_profile
 
     vehicle = vehicle_from_args(args)
@@ -49,7 +50,8 @@ def _cable(args):
         alpha = parse_float(args.alpha, "--alpha", minimum=-89.0, maximum=89.0)
         T1, gamma1 = tension(vehicle, np.deg2rad(alpha), V, rho_top)
     else:
-        res = trim(vehicle, V, delta_T=dT, throw=False)
+        # the jitted sweep of one case (compiled once per vehicle structure; the same trim)
+        res = jax.tree.map(lambda v: np.asarray(v)[0, 0], trim_sweep(vehicle, np.array([V]), np.array([float(dT)])))
         raise_if_failed(res.result, "trim",
                         lambda _: f"at {V:g} m/s, ISA{float(dT):+g} K; give --alpha to fix the angle of attack")
         T1, gamma1 = res.T1, res.gamma1
