@@ -487,6 +487,7 @@ def _fake_batch(monkeypatch, failed_members, peak=1000.0):
 
     fake.done = 0
     monkeypatch.setattr(batch, "simulate_batch", fake)
+    monkeypatch.setattr(batch, "use_cpu_devices", lambda count=None: True)  # leave the process's devices alone
 
 
 MC = ("montecarlo", "--runs", "6", "--chunk", "3", "--duration", "20", "--nodes", "2", "--devices", "1", "--json")

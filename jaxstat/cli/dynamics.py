@@ -117,7 +117,6 @@ def _montecarlo(args):
     if not use_cpu_devices(devices) and devices is not None and devices != jax.local_device_count():
         note("jaxstat montecarlo", f"JAX already runs on {jax.local_device_count()} device(s); "
              f"--devices {devices} takes effect in a fresh process")
-    model = _model(args)
     runs = parse_int(args.runs, "--runs", minimum=1)
     chunk = parse_int(args.chunk, "--chunk", minimum=1)
     seed = parse_int(args.seed, "--seed", minimum=0)
@@ -125,6 +124,7 @@ def _montecarlo(args):
     rtol, atol = _tolerances(args)
     mean = parse_float(args.mean_wind, "--mean-wind")
     amplitude = parse_float(args.gust_amplitude, "--gust-amplitude")
+    model = _model(args)
     keys = jax.random.split(jax.random.PRNGKey(seed), runs)
 
     def make_wind(key):

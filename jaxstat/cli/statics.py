@@ -104,15 +104,19 @@ def _atmosphere(args):
     from .. import atmosphere as atm
 
     vehicle = vehicle_from_args(args)
+    # a value from the vehicle file is named by its field, a value typed by its flag
+    h_name = "operating.height_m" if args.height is None else "--height"
     h = float(vehicle.operating.height_m) if args.height is None else parse_float(args.height, "--height")
     if not (-500.0 <= h <= 11000.0):
-        raise InputError("--height", f"{h:g}: the ISA troposphere model covers -500 m to 11000 m")
+        raise InputError(h_name, f"{h:g}: the ISA troposphere model covers -500 m to 11000 m")
+    dT_name = "operating.delta_T_K" if args.delta_t is None else "--delta-t"
     dT = float(vehicle.operating.delta_T) if args.delta_t is None else parse_float(args.delta_t, "--delta-t")
     if not (-100.0 <= dT <= 100.0):
-        raise InputError("--delta-t", f"{dT:g}: must be within +-100 K of ISA")
+        raise InputError(dT_name, f"{dT:g}: must be within +-100 K of ISA")
+    k_name = "gas.purity" if args.purity is None else "--purity"
     k = float(vehicle.purity) if args.purity is None else parse_float(args.purity, "--purity")
     if not (0.0 < k <= 1.0):
-        raise InputError("--purity", f"{k}: helium purity must be in (0, 1]")
+        raise InputError(k_name, f"{k}: helium purity must be in (0, 1]")
     rho = atm.air_density(h, dT)
     payload = {
         "density_kgm3": float(rho),
