@@ -78,6 +78,8 @@ SYMBOL_KEYS = {"XC": "confluence.XC_m", "ZC": "confluence.ZC_m", "XB": "mass.XB_
 ACCEPTED_SOLVES = ("trim", "operating point", "tether top", "--hold-height", "cable")
 
 
+SENS_DT = [15.0, 0.0, -40.0, 45.0, math.nan, math.inf, -300.0, 1e6]
+
 # how often each command is drawn: the fast ones (a jitted call or a few array operations,
 # 10-100 ms warm) often, hull (eager quadratures, ~0.4 s) and cable (eager solves, 0.3-2 s) rarely
 COMMANDS = (["atmosphere"] * 4 + ["tension"] * 4 + ["trim"] * 4 + ["moment"] * 4 + ["aero"] * 3
@@ -130,7 +132,9 @@ def runs(draw):
         argv += [f"--speed={text(draw(number(0.0, 30.0)))}", f"--alpha={values(draw, 3, -30.0, 30.0)}",
                  f"--delta-t={text(draw(number(-60.0, 60.0)))}"]
     elif command == "sensitivity":
-        argv += [f"--speed={values(draw, 2, 0.0, 30.0)}", f"--delta-t={text(draw(number(-60.0, 60.0)))}"]
+        # sensitivities is a filter_jit with delta_T a static Python float: every new value
+        # compiles (~1 s), so its --delta-t comes from a few values (hostile ones included)
+        argv += [f"--speed={values(draw, 2, 0.0, 30.0)}", f"--delta-t={text(draw(st.sampled_from(SENS_DT)))}"]
     elif command == "cable":
         method = draw(st.sampled_from(['pa2', 'pa1', 'neumark']))
         argv += ["--elements=20", f"--speed={text(draw(number(0.0, 30.0)))}", f"--method={method}"]
@@ -184,8 +188,9 @@ def _numbers(tree, where=""):
 
 def _allowed_null(command, where, d):
     if command == "trim" and where.startswith("dCmg_dalpha_per_rad["):
+        # -inf (null) where q0 S c = 0: zero wind, or a speed whose dynamic pressure underflows
         i = int(where[len("dCmg_dalpha_per_rad["):-1])
-        return d["speed_ms"][i] == 0.0
+        return abs(d["speed_ms"][i]) < 1e-150
     if command == "atmosphere" and where == "line_of_sight_km":
         return True
     return False
@@ -207,7 +212,9 @@ def bounds(command, d):
         need(0.0 < d["density_kgm3"] < 3.0, f"density {d['density_kgm3']}")
         need(d["temperature_K"] > 0.0, f"temperature {d['temperature_K']}")
         need(d["pressure_Pa"] > 0.0, f"pressure {d['pressure_Pa']}")
-        need(0.0 < d["helium_density_kgm3"] < d["density_kgm3"], f"helium density {d['helium_density_kgm3']}")
+        # helium of purity k -> 0 is air: at most the air's density
+        need(0.0 < d["helium_density_kgm3"] <= d["density_kgm3"] * (1 + 1e-12),
+             f"helium density {d['helium_density_kgm3']}")
     elif command == "hull":
         for k, v in d.items():
             need(v > 0.0, f"{k} = {v} must be positive")
@@ -281,7 +288,12 @@ def check(argv):
     if body.startswith("output: "):
         return f"exit 2 on a non-finite result the library let through: {body}"
     head = body.split(": ", 1)[0].removeprefix("argument ")
-    if head in _names(argv) or head in ACCEPTED_SOLVES:
+    names = _names(argv)
+    if head in names or head in ACCEPTED_SOLVES:
+        return None
+    # a vehicle field in conflict with one the run set (the weight above a --set gross lift):
+    # the line names both
+    if "." in head and any(n in body for n in names if "." in n or n in SYMBOL_KEYS):
         return None
     return f"exit 2, the line names {head!r}, none of the run's flags/fields {sorted(_names(argv))}: {body}"
 

@@ -84,7 +84,12 @@ def _simulate(args):
                          "save less often")
     traj = simulate(model, wind, duration=duration, save_every=save_every, solver=args.solver, rtol=rtol,
                     atol=atol, throw=False)
-    raise_if_failed(traj.result, "simulate", lambda _: "try another --solver or tighter --rtol/--atol")
+    # the hint suits a failed integration (diffrax's results); a plausibility guard's result says its own cause
+    import diffrax
+
+    solver_failure = getattr(traj.result, "_enumeration", None) is diffrax.RESULTS
+    raise_if_failed(traj.result, "simulate",
+                    (lambda _: "try another --solver or tighter --rtol/--atol") if solver_failure else None)
     outputs = {k: np.asarray(traj.outputs[k]) for k in OUTPUT_KEYS}
     if not all(np.all(np.isfinite(v)) for v in outputs.values()):
         raise SolveError("simulate", "the solution became non-finite; check the vehicle and the wind")
