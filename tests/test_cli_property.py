@@ -298,6 +298,33 @@ def check(argv):
     return f"exit 2, the line names {head!r}, none of the run's flags/fields {sorted(_names(argv))}: {body}"
 
 
+@pytest.fixture(scope="module", autouse=True)
+def _memoised_apparent_mass():
+    """Every vehicle load integrates the hull's apparent masses eagerly (~0.15 s, most of a
+    fast command's time): the test memoises that pure function on its concrete inputs, so
+    1000 runs fit the time budget. The values are the function's own."""
+    import jax
+    import numpy as np
+
+    from jaxstat import apparent_mass
+
+    real = apparent_mass.apparent_mass_matrices
+    cache = {}
+
+    def memoised(hull, rho_air, volume_m3, about_m, *, method="lamb"):
+        leaves = jax.tree.leaves((hull, rho_air, volume_m3, about_m))
+        if any(isinstance(x, jax.core.Tracer) for x in leaves):
+            return real(hull, rho_air, volume_m3, about_m, method=method)
+        key = (type(hull).__name__, method, tuple(np.asarray(x).tobytes() for x in leaves))
+        if key not in cache:
+            cache[key] = real(hull, rho_air, volume_m3, about_m, method=method)
+        return cache[key]
+
+    with pytest.MonkeyPatch.context() as mp:
+        mp.setattr(apparent_mass, "apparent_mass_matrices", memoised)
+        yield
+
+
 def _record(argv, why):
     with open(COLLECT, "a") as f:
         f.write(json.dumps({"argv": argv, "why": why}) + "\n")
