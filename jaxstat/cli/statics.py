@@ -255,6 +255,7 @@ def _sensitivity(args):
 
 def _moment(args):
     import jax
+    import jax.numpy as jnp
 
     from ..statics import moment_coefficient
 
@@ -266,7 +267,8 @@ def _moment(args):
     if args.plot:
         check_figure_path(args.plot)
     rho = vehicle.air_density(delta_T=args.delta_t)
-    Cmg = jax.vmap(lambda a: moment_coefficient(vehicle, a, V, rho, approximate=args.approximate))(
+    speed = jnp.asarray(V, float)  # a JAX number: an overflow is inf (refused below), not a Python OverflowError
+    Cmg = jax.vmap(lambda a: moment_coefficient(vehicle, a, speed, rho, approximate=args.approximate))(
         np.deg2rad(alpha_deg)
     )
     payload = {"alpha_deg": tolist(alpha_deg), "Cmg": tolist(Cmg)}
