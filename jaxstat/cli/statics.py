@@ -11,7 +11,9 @@ from .common import (
     add_output_options,
     add_vehicle_options,
     check_figure_path,
+    check_payload,
     emit,
+    finite_float,
     parse_angle_deg,
     parse_float,
     parse_range,
@@ -102,22 +104,27 @@ def _atmosphere(args):
     from .. import atmosphere as atm
 
     vehicle = vehicle_from_args(args)
+    # a value from the vehicle file is named by its field, a value typed by its flag
+    h_name = "operating.height_m" if args.height is None else "--height"
     h = float(vehicle.operating.height_m) if args.height is None else parse_float(args.height, "--height")
     if not (-500.0 <= h <= 11000.0):
-        raise InputError("--height", f"{h:g}: the ISA troposphere model covers -500 m to 11000 m")
+        raise InputError(h_name, f"{h:g}: the ISA troposphere model covers -500 m to 11000 m")
+    dT_name = "operating.delta_T_K" if args.delta_t is None else "--delta-t"
     dT = float(vehicle.operating.delta_T) if args.delta_t is None else parse_float(args.delta_t, "--delta-t")
     if not (-100.0 <= dT <= 100.0):
-        raise InputError("--delta-t", f"{dT:g}: must be within +-100 K of ISA")
+        raise InputError(dT_name, f"{dT:g}: must be within +-100 K of ISA")
+    k_name = "gas.purity" if args.purity is None else "--purity"
     k = float(vehicle.purity) if args.purity is None else parse_float(args.purity, "--purity")
     if not (0.0 < k <= 1.0):
-        raise InputError("--purity", f"{k}: helium purity must be in (0, 1]")
+        raise InputError(k_name, f"{k}: helium purity must be in (0, 1]")
     rho = atm.air_density(h, dT)
     payload = {
         "density_kgm3": float(rho),
         "temperature_K": float(atm.air_temperature(h, dT)),
         "pressure_Pa": float(atm.isa_pressure(h)),
         "helium_density_kgm3": float(atm.helium_density(rho, k)),
-        "line_of_sight_km": float(atm.line_of_sight_radius(h)) / 1000.0,
+        # no horizon from below sea level: null (documented), not NaN
+        "line_of_sight_km": float(atm.line_of_sight_radius(h)) / 1000.0 if h >= 0.0 else None,
     }
     emit(args, payload)
 
@@ -157,6 +164,7 @@ def _aero(args):
     model = vehicle_from_args(args, aero_source=args.method).aero
     CL, CD, Cmn = jax.vmap(model.coefficients)(np.deg2rad(alpha_deg))
     payload = {"alpha_deg": tolist(alpha_deg), "CL": tolist(CL), "CD": tolist(CD), "Cmn": tolist(Cmn)}
+    check_payload(payload)
     if args.plot:
         curves = aero_curves(args.vehicle, alpha_deg, **vehicle_options(args))
         save_figure(load_plotting().aero_figure(alpha_deg, curves), args.plot)
@@ -179,6 +187,7 @@ def _tension(args):
     rho = vehicle.air_density(delta_T=args.delta_t)
     T1, g1 = jax.vmap(lambda V: tension(vehicle, np.deg2rad(alpha[0]), V, rho))(speeds)
     payload = {"speed_ms": tolist(speeds), "T1_N": tolist(T1), "gamma1_deg": tolist(np.rad2deg(g1))}
+    check_payload(payload)
     if args.plot:
         V, curves = tension_curves(vehicle, rho)
         save_figure(load_plotting().tension_figure(V, curves, title=f"{vehicle.name}: tension at the confluence point"),
@@ -203,11 +212,13 @@ def _trim(args):
     payload = {
         "speed_ms": tolist(speeds),
         "alpha_trim_deg": tolist(np.rad2deg(res.alpha)),
-        "dCmg_dalpha_per_rad": tolist(res.dCmg_dalpha),
+        # -inf at zero wind (Cmg = Mg/(q0 S c) with q0 = 0): null in the JSON, '-inf' in the table
+        "dCmg_dalpha_per_rad": tolist(res.dCmg_dalpha, neg_inf_as_null=True),
         "stable": [bool(s) for s in np.asarray(res.stable)],
         "T1_N": tolist(res.T1),
         "gamma1_deg": tolist(np.rad2deg(res.gamma1)),
     }
+    check_payload(payload)
     if args.plot:
         curves = trim_curves(vehicle, speeds)
         save_figure(load_plotting().trim_figure(speeds, curves, title=f"{vehicle.name}: trim and static stability"),
@@ -236,6 +247,7 @@ def _sensitivity(args):
         "units": units,
         "slope_units": slope_units,
     }
+    check_payload(payload)
     if args.plot:
         save_figure(load_plotting().sensitivity_figure(**sensitivity_study(vehicle, args.delta_t)), args.plot)
     emit(args, payload)
@@ -243,6 +255,7 @@ def _sensitivity(args):
 
 def _moment(args):
     import jax
+    import jax.numpy as jnp
 
     from ..statics import moment_coefficient
 
@@ -254,10 +267,12 @@ def _moment(args):
     if args.plot:
         check_figure_path(args.plot)
     rho = vehicle.air_density(delta_T=args.delta_t)
-    Cmg = jax.vmap(lambda a: moment_coefficient(vehicle, a, V, rho, approximate=args.approximate))(
+    speed = jnp.asarray(V, float)  # a JAX number: an overflow is inf (refused below), not a Python OverflowError
+    Cmg = jax.vmap(lambda a: moment_coefficient(vehicle, a, speed, rho, approximate=args.approximate))(
         np.deg2rad(alpha_deg)
     )
     payload = {"alpha_deg": tolist(alpha_deg), "Cmg": tolist(Cmg)}
+    check_payload(payload)
     if args.plot:
         curves = moment_curves(vehicle, V, alpha_deg)
         save_figure(load_plotting().moment_figure(alpha_deg, curves, title=f"V = {V:g} m/s"), args.plot)
@@ -289,14 +304,14 @@ def register(sub):
     p = sub.add_parser("tension", help="tether tension and angle at the confluence point")
     p.add_argument("--alpha", default="5", help="angle of attack, deg")
     p.add_argument("--speed", default="0:25:5", help="wind speeds, m/s")
-    p.add_argument("--delta-t", type=float, default=None, help="ISA offset, K (default: the vehicle's)")
+    p.add_argument("--delta-t", type=finite_float, default=None, help="ISA offset, K (default: the vehicle's)")
     add_vehicle_options(p)
     add_output_options(p)
     p.set_defaults(func=_tension)
 
     p = sub.add_parser("trim", help="trim angle and static stability over speeds")
     p.add_argument("--speed", default="0:25:1", help="wind speeds, m/s")
-    p.add_argument("--delta-t", type=float, default=15.0, help="ISA offset, K")
+    p.add_argument("--delta-t", type=finite_float, default=15.0, help="ISA offset, K")
     p.add_argument("--approximate", action="store_true", help="use the approximate eqs 3.20-3.22")
     add_vehicle_options(p)
     add_output_options(p)
@@ -304,7 +319,7 @@ def register(sub):
 
     p = sub.add_parser("sensitivity", help="exact derivatives of trim and slope w.r.t. parameters")
     p.add_argument("--speed", default="25", help="wind speeds, m/s")
-    p.add_argument("--delta-t", type=float, default=15.0, help="ISA offset, K")
+    p.add_argument("--delta-t", type=finite_float, default=15.0, help="ISA offset, K")
     add_vehicle_options(p)
     add_output_options(p)
     p.set_defaults(func=_sensitivity)
@@ -312,7 +327,7 @@ def register(sub):
     p = sub.add_parser("moment", help="Cmg vs alpha at one speed")
     p.add_argument("--speed", default="5", help="wind speed, m/s")
     p.add_argument("--alpha", default="-10:10:0.5", help="angles of attack, deg")
-    p.add_argument("--delta-t", type=float, default=15.0, help="ISA offset, K")
+    p.add_argument("--delta-t", type=finite_float, default=15.0, help="ISA offset, K")
     p.add_argument("--approximate", action="store_true", help="use the approximate eq 3.21")
     add_vehicle_options(p)
     add_output_options(p)

@@ -9,7 +9,9 @@ from .common import (
     add_output_options,
     add_vehicle_options,
     check_figure_path,
+    check_payload,
     emit,
+    finite_float,
     note,
     parse_float,
     parse_int,
@@ -25,9 +27,10 @@ CONSTANT_DENSITY_MAX_HEIGHT_M = 200.0
 
 
 def _cable(args):
+    import jax
     import jax.numpy as jnp
 
-    from ..statics import tension, trim
+    from ..statics import tension, trim_sweep
     from ..tether import ConstantProfile, ISADensityProfile, cable, hold_height, valid_top, wind_profile
 
     vehicle = vehicle_from_args(args)
@@ -47,7 +50,8 @@ def _cable(args):
         alpha = parse_float(args.alpha, "--alpha", minimum=-89.0, maximum=89.0)
         T1, gamma1 = tension(vehicle, np.deg2rad(alpha), V, rho_top)
     else:
-        res = trim(vehicle, V, delta_T=dT, throw=False)
+        # the jitted sweep of one case (compiled once per vehicle structure; the same trim)
+        res = jax.tree.map(lambda v: np.asarray(v)[0, 0], trim_sweep(vehicle, np.array([V]), np.array([float(dT)])))
         raise_if_failed(res.result, "trim",
                         lambda _: f"at {V:g} m/s, ISA{float(dT):+g} K; give --alpha to fix the angle of attack")
         T1, gamma1 = res.T1, res.gamma1
@@ -101,6 +105,7 @@ def _cable(args):
         "gamma_deg": tolist(np.rad2deg(g)),
         **extra,
     }
+    check_payload(payload)
     if args.plot:
         title = f"{vehicle.name}, {V:g} m/s, {args.method}, N = {elements}"
         save_figure(load_plotting().cable_figure(x, z, T, g, length, title=title), args.plot)
@@ -131,7 +136,7 @@ def register(subparsers):
                         f"below {CONSTANT_DENSITY_MAX_HEIGHT_M:g} m)")
     p.add_argument("--anchor-altitude", default=None,
                    help="anchor altitude MSL, m (default: the confluence point at the vehicle's operating height)")
-    p.add_argument("--delta-t", type=float, default=None, help="ISA offset, K (default: the vehicle's)")
+    p.add_argument("--delta-t", type=finite_float, default=None, help="ISA offset, K (default: the vehicle's)")
     add_vehicle_options(p)
     add_output_options(p)
     p.set_defaults(func=_cable)
