@@ -18,6 +18,7 @@ import numpy as np
 from .dynamics import (
     DEFAULT_SOLVER,
     OUTPUT_KEYS,
+    SIMULATION_CODES,
     DynamicsModel,
     SimulationResults,
     SolveConfig,
@@ -117,20 +118,26 @@ def failure_codes(traj):
     """Host-side: the ``SimulationResults`` name of each member of a batch's Trajectory
     (a numpy array of str: "successful", "solver_failed", "non_finite", "below_ground",
     "overstretched", "tension_too_high")."""
-    names = {int(item._value): name for name, item in SimulationResults._name_to_item.items()}
-    codes = np.asarray(traj.check._value).reshape(-1)
-    return np.array([names[int(c)] for c in codes])
+    names = np.full(np.shape(np.asarray(traj.ok)), "successful", dtype=object)
+    for name in SIMULATION_CODES:
+        names[np.asarray(traj.check == getattr(SimulationResults, name))] = name
+    return names.reshape(-1).astype(str)
 
 
 def failures(traj):
     """Host-side: the failed members of a batch's Trajectory, a list of dicts (index order)
-    with "index" (int), "code" (the ``SimulationResults`` name, ``failure_codes``) and
-    "message" (``Trajectory.message``: the guard and the time of its first sample, or
-    diffrax's message for a failed solve). Empty when every member succeeded."""
+    with "index" (int), "code" (the ``SimulationResults`` name, ``failure_codes``), "reason"
+    (that code's message: the same for every member that failed the same way) and "message"
+    (``Trajectory.message``: the guard and the time of its first sample, or diffrax's message
+    for a failed solve). Empty when every member succeeded."""
     ok = np.asarray(traj.ok).reshape(-1)
     codes = failure_codes(traj)
-    return [{"index": int(i), "code": str(codes[i]), "message": traj.message(int(i))}
-            for i in np.flatnonzero(~ok)]
+    out = []
+    for i in np.flatnonzero(~ok):
+        code = str(codes[i]) if codes[i] != "successful" else "solver_failed"
+        out.append({"index": int(i), "code": code, "reason": SimulationResults[getattr(SimulationResults, code)],
+                    "message": traj.message(int(i))})
+    return out
 
 
 def simulate_batch(model: DynamicsModel, winds, *, batch_model=False, batch_wind=True, duration=350.0,

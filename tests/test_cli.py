@@ -471,8 +471,9 @@ def _fake_batch(monkeypatch, failed_members, peak=1000.0):
     import jaxstat.batch as batch
 
     class Traj:
-        def __init__(self, outputs):
+        def __init__(self, outputs, bad):
             self.outputs = outputs
+            self.bad = bad
 
     def fake(model, winds, *, pad_to=None, **kwargs):
         import jax
@@ -483,10 +484,15 @@ def _fake_batch(monkeypatch, failed_members, peak=1000.0):
         idx = np.arange(offset, offset + B)
         bad = np.isin(idx, failed_members)
         T = np.where(bad[:, None], np.nan, peak + idx[:, None] + np.zeros((B, 3)))
-        return Traj({"tension_N": jnp.asarray(T)}), jnp.asarray(bad)
+        return Traj({"tension_N": jnp.asarray(T)}, bad), jnp.asarray(bad)
+
+    def fake_failures(traj):  # batch.failures of the fake: every failed member overstretched
+        return [{"index": int(i), "code": "overstretched", "reason": "a tether segment stretched too far",
+                 "message": "a tether segment stretched too far (first at t = 1 s)"} for i in np.flatnonzero(traj.bad)]
 
     fake.done = 0
     monkeypatch.setattr(batch, "simulate_batch", fake)
+    monkeypatch.setattr(batch, "failures", fake_failures)
     monkeypatch.setattr(batch, "use_cpu_devices", lambda count=None: True)  # leave the process's devices alone
 
 

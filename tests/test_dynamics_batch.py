@@ -199,7 +199,7 @@ def test_cli_montecarlo_json_keys_and_progress(capsys):
     assert rc == 0
     captured = capsys.readouterr()
     payload = json.loads(captured.out)
-    assert list(payload) == ["runs", "peak_tension_N", "failed_runs", "failed_run_indices"]
+    assert list(payload)[:4] == ["runs", "peak_tension_N", "failed_runs", "failed_run_indices"]
     assert list(payload["peak_tension_N"]) == ["mean", "p50", "p95", "p99", "max"]
     assert payload["runs"] == 3 and payload["failed_runs"] == 0 and payload["failed_run_indices"] == []
     s = payload["peak_tension_N"]

@@ -85,11 +85,9 @@ def _simulate(args):
     traj = simulate(model, wind, duration=duration, save_every=save_every, solver=args.solver, rtol=rtol,
                     atol=atol, throw=False)
     # the hint suits a failed integration (diffrax's results); a plausibility guard's result says its own cause
-    import diffrax
-
-    solver_failure = getattr(traj.result, "_enumeration", None) is diffrax.RESULTS
-    raise_if_failed(traj.result, "simulate",
-                    (lambda _: "try another --solver or tighter --rtol/--atol") if solver_failure else None)
+    # a failed integration (diffrax's result) gets the hint; a plausibility guard says its own cause
+    raise_if_failed(traj.result, "simulate", lambda _: "try another --solver or tighter --rtol/--atol")
+    traj.raise_if_failed("simulate")
     outputs = {k: np.asarray(traj.outputs[k]) for k in OUTPUT_KEYS}
     if not all(np.all(np.isfinite(v)) for v in outputs.values()):
         raise SolveError("simulate", "the solution became non-finite; check the vehicle and the wind")
@@ -114,7 +112,7 @@ def _montecarlo(args):
     import jax
     import jax.numpy as jnp
 
-    from ..batch import simulate_batch, use_cpu_devices
+    from ..batch import failures, simulate_batch, use_cpu_devices
     from ..dynamics import montecarlo_wind
 
     # Before the first computation: the chunks are sharded over the CPU's cores as JAX devices.
@@ -142,10 +140,13 @@ def _montecarlo(args):
         ws = jax.vmap(make_wind)(batch)
         traj, bad = simulate_batch(model, ws, duration=duration, save_every=args.save_every_mc, solver=args.solver,
                                    rtol=rtol, atol=atol, pad_to=chunk, outputs=("tension_N",))
-        bad_mask = _failed_mask(bad, batch.shape[0])
+        bad_mask = np.asarray(bad, bool).reshape(-1)
         peaks.append(np.asarray(jnp.max(traj.outputs["tension_N"], axis=-1)))
         failed.append(bad_mask)
-        messages.extend(_failure_messages(traj, bad, bad_mask))
+        chunk_messages = [None] * bad_mask.size
+        for f in failures(traj):  # per member: the guard or the solver's cause
+            chunk_messages[f["index"]] = f["reason"]
+        messages.extend(chunk_messages)
         done += batch.shape[0]
         if args.fail_fast and bad_mask.any():
             i = int(np.flatnonzero(bad_mask)[0])
@@ -196,49 +197,6 @@ def _montecarlo(args):
     if indices and not good.size:
         why = "; ".join(f"{n} x {m}" for m, n in kinds.items())
         raise SolveError("montecarlo", f"all {runs} runs failed ({why}); no statistics")
-
-
-def _failed_mask(bad, size):
-    """The failed members of a chunk as a (size,) bool array, from ``simulate_batch``'s second
-    value: a bool array (True = failed) today; an integer code array (0 = success) or an
-    ``eqx.Enumeration`` item (``successful`` = success) are read too."""
-    from ..errors import succeeded
-
-    if hasattr(bad, "_enumeration"):
-        mask = ~succeeded(bad)
-    else:
-        arr = np.asarray(bad)
-        mask = arr if arr.dtype == bool else arr != 0
-    return np.asarray(mask, bool).reshape(-1)[:size]
-
-
-def _failure_messages(traj, bad, mask):
-    """One message per member of a chunk: None where it succeeded, else the reason -- the
-    failure code's message where ``bad`` is an Enumeration item, else the solver's result
-    message, else 'non-finite output'."""
-    from ..errors import result_message
-
-    out = []
-    sources = [r for r in (bad, getattr(traj, "result", None)) if hasattr(r, "_enumeration")]
-    for i, failed_member in enumerate(mask):
-        if not failed_member:
-            out.append(None)
-            continue
-        message = None
-        for result in sources:
-            try:
-                code = int(np.asarray(result._value).reshape(-1)[i])
-            except Exception:  # a result of another shape: not per member
-                continue
-            if code != 0:
-                try:
-                    message = str(result_message(result, i)).strip() or None
-                except Exception:
-                    message = None
-                if message:
-                    break
-        out.append(message or "non-finite output")
-    return out
 
 
 def _common(p, duration="350"):

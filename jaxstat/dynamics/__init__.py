@@ -23,6 +23,7 @@ from .integrate import (
     LINEAR_SOLVERS,
     OUTPUT_KEYS,
     SOLVERS,
+    SIMULATION_CODES,
     SimulationResults,
     SolveConfig,
     Trajectory,
@@ -69,7 +70,7 @@ from .winds import (
 )
 
 __all__ = [
-    "BELOW_GROUND_TOLERANCE_M", "EXPLICIT_STIFFNESS_LIMIT", "MAX_STRAIN", "MAX_TENSION_RATIO", "SimulationResults",
+    "BELOW_GROUND_TOLERANCE_M", "EXPLICIT_STIFFNESS_LIMIT", "MAX_STRAIN", "MAX_TENSION_RATIO", "SIMULATION_CODES", "SimulationResults",
     "check_centre_of_mass", "check_initial_state", "check_stiffness", "check_wind_covers", "explicit_stiffness",
     "explicit_tension_noise", "plausibility_samples",
     "AbstractWind", "ConstantWind", "DEFAULT_SOLVER", "DrydenTurbulence", "DynamicsModel", "GUST_AXES",

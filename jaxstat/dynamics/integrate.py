@@ -94,6 +94,10 @@ class SimulationResults(eqx.Enumeration):
                         "(its static lift)")
 
 
+SIMULATION_CODES = ("successful", "solver_failed", "non_finite", "below_ground", "overstretched", "tension_too_high")
+"""The names of ``SimulationResults``' items, in order (``batch.failure_codes`` reports them)."""
+
+
 class Trajectory(eqx.Module):
     """A solved run. ts (n,) s; ys (n, state) the states (None from a batch run without
     ``save_states``); outputs: a dict of (n,) arrays
@@ -386,9 +390,7 @@ def solve(model: DynamicsModel, wind, y0, ts, config: SolveConfig) -> Trajectory
     depth, strain, tension = jax.lax.stop_gradient(guards)
     check, when = _check(model, sol.result, sol.ts, depth, strain, tension, finite)
     if config.throw:
-        messages = [SimulationResults[item] for item in SimulationResults._name_to_item.values()]
-        saved = {k: eqx.branched_error_if(v, check != SimulationResults.successful, check._value, messages)
-                 for k, v in saved.items()}
+        saved = {k: check.error_if(v, check != SimulationResults.successful) for k, v in saved.items()}
     return Trajectory(ts=sol.ts, ys=ys, outputs=saved, result=sol.result,
                       num_steps=sol.stats["num_steps"], num_rejected=sol.stats["num_rejected_steps"],
                       check=check, check_time=when)

@@ -294,7 +294,7 @@ def finish(solution, throw, what="cable", coverage=None):
     if not throw:
         return solution
     result = solution.result
-    if is_concrete(result._value):
+    if not result.is_traced():
         if np.all(succeeded(result)):
             return solution
         if coverage is not None and np.any(np.asarray(result == CableResults.outside_profile)):

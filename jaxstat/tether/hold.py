@@ -147,11 +147,11 @@ def hold_height(
     result = HoldResults.where(cable_failed, HoldResults.cable_failed, result)
     result = HoldResults.where(solution.result == C.outside_profile, HoldResults.outside_profile, result)
     result = HoldResults.where(~(H > 0.0), HoldResults.height_not_positive, result)
-    if not isinstance(result._value, jax.core.Tracer) and bool(result == HoldResults.outside_profile):
+    if not result.is_traced() and bool(result == HoldResults.outside_profile):
         error = table_coverage_error("wind", wind, 0.0, H)
         if error is not None:
             raise error
-    if throw and not isinstance(result._value, jax.core.Tracer):
+    if throw and not result.is_traced():
         raise_if_failed(result, "hold_height")  # on the host: SolveError with the result's message
     elif throw:
         length = result.error_if(length, result != HoldResults.successful)
