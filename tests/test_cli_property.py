@@ -16,9 +16,8 @@ The commands are run in-process (``jaxstat.cli.main``) and only those whose comp
 not change with the values (fixed-length lists, a fixed ``--elements``): 1000 derandomised
 examples run in CI time once the compiles are warm.
 
-Until issue 13's library branches are merged this test is off by default (it finds their
-failures): run it with ``JAXSTAT_PROPERTY=1``. ``JAXSTAT_PROPERTY_COLLECT=FILE`` records every
-failing example in FILE (one JSON line each) instead of stopping at the first.
+``JAXSTAT_PROPERTY_COLLECT=FILE`` records every failing example in FILE (one JSON line each)
+instead of stopping at the first.
 """
 
 from __future__ import annotations
@@ -35,9 +34,6 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 from jaxstat import cli
-
-pytestmark = pytest.mark.skipif(os.environ.get("JAXSTAT_PROPERTY") != "1",
-                                reason="issue 13 property test: JAXSTAT_PROPERTY=1 (on after the library merge)")
 
 COLLECT = os.environ.get("JAXSTAT_PROPERTY_COLLECT")
 

@@ -71,7 +71,7 @@ COMMAND_FLAGS = {
     # (a wind table's path, heights and speeds come from --wind-profile FILE.csv)
     "cable": {"height": "--hold-height", "wind": "--wind-profile", "spec": "--wind-profile",
               "path": "--wind-profile", "wind_profile": "--wind-profile", "heights": "--wind-profile",
-              "speeds": "--wind-profile"},
+              "wind_speeds": "--wind-profile", "wind_speed": "--speed"},
     # simulate's wind file
     "simulate": {"wind": "--scenario", "path": "--wind-csv", "times": "--wind-csv", "velocities": "--wind-csv"},
     "montecarlo": {"wind": "--scenario", "mean_speed": "--mean-wind"},

@@ -173,7 +173,6 @@ def _aero(args):
 
 # --- tension ----------------------------------------------------------------------------
 def _tension(args):
-    import jax
 
     from ..statics import tension
 
@@ -185,7 +184,7 @@ def _tension(args):
     if args.plot:
         check_figure_path(args.plot)
     rho = vehicle.air_density(delta_T=args.delta_t)
-    T1, g1 = jax.vmap(lambda V: tension(vehicle, np.deg2rad(alpha[0]), V, rho))(speeds)
+    T1, g1 = tension(vehicle, np.deg2rad(alpha[0]), speeds, rho)  # eager: the library checks the speeds
     payload = {"speed_ms": tolist(speeds), "T1_N": tolist(T1), "gamma1_deg": tolist(np.rad2deg(g1))}
     check_payload(payload)
     if args.plot:

@@ -181,7 +181,7 @@ class TabulatedProfile(AbstractProfile):
         if not (np.all(np.isfinite(heights)) and np.all(np.isfinite(speeds))):
             raise InputError("heights", "the heights and speeds of a wind table must be finite numbers")
         if np.any(speeds < 0.0):
-            raise InputError("speeds", f"the speeds of a wind table must be >= 0 m/s, got {float(speeds.min()):g}")
+            raise InputError("wind_speeds", f"the speeds of a wind table must be >= 0 m/s, got {float(speeds.min()):g}")
         return cls(heights, speeds, _pchip_slopes(heights, speeds), anchor_altitude)
 
     def __call__(self, altitude_m):
