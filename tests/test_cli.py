@@ -46,7 +46,8 @@ def one_line_error(rc, err, prefix):
     ("cable", "height", "--hold-height"),       # hold_height(height=...) is --hold-height
     ("cable", "hold_height", "--hold-height"),
     ("cable", "wind", "--wind-profile"),
-    ("cable", "speeds", "--wind-profile"),      # a wind table's speeds column
+    ("cable", "wind_speeds", "--wind-profile"),  # a wind table's speeds column
+    ("cable", "speeds", "--speed"),             # the trim's speeds
     ("stability", "speeds", "--speed"),
     ("simulate", "duration", "--duration"),
     ("simulate", "save_every", "--save-every"),
@@ -364,9 +365,7 @@ def test_trim_at_zero_wind_keeps_its_documented_null():
     (["cable", "--hold-height", "1e6", "--alpha", "5"], "jaxstat cable: error: --hold-height: "),
     (["cable", "--speed", "5", "--set", "WS=18000"], "jaxstat cable: error: trim: "),
     (["cable", "--alpha", "-80"], "jaxstat cable: error: "),
-    pytest.param(["sensitivity", "--speed", "5", "--set", "WS=18000"], "jaxstat sensitivity: error: ",
-                 marks=pytest.mark.xfail(strict=False, reason="library: sensitivities of a failed trim (issue 13 "
-                                                              "item 1, another branch)")),
+    (["sensitivity", "--speed", "5", "--set", "WS=18000"], "jaxstat sensitivity: error: trim: "),
 ])
 def test_no_jit_stack_message_reaches_the_user(argv, prefix):
     rc, out, err = run_cli(*argv, "--json")

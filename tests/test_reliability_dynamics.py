@@ -59,9 +59,18 @@ def test_make_model_refuses_bad_input(vehicle, kwargs, argument):
 
 
 def test_make_model_refuses_cg_outside_the_hull():
-    message = _input_error("mass.XS_m", dyn.make_model, load_vehicle("test-aerostat", set={"XG": 1000.0}))
+    """The loader refuses a CG outside the hull; a vehicle moved there in code (past the loader)
+    is refused by make_model."""
+    from jaxstat.vehicle import with_combined_cg
+
+    with pytest.raises(InputError) as e:
+        load_vehicle("test-aerostat", set={"XG": 1000.0})
+    assert e.value.argument == "set" and "outside the hull" in e.value.message
+    v = load_vehicle("test-aerostat")
+    XG, ZG = (float(x) for x in v.centre_of_mass(v.air_density()))
+    message = _input_error("mass.XS_m", dyn.make_model, with_combined_cg(v, 1000.0, ZG))
     assert "XG = 1000 m" in message and "33.855 m" in message
-    message = _input_error("mass.ZS_m", dyn.make_model, load_vehicle("test-aerostat", set={"ZG": 30.0}))
+    message = _input_error("mass.ZS_m", dyn.make_model, with_combined_cg(v, XG, 30.0))
     assert "ZG = 30 m" in message and "5.55 m" in message
     dyn.make_model(load_vehicle("test-aerostat", set={"XG": 20.0, "ZG": -2.0}))  # inside: accepted
 

@@ -22,6 +22,7 @@ import optimistix as optx
 from ..aero import coefficient_slopes, transfer_to_cm
 from ..atmosphere import check_condition, density_and_validity
 from ..constants import ISA_RHO0
+from ..errors import InputError
 from ..vehicle import Aerostat
 from ._inputs import check_density, check_lift, check_speed, concrete, net_static_lift, valid_density, valid_speed
 from ._tension import aerodynamic_forces, dynamic_pressure, tension_of
@@ -76,8 +77,15 @@ def moment_about_cg(vehicle: Aerostat, alpha, speed, rho, *, approximate=False):
 
 
 def moment_coefficient(vehicle, alpha, speed, rho, *, approximate=False):
-    """Cmg = Mg / (q0 S c), eq 3.16 (or eq 3.21 with ``approximate``). Needs speed > 0."""
+    """Cmg = Mg / (q0 S c), eq 3.16 (or eq 3.21 with ``approximate``). Needs a dynamic pressure
+    q0 > 0: concrete speeds are checked (``InputError("speed")`` at 0 m/s, or where q0 underflows
+    to 0 at a speed that is positive but tiny)."""
+    check_speed(speed)
+    check_density(rho)
     qSc = dynamic_pressure(rho, speed) * vehicle.envelope.reference_area * vehicle.envelope.reference_length
+    if concrete(qSc) and not np.all(np.asarray(qSc) > 0.0):
+        raise InputError("speed", f"Cmg = Mg / (q0 S c) needs a dynamic pressure q0 > 0; at {np.min(speed):g} m/s "
+                         "q0 is 0 (use the dimensional moment Mg at zero wind)")
     return moment_about_cg(vehicle, alpha, speed, rho, approximate=approximate) / qSc
 
 
