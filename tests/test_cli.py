@@ -10,6 +10,7 @@ import subprocess
 import sys
 from contextlib import redirect_stderr, redirect_stdout
 
+import numpy as np
 import pytest
 
 from jaxstat import cli
@@ -534,3 +535,18 @@ def test_montecarlo_no_failure_says_nothing(monkeypatch):
     assert rc == 0 and err == ""
     d = strict_json(out)
     assert d["failed_runs"] == 0 and d["statistics_exclude_failed"] is False and d["failure_messages"] == {}
+
+
+@pytest.mark.parametrize("method", ["fit", "semi-empirical", "cfd", "wind-tunnel"])
+def test_aero_applies_set_and_scale(method):
+    """Issue 13 item 3: `aero` used to read the vehicle file again and ignore --set/--scale."""
+    rc, out, err = run_cli("aero", "--method", method, "--alpha", "10", "--json")
+    assert rc == 0, err
+    base = strict_json(out)
+    rc, out, err = run_cli("aero", "--method", method, "--alpha", "10", "--scale", "CL=2", "--scale", "CD=0.5",
+                           "--json")
+    assert rc == 0, err
+    scaled = strict_json(out)
+    np.testing.assert_allclose(scaled["CL"], 2.0 * np.asarray(base["CL"]), rtol=1e-14)
+    np.testing.assert_allclose(scaled["CD"], 0.5 * np.asarray(base["CD"]), rtol=1e-14)
+    np.testing.assert_allclose(scaled["Cmn"], base["Cmn"], rtol=1e-14)
