@@ -53,3 +53,33 @@ def _isnum(s):
         return True
     except ValueError:
         return False
+
+
+def run_main(main, argv, *, catch=False):
+    """Run a command line's ``main(argv)`` in this process: (exit status, stdout, stderr).
+
+    A ``SystemExit`` (argparse) gives its code. With ``catch`` any other exception is returned as
+    the status "traceback" with the traceback as stderr (the property test's "no traceback
+    reaches the user")."""
+    import io
+    import traceback
+    from contextlib import redirect_stderr, redirect_stdout
+
+    out, err = io.StringIO(), io.StringIO()
+    with redirect_stdout(out), redirect_stderr(err):
+        try:
+            rc = main(list(argv))
+        except SystemExit as e:
+            rc = e.code
+        except Exception:  # noqa: BLE001
+            if not catch:
+                raise
+            return "traceback", out.getvalue(), traceback.format_exc()
+    return rc, out.getvalue(), err.getvalue()
+
+
+def run_cli(*argv):
+    """``jaxstat ARGV`` in this process: (exit status, stdout, stderr)."""
+    from jaxstat import cli
+
+    return run_main(cli.main, argv)

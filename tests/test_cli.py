@@ -8,27 +8,20 @@ import pathlib
 import re
 import subprocess
 import sys
-from contextlib import redirect_stderr, redirect_stdout
+from contextlib import redirect_stderr
 
 import numpy as np
 import pytest
 
-from jaxstat import cli
 from jaxstat.cli._flags import flag_for
 from jaxstat.cli.common import parse_float, parse_int, parse_range, run_command
 from jaxstat.errors import InputError, SolveError
 
+from .helpers import run_cli, run_main
+
 ROOT = pathlib.Path(__file__).resolve().parents[1]
 
 
-def run_cli(*argv):
-    out, err = io.StringIO(), io.StringIO()
-    with redirect_stdout(out), redirect_stderr(err):
-        try:
-            rc = cli.main(list(argv))
-        except SystemExit as e:
-            rc = e.code
-    return rc, out.getvalue(), err.getvalue()
 
 
 def one_line_error(rc, err, prefix):
@@ -256,13 +249,7 @@ def strict_json(text):
 def run_optimize(*argv):
     from optimize import cli as ocli
 
-    out, err = io.StringIO(), io.StringIO()
-    with redirect_stdout(out), redirect_stderr(err):
-        try:
-            rc = ocli.main(list(argv))
-        except SystemExit as e:
-            rc = e.code
-    return rc, out.getvalue(), err.getvalue()
+    return run_main(ocli.main, argv)
 
 
 def test_wind_csv_without_scenario_csv_is_refused_even_when_the_file_is_valid(tmp_path):

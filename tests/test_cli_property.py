@@ -22,18 +22,17 @@ instead of stopping at the first.
 
 from __future__ import annotations
 
-import io
 import json
 import math
 import os
-import traceback
-from contextlib import redirect_stderr, redirect_stdout
 
 import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 from jaxstat import cli
+
+from .helpers import run_main
 
 COLLECT = os.environ.get("JAXSTAT_PROPERTY_COLLECT")
 
@@ -151,15 +150,9 @@ def runs(draw):
 
 
 def run(argv):
-    out, err = io.StringIO(), io.StringIO()
-    with redirect_stdout(out), redirect_stderr(err):
-        try:
-            rc = cli.main(list(argv))
-        except SystemExit as e:
-            rc = e.code
-        except Exception:  # noqa: BLE001 -- the property: no traceback reaches the user
-            return "traceback", out.getvalue(), traceback.format_exc()
-    return rc, out.getvalue(), err.getvalue()
+    """The run, in this process; an exception is the status "traceback" (the property: no
+    traceback reaches the user)."""
+    return run_main(cli.main, argv, catch=True)
 
 
 def _strict(textout):

@@ -2,10 +2,8 @@
 the statics, the operating point and the linear model is named (InputError / SolveError, or a
 result code under jit/vmap), in the library and through the CLI (exit 2, one line)."""
 
-import io
 import math
 import tomllib
-from contextlib import redirect_stderr, redirect_stdout
 from importlib import resources
 
 import jax
@@ -16,21 +14,15 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 import jaxstat
-from jaxstat import atmosphere, cli, linear, statics
+from jaxstat import atmosphere, linear, statics
 from jaxstat.errors import InputError, SolveError
 from jaxstat.operating import OperatingPointResults, operating_point
 from jaxstat.statics import TrimResults
 from jaxstat.vehicle import SYMBOLS
 
+from .helpers import run_cli
 
-def run_cli(*argv):
-    out, err = io.StringIO(), io.StringIO()
-    with redirect_stdout(out), redirect_stderr(err):
-        try:
-            rc = cli.main(list(argv))
-        except SystemExit as e:
-            rc = e.code
-    return rc, out.getvalue(), err.getvalue()
+
 
 
 def one_line_error(argv, prefix, *needles):

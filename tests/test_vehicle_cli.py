@@ -1,8 +1,6 @@
 """Vehicle files, --set/--scale, and the CLI contract of chapters 2-3."""
 
-import io
 import json
-from contextlib import redirect_stderr, redirect_stdout
 from importlib import resources
 
 import numpy as np
@@ -12,24 +10,15 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 import jaxstat
-from jaxstat import cli
 from jaxstat.errors import InputError
 from jaxstat.vehicle import build_vehicle, validate
 
-from .helpers import thesis_tables
+from .helpers import run_cli, thesis_tables
 
 BUILTIN = {n: tomllib.loads(resources.files("jaxstat").joinpath("vehicles", f"{n}.toml").read_text())
            for n in jaxstat.vehicle_names()}
 
 
-def run_cli(*argv):
-    out, err = io.StringIO(), io.StringIO()
-    with redirect_stdout(out), redirect_stderr(err):
-        try:
-            rc = cli.main(list(argv))
-        except SystemExit as e:
-            rc = e.code
-    return rc, out.getvalue(), err.getvalue()
 
 
 def test_builtin_vehicles_load():
