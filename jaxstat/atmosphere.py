@@ -22,7 +22,6 @@ substitute density).
 from __future__ import annotations
 
 import equinox as eqx
-import jax
 import jax.numpy as jnp
 import numpy as np
 import optimistix as optx
@@ -38,7 +37,7 @@ from .constants import (
     R_AIR,
 )
 
-from .arrays import as_float
+from .arrays import as_float, first_bad, is_concrete
 from .errors import InputError
 
 HEIGHT_RANGE_M = (-500.0, 11000.0)
@@ -49,12 +48,8 @@ DELTA_T_RANGE_K = (-100.0, 100.0)
 
 
 def _concrete(x):
-    return x is not None and not any(isinstance(leaf, jax.core.Tracer) for leaf in jax.tree.leaves(x))
-
-
-def _first_bad(values, ok):
-    bad = np.flatnonzero(~ok.reshape(-1))
-    return values.reshape(-1)[bad[0]] if bad.size else None
+    """A value given (not None) and known on the host."""
+    return x is not None and is_concrete(x)
 
 
 def check_condition(height_m=None, delta_T=None, *, height_name="height_m", delta_T_name="delta_T"):
@@ -65,14 +60,14 @@ def check_condition(height_m=None, delta_T=None, *, height_name="height_m", delt
     if _concrete(height_m):
         h = np.asarray(height_m, dtype=float)
         lo, hi = HEIGHT_RANGE_M
-        bad = _first_bad(h, np.isfinite(h) & (h >= lo) & (h <= hi))
+        bad = first_bad(h, np.isfinite(h) & (h >= lo) & (h <= hi))
         if bad is not None:
             raise InputError(height_name, f"the ISA troposphere model covers pressure heights from {lo:g} m to "
                              f"{hi:g} m, got {float(bad):g} m")
     if _concrete(delta_T):
         t = np.asarray(delta_T, dtype=float)
         lo, hi = DELTA_T_RANGE_K
-        bad = _first_bad(t, np.isfinite(t) & (t >= lo) & (t <= hi))
+        bad = first_bad(t, np.isfinite(t) & (t >= lo) & (t <= hi))
         if bad is not None:
             raise InputError(delta_T_name, f"the ISA temperature offset must be finite and within {lo:+g} K to "
                              f"{hi:+g} K (air between {ISA_T0 - ISA_LAPSE * HEIGHT_RANGE_M[1] + lo:.2f} K and "

@@ -28,6 +28,7 @@ import equinox as eqx
 import jax.numpy as jnp
 import numpy as np
 
+from .arrays import is_concrete as _is_concrete
 from .atmosphere import check_condition, density_and_validity, valid_condition
 from .constants import ISA_RHO0
 from .errors import InputError, raise_if_failed
@@ -103,10 +104,6 @@ class OperatingPoint(eqx.Module):
         return (self.result == R.successful) | (self.result == R.below_min_speed)
 
 
-def _is_concrete(*xs):
-    import jax
-
-    return not any(isinstance(leaf, jax.core.Tracer) for leaf in jax.tree.leaves(xs))
 
 
 def check_operating_condition(vehicle, speed, *, delta_T=None, height=None, rho=None, alpha=None,

@@ -107,12 +107,9 @@ def _atmosphere(args):
     # a value from the vehicle file is named by its field, a value typed by its flag
     h_name = "operating.height_m" if args.height is None else "--height"
     h = float(vehicle.operating.height_m) if args.height is None else parse_float(args.height, "--height")
-    if not (-500.0 <= h <= 11000.0):
-        raise InputError(h_name, f"{h:g}: the ISA troposphere model covers -500 m to 11000 m")
     dT_name = "operating.delta_T_K" if args.delta_t is None else "--delta-t"
     dT = float(vehicle.operating.delta_T) if args.delta_t is None else parse_float(args.delta_t, "--delta-t")
-    if not (-100.0 <= dT <= 100.0):
-        raise InputError(dT_name, f"{dT:g}: must be within +-100 K of ISA")
+    atm.check_condition(h, dT, height_name=h_name, delta_T_name=dT_name)  # the library's one range check
     k_name = "gas.purity" if args.purity is None else "--purity"
     k = float(vehicle.purity) if args.purity is None else parse_float(args.purity, "--purity")
     if not (0.0 < k <= 1.0):

@@ -31,6 +31,7 @@ import lineax as lx
 import numpy as np
 
 from ..arrays import as_float
+from ..arrays import is_concrete as _concrete
 from ..errors import InputError, SolveError
 from ..numerics import BlockTridiagonal, DenseStageSolve, Rodas4
 from .model import ENVELOPE_STATES, NODE_STATES, DynamicsModel, body_to_earth, state_size
@@ -215,10 +216,6 @@ def save_times(duration, save_every):
     if ts[-1] < duration - 1e-9:
         ts = np.append(ts, duration)
     return ts
-
-
-def _concrete(x):
-    return not isinstance(x, jax.core.Tracer)
 
 
 def _show(x):

@@ -16,6 +16,7 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
+from ..arrays import is_concrete as _concrete
 from ..errors import InputError, raise_if_failed
 from ..numerics import smooth_max
 from ..operating import OperatingPointResults, check_operating_condition, operating_point
@@ -94,8 +95,6 @@ class Modes(eqx.Module):
     eigenvectors: jnp.ndarray
 
 
-def _concrete(*xs):
-    return not any(isinstance(leaf, jax.core.Tracer) for leaf in jax.tree.leaves(xs))
 
 
 def _describe(speeds, delta_T):

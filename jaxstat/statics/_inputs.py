@@ -7,10 +7,11 @@ jit/vmap.
 
 from __future__ import annotations
 
-import jax
 import jax.numpy as jnp
 import numpy as np
 
+from ..arrays import first_bad
+from ..arrays import is_concrete as concrete
 from ..errors import InputError
 
 MAX_SPEED = 100.0
@@ -19,14 +20,6 @@ dynamic pressure q = rho V^2 / 2 are incompressible, which holds to about Mach 0
 the lower troposphere); the thesis's envelope ends at 25 m/s."""
 
 
-def concrete(*xs):
-    """True where none of the leaves of ``xs`` is a tracer (a host value that can be checked)."""
-    return not any(isinstance(leaf, jax.core.Tracer) for leaf in jax.tree.leaves(xs))
-
-
-def _first_bad(values, ok):
-    bad = np.flatnonzero(~ok.reshape(-1))
-    return None if bad.size == 0 else float(values.reshape(-1)[bad[0]])
 
 
 def check_speed(speed, argument="speed", *, maximum=MAX_SPEED):
@@ -37,7 +30,7 @@ def check_speed(speed, argument="speed", *, maximum=MAX_SPEED):
     s = np.asarray(speed, dtype=float)
     if s.size == 0:
         raise InputError(argument, "give at least one wind speed (m/s)")
-    bad = _first_bad(s, np.isfinite(s) & (s >= 0.0) & (s <= maximum))
+    bad = first_bad(s, np.isfinite(s) & (s >= 0.0) & (s <= maximum))
     if bad is not None:
         raise InputError(argument, f"wind speeds must be finite, from 0 to {maximum:g} m/s (the aerodynamic model "
                          f"is incompressible: about Mach 0.3), got {bad:g} m/s")
@@ -53,7 +46,7 @@ def check_density(rho, argument="rho"):
     if not concrete(rho):
         return
     r = np.asarray(rho, dtype=float)
-    bad = _first_bad(r, np.isfinite(r) & (r > 0.0))
+    bad = first_bad(r, np.isfinite(r) & (r > 0.0))
     if bad is not None:
         raise InputError(argument, f"the air density must be a finite positive number (kg/m^3), got {bad:g}")
 
@@ -67,7 +60,7 @@ def check_finite(value, argument, what):
     if not concrete(value):
         return
     v = np.asarray(value, dtype=float)
-    bad = _first_bad(v, np.isfinite(v))
+    bad = first_bad(v, np.isfinite(v))
     if bad is not None:
         raise InputError(argument, f"{what} must be a finite number, got {bad:g}")
 

@@ -6,10 +6,10 @@ the confluence point and the anchor in altitude."""
 from __future__ import annotations
 
 import equinox as eqx
-import jax
 import jax.numpy as jnp
 import numpy as np
 
+from ..arrays import is_concrete
 from ..errors import InputError, raise_if_failed, succeeded
 from .profiles import (
     AbstractProfile,
@@ -144,11 +144,6 @@ def top_and_anchor(height, top_altitude=None, anchor_altitude=None):
 
 
 # --- validation of the inputs (host: InputError; traced: a predicate for the result code) ----------
-def is_concrete(*values) -> bool:
-    """True where no leaf of ``values`` is a JAX tracer (the values are known on the host)."""
-    return not any(isinstance(leaf, jax.core.Tracer) for leaf in jax.tree.leaves(values))
-
-
 def _fmt(a):
     a = np.asarray(a)
     return f"{float(a):g}" if a.ndim == 0 else np.array2string(a, threshold=6)
