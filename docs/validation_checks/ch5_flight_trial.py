@@ -35,6 +35,10 @@ def readings():
     Wt = float(a.tether.unit_weight * a.tether.length)  # the whole tether's weight, 2943 N
     at_C = {"WS": WS + Wt, "XS": (WS * float(a.mass.XS) + Wt * XC) / (WS + Wt),
             "ZS": (WS * float(a.mass.ZS) + Wt * ZC) / (WS + Wt)}
+    # reading I: Table 5.2's B as the gross lift, at the file's purity (at Vg = 2107 m^3 it would need
+    # purity 1.16): the gas volume that gives that gross lift, and its gas weight
+    Vg_I = t52["B_N"] / float(a.gross_lift(rho)) * float(a.envelope.gas_volume)
+    WG_I = float(a.gas_weight(rho)) * Vg_I / float(a.envelope.gas_volume)
     return {
         "A": (a, "mb = structure + helium, (XG, ZG) their combined CM, B = Vg rho g (adopted)"),
         "A1": (load("flight-trial", set={"gas.purity": 1.0, "WS": WS_pure, "XG": XG, "ZG": ZG}),
@@ -50,6 +54,8 @@ def readings():
         "E": (load("flight-trial", aero_source="wind-tunnel"), "A with Table 2.6's wind-tunnel coefficients"),
         "E2": (load("flight-trial", aero_source="cfd"), "A with Table 2.5's CFD coefficients"),
         "F": (a, "A solved with the small-angle moment, eq 3.20 (ZB = ZG = 0)"),
+        "I": (load("flight-trial", set={"envelope.gas_volume_m3": Vg_I, "WS": mb * G - WG_I, "XG": XG, "ZG": ZG}),
+              f"B = 22038 N read as the gross lift Bg (needs Vg = {Vg_I:.0f} m^3 at purity 0.9788, more than the 2023 m^3 hull), mb and CM combined"),
         "G": (load("flight-trial", set={"XS": 18.94, "ZS": 2.4}),
               "the flight's WS at Table 4.1's structural CM (18.94, 2.4): combined (18.17, 1.795)"),
         "H": (load("flight-trial", set={"gas.purity": 1.0, "XG": XG, "ZG": ZG}),
@@ -114,7 +120,7 @@ def rows():
     add("Fig 5.38", "T1 at 2.5 / 4.6 m/s, reading A, N", "plotted between 7000 and 10000",
         f"{T1[0]:.0f} / {T1[1]:.0f}", "-", f"zero-wind trim {math.degrees(float(t0.alpha)):.2f} deg, T1 = B - mb g "
         f"= {float(t0.T1):.0f} N")
-    for key in ("A1", "A2", "B", "C", "D", "E", "E2", "F", "G", "H", "X"):
+    for key in ("A1", "A2", "B", "C", "D", "I", "E", "E2", "F", "G", "H", "X"):
         v, what = R[key]
         p = pitch_deg(v, approximate=(key == "F"))
         hit = abs(p[0] - lo) <= 0.05 and abs(p[-1] - hi) <= 0.05
