@@ -230,3 +230,11 @@ class FunctionHull(AbstractHull):
 
     def radius_squared(self, xi):
         return self.fn(xi, self.params) ** 2
+
+
+def shell_transverse_inertia(hull, areal_density_kgm2, about_m):
+    """Transverse moment of inertia of the hull fabric about a point on the axis ``about_m``
+    from the nose (kg m^2): 2 pi m_a int r sqrt(1 + r'^2) ((xi - x0)^2 + r^2/2) dxi, the thin
+    shell of eq 2.19 with each ring's diametral inertia r^2/2 added to its offset."""
+    integrand = lambda h, s: _surface_element(h, s) * ((s - about_m) ** 2 + 0.5 * jnp.maximum(h.radius_squared(s), 0.0))
+    return 2.0 * jnp.pi * areal_density_kgm2 * integrate(hull, integrand)

@@ -88,3 +88,20 @@ def fin_lift_curve_slope(aspect_ratio, exposed_area_ratio, beta=1.0, eta=0.95, t
     A = aspect_ratio
     root = jnp.sqrt(4.0 + (A * beta / eta) ** 2 * (1.0 + tan_sweep**2 / beta**2))
     return 2.0 * jnp.pi * A * exposed_area_ratio / (2.0 + root)
+
+
+def turbulent_skin_friction(reynolds):
+    """Turbulent flat-plate skin-friction coefficient Cf = 0.455 / (log10 Re)^2.58
+    (Prandtl-Schlichting, the curve Hoerner gives; §2.4.1 reads Cfh, Cff off it)."""
+    return 0.455 / jnp.log10(reynolds) ** 2.58
+
+
+def hull_zero_lift_drag(skin_friction, diameter, length):
+    """(Cdh)wet = Cfh (1 + 1.5 (Dh/c)^1.5 + 7 (Dh/c)^3) on the hull's wetted area, eq 2.43."""
+    r = diameter / length
+    return skin_friction * (1.0 + 1.5 * r**1.5 + 7.0 * r**3)
+
+
+def fin_zero_lift_drag(skin_friction, thickness_ratio):
+    """(Cdf)wet = 2 Cff (1 + 2 t/c + 60 (t/c)^4) on the fin's planform area, eq 2.44."""
+    return 2.0 * skin_friction * (1.0 + 2.0 * thickness_ratio + 60.0 * thickness_ratio**4)

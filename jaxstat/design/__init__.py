@@ -1,0 +1,27 @@
+"""Aerostat design: a ``Design`` (what it is made of), its ``[design]`` TOML files, and the
+differentiable builder ``build(design) -> Aerostat`` (the chapter-2 estimation chain)."""
+
+from ._build import build, derive, summary
+from ._files import check_design, design_from_dict, design_names, load_design, read_design_file
+from ._model import ARRANGEMENTS, AeroDesign, Design, FinDesign, HullDesign, PointMasses, TetherDesign
+from .hull import PowerHull, StretchedThesisHull
+
+__all__ = [
+    "ARRANGEMENTS",
+    "AeroDesign",
+    "Design",
+    "FinDesign",
+    "HullDesign",
+    "PointMasses",
+    "PowerHull",
+    "StretchedThesisHull",
+    "TetherDesign",
+    "build",
+    "check_design",
+    "derive",
+    "design_from_dict",
+    "design_names",
+    "load_design",
+    "read_design_file",
+    "summary",
+]
