@@ -75,6 +75,7 @@ COMMAND_FLAGS = {
     # simulate's wind file
     "simulate": {"wind": "--scenario", "path": "--wind-csv", "times": "--wind-csv", "velocities": "--wind-csv"},
     "montecarlo": {"wind": "--scenario", "mean_speed": "--mean-wind"},
+    "build": {"design": "--design", "name_or_path": "--design"},
     # jaxstat-optimize
     "confluence": _OPTIMIZE,
     "cg": _OPTIMIZE,

@@ -1,7 +1,7 @@
 """Aerostat design: a ``Design`` (what it is made of), its ``[design]`` TOML files, and the
 differentiable builder ``build(design) -> Aerostat`` (the chapter-2 estimation chain)."""
 
-from ._build import build, derive, summary
+from ._build import build, derive, summary, summary_of
 from ._files import check_design, design_from_dict, design_names, load_design, read_design_file
 from ._model import ARRANGEMENTS, AeroDesign, Design, FinDesign, HullDesign, PointMasses, TetherDesign
 from .hull import PowerHull, StretchedThesisHull
@@ -24,4 +24,5 @@ __all__ = [
     "load_design",
     "read_design_file",
     "summary",
+    "summary_of",
 ]

@@ -257,7 +257,11 @@ def summary(design: Design, *, speed=20.0, apparent_mass_method="lamb"):
     surface_area_m2 (hull), length_m, max_diameter_m, XB_m, ZB_m, structural_weight_N, XS_m,
     ZS_m, Ixx/Iyy/Izz/Ixz_kgm2 (about the CM, apparent inertia included, as Table 4.1),
     apparent_mass_kg (mx, my, mz), semi_empirical {...}, derivatives {...}, and more."""
-    _, p = derive(design, speed=speed, apparent_mass_method=apparent_mass_method)
+    return summary_of(derive(design, speed=speed, apparent_mass_method=apparent_mass_method)[1])
+
+
+def summary_of(p):
+    """``summary``'s dict from ``derive``'s second result."""
     I = p["inertia"]
     return {
         "hull_volume_m3": p["hull_volume"], "gas_volume_m3": p["gas_volume"], "surface_area_m2": p["surface_area"],

@@ -461,3 +461,99 @@ def build_vehicle(flat, curve_scales=None) -> Aerostat:
     Iat = computed_I[1] if Iat is None else Iat
     mass = dataclasses.replace(mass, apparent_mass=masses, apparent_pitch_inertia=Iat)
     return dataclasses.replace(vehicle, mass=mass)
+
+
+# ----------------------------------------------------------------------------------------
+# Writing a vehicle file
+# ----------------------------------------------------------------------------------------
+
+FIT_RANGE_DEG = 10.0
+"""The written ``aero.CL/CD/Cmn`` fits of a semi-empirical vehicle are least squares over
++-FIT_RANGE_DEG, in Table 3.2's form (CL, Cmn linear, CD quadratic in alpha, rad)."""
+
+
+def _toml_number(x):
+    x = float(x)
+    if not math.isfinite(x):
+        raise InputError("aerostat", f"cannot write a non-finite number ({x!r}) to a vehicle file")
+    return repr(x)
+
+
+def _toml_list(xs):
+    return "[" + ", ".join(_toml_number(x) for x in np.ravel(np.asarray(xs, float))) + "]"
+
+
+def vehicle_toml(aerostat: Aerostat, description="", hull_stations=241) -> str:
+    """The vehicle-file text of a concrete ``Aerostat`` (every number stated, so that
+    ``load_vehicle`` gives back the same vehicle): a ``geometry.ThesisHull`` is written as
+    "thesis", any other hull as a table of ``hull_stations`` radii (clustered at the ends);
+    a ``SemiEmpiricalAero`` as source "semi-empirical" with its parameters and, for the
+    other sources, Table 3.2-form fits of its curves (``FIT_RANGE_DEG``); a ``PolynomialAero``
+    as source "fit"."""
+    import jax
+
+    v = aerostat
+    hull, env, m, t = v.envelope.hull, v.envelope, v.mass, v.tether
+    static = v.aero.static
+    if not all(float(s) == 1.0 for s in (v.aero.CL_scale, v.aero.CD_scale, v.aero.Cmn_scale)):
+        raise InputError("aerostat", "a vehicle with scaled coefficient curves cannot be written (scale the file instead)")
+    lines = [f"# Written by jaxstat ({type(hull).__name__} hull, {type(static).__name__} aerodynamics).",
+             f"name = {_toml_str(v.name)}", f"description = {_toml_str(description)}", "", "[envelope]"]
+    if isinstance(hull, geometry.ThesisHull):
+        lines += ['hull = "thesis"', f"max_diameter_m = {_toml_number(hull.diameter)}"]
+    else:
+        u = 0.5 * (1.0 - np.cos(np.linspace(0.0, np.pi, hull_stations)))
+        x = np.asarray(hull.breakpoints[0] + u * (hull.length - hull.breakpoints[0]))
+        r = np.array(jax.vmap(hull.radius)(x))
+        r[0] = r[-1] = 0.0
+        lines += ['hull = "table"', f"max_diameter_m = {_toml_number(2.0 * r.max())}",
+                  f"hull_stations_m = {_toml_list(x)}", f"hull_radii_m = {_toml_list(r)}"]
+    lines += [f"hull_volume_m3 = {_toml_number(env.hull_volume)}", f"gas_volume_m3 = {_toml_number(env.gas_volume)}",
+              f"reference_length_m = {_toml_number(env.reference_length)}",
+              f"fin_start_from_nose_m = {_toml_number(env.fin_start)}", "", "[gas]",
+              f"purity = {_toml_number(v.purity)}", "", "[mass]"]
+    Ixx, Iyy, Izz, Ixz = np.asarray(m.inertia, float)
+    lines += [f"structural_weight_N = {_toml_number(m.structural_weight)}", f"XS_m = {_toml_number(m.XS)}",
+              f"ZS_m = {_toml_number(m.ZS)}", f"XB_m = {_toml_number(m.XB)}", f"ZB_m = {_toml_number(m.ZB)}",
+              f"Ixx_kgm2 = {_toml_number(Ixx)}", f"Iyy_kgm2 = {_toml_number(Iyy)}", f"Izz_kgm2 = {_toml_number(Izz)}",
+              f"Ixz_kgm2 = {_toml_number(Ixz)}", f"apparent_mass_kg = {_toml_list(m.apparent_mass)}",
+              f"apparent_pitch_inertia_kgm2 = {_toml_number(m.apparent_pitch_inertia)}", "",
+              "[confluence]", f"XC_m = {_toml_number(v.XC)}", f"ZC_m = {_toml_number(v.ZC)}", "", "[aero]"]
+    if isinstance(static, aero_mod.PolynomialAero):
+        CL, CD, Cmn = static.CL, static.CD, static.Cmn
+        lines.append('source = "fit"')
+    elif isinstance(static, aero_mod.SemiEmpiricalAero):
+        if static.cos_half_alpha or not static.hull_axial_term:
+            raise InputError("aerostat", "a vehicle file states the semi-empirical model as printed (eqs 2.39-2.41): "
+                             "cos_half_alpha and hull_axial_term=False cannot be written")
+        a = np.deg2rad(np.linspace(-FIT_RANGE_DEG, FIT_RANGE_DEG, 41))
+        cl, cd, cm = (np.asarray(c) for c in jax.vmap(static.coefficients)(a))
+        CL, CD, Cmn = (np.polynomial.polynomial.polyfit(a, y, deg) for y, deg in ((cl, 1), (cd, 2), (cm, 1)))
+        lines += ['source = "semi-empirical"',
+                  f"# CL, CD, Cmn: least-squares fits of the semi-empirical curves over +-{FIT_RANGE_DEG:g} deg"]
+    else:
+        raise InputError("aerostat", f"a {type(static).__name__} aerodynamic model cannot be written to a vehicle file")
+    lines += [f"CL = {_toml_list(CL)}", f"CD = {_toml_list(CD)}", f"Cmn = {_toml_list(Cmn)}", "", "[aero.derivatives]"]
+    lines += [f"{k} = {_toml_number(getattr(v.aero.derivatives, k))}" for k in aero_mod.DynamicDerivatives.names()]
+    if isinstance(static, aero_mod.SemiEmpiricalAero):
+        lines += ["", "[aero.semi_empirical]"]
+        lines += [f"{k} = {_toml_number(getattr(static, k))}" for k in SCHEMA["aero.semi_empirical"]]
+    lines += ["", "[tether]", f"diameter_m = {_toml_number(t.diameter)}", f"unit_mass_kgm = {_toml_number(t.unit_mass)}",
+              f"length_m = {_toml_number(t.length)}", f"drag_coefficient = {_toml_number(t.drag_coefficient)}",
+              f"axial_stiffness_N = {_toml_number(t.axial_stiffness)}", f"axial_damping_Ns = {_toml_number(t.axial_damping)}",
+              f"lumped_unit_mass_kgm = {_toml_number(t.lumped_unit_mass)}", "", "[operating]",
+              f"height_m = {_toml_number(v.operating.height_m)}", f"delta_T_K = {_toml_number(v.operating.delta_T)}", ""]
+    return "\n".join(lines)
+
+
+def _toml_str(s):
+    """A TOML basic string (JSON's escaping is valid TOML)."""
+    import json
+
+    return json.dumps(str(s))
+
+
+def save_vehicle(aerostat: Aerostat, path, description="") -> None:
+    """Write ``vehicle_toml(aerostat)`` to ``path`` (the CLI wraps it in ``atomic_write``)."""
+    text = vehicle_toml(aerostat, description)
+    Path(path).write_text(text)
