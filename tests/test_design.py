@@ -1,0 +1,257 @@
+"""jaxstat.design: the design description, its files, the differentiable builder and ``jaxstat build``."""
+
+import copy
+import json
+import math
+
+import equinox as eqx
+import jax
+import jax.numpy as jnp
+import numpy as np
+import pytest
+
+import jaxstat
+from jaxstat import geometry, statics
+from jaxstat.design import (PowerHull, StretchedThesisHull, build, derive, design_from_dict, load_design,
+                            read_design_file, summary)
+from jaxstat.errors import InputError
+from jaxstat.vehicle import vehicle_toml
+
+from .helpers import central_fd, run_cli, thesis_tables
+
+
+@pytest.fixture(scope="module")
+def design():
+    return load_design("test-aerostat-design")
+
+
+@pytest.fixture(scope="module")
+def built(design):
+    vehicle, props = eqx.filter_jit(derive)(design)
+    return vehicle, props
+
+
+# --- Table 2.1 from the design's hull ---------------------------------------------------------------
+# The two columns of Table 2.1 (analytical, solid model) agree to about 1e-4 (the centre of surface
+# excepted, 0.13%): that is the table's precision; the exact quadrature matches the solid model.
+@pytest.mark.parametrize("quantity,fn", [
+    ("volume_m3", geometry.volume),
+    ("cb_from_nose_m", geometry.centre_of_buoyancy),
+    ("surface_area_m2", geometry.surface_area),
+    ("centre_of_surface_from_nose_m", geometry.centre_of_surface),
+    ("hull_rotational_MI_kgm2", lambda h: geometry.shell_axial_inertia(h, 0.35)),  # the design's 0.35 kg/m^2
+])
+def test_design_hull_reproduces_table_2_1(design, quantity, fn):
+    expected = thesis_tables()["table_2_1_hull_Dh_11_1"]["solid_model"][quantity]
+    assert abs(float(fn(design.hull.profile())) - expected) / expected < 1e-4
+
+
+def test_built_hull_rows_are_the_profile_integrals(design, built):
+    _, p = built
+    solid = thesis_tables()["table_2_1_hull_Dh_11_1"]["solid_model"]
+    assert abs(float(p["hull_volume"]) - solid["volume_m3"]) / solid["volume_m3"] < 1e-4
+    assert abs(float(p["surface_area"]) - solid["surface_area_m2"]) / solid["surface_area_m2"] < 1e-4
+    assert abs(float(p["XB_hull"]) - solid["cb_from_nose_m"]) < 5e-3
+    m_shell = float(p["hull_fabric_mass"])
+    assert m_shell == pytest.approx(0.35 * float(p["surface_area"]), rel=1e-12)
+
+
+def test_stretched_thesis_hull_is_the_thesis_hull_at_3_05_D():
+    D = 11.1
+    a, b = StretchedThesisHull(3.05 * D, D), geometry.ThesisHull(D)
+    for fn in (geometry.volume, geometry.centre_of_buoyancy, geometry.surface_area, geometry.centre_of_surface):
+        assert float(fn(a)) == pytest.approx(float(fn(b)), rel=1e-12)
+    long = StretchedThesisHull(2.0 * 3.05 * D, D)  # stretched twice along the axis: twice the volume
+    assert float(geometry.volume(long)) == pytest.approx(2.0 * float(geometry.volume(b)), rel=1e-10)
+
+
+def test_power_hull_with_half_exponents_is_a_spheroid():
+    L, D = 30.0, 10.0
+    h = PowerHull(L, D, 0.5, 0.5)
+    assert float(geometry.volume(h)) == pytest.approx(math.pi / 6.0 * L * D**2, rel=1e-9)
+    assert float(geometry.centre_of_buoyancy(h)) == pytest.approx(L / 2, rel=1e-9)
+
+
+# --- the built test aerostat beside the thesis's tables (what is reproduced) ------------------------
+def test_built_test_aerostat_matches_the_stated_totals(built):
+    v, p = built
+    t = thesis_tables()
+    t32, t41 = t["table_3_2_test_aerostat_ISA15"], t["table_4_1_test_aerostat"]
+    # calibrated (point mass, fin thickness, purity): WS, XS, ZS, Vg, Bg are met to print precision
+    assert float(p["structural_weight"]) == pytest.approx(t32["WS_N"], abs=0.5)
+    assert float(p["XS"]) == pytest.approx(t41["XS_m"], abs=5e-3)
+    assert float(p["ZS"]) == pytest.approx(t41["ZS_m"], abs=5e-3)
+    assert float(p["gas_volume"]) == pytest.approx(t32["Vg_m3"], abs=0.5)
+    assert float(p["gross_lift"]) == pytest.approx(t32["Bg_N"], rel=1e-4)  # purity printed to 4 digits
+    # predicted from them: the combined mass of Table 4.1
+    assert float(p["total_mass"]) == pytest.approx(t41["mb_kg"], abs=0.5)
+    # the hull hats from lh (Table 2.3): I1 by construction, J1, J2 to 0.05%
+    t23 = t["table_2_3_semi_empirical"]
+    semi = p["semi_empirical"]
+    assert float(semi["I1_hat"]) == pytest.approx(t23["I1_hat"], abs=5e-5)
+    for k in ("J1_hat", "J2_hat"):
+        assert float(semi[k]) == pytest.approx(t23[k], rel=5e-4)
+    # Lamb's closed form (1% of Table 4.1's apparent masses, see docs/validation.md); Iat of Table 5.1
+    assert float(v.mass.apparent_pitch_inertia) == pytest.approx(t["table_5_1_nonlinear"]["Iat_kgm2"], rel=1e-3)
+
+
+def test_built_vehicle_is_an_aerostat_every_model_accepts(built):
+    v, _ = built
+    assert isinstance(v, jaxstat.Aerostat)
+    res = statics.trim(v, 10.0)
+    assert np.isfinite(float(res.alpha)) and float(res.dCmg_dalpha) < 0.0
+
+
+# --- the vehicle file written from a design ----------------------------------------------------------
+def test_vehicle_file_round_trip(tmp_path, built):
+    v, _ = built
+    path = tmp_path / "built.toml"
+    path.write_text(vehicle_toml(v, "round trip"))
+    w = jaxstat.load_vehicle(str(path))
+    for a, b in ((v.mass.structural_weight, w.mass.structural_weight), (v.mass.inertia, w.mass.inertia),
+                 (v.mass.apparent_mass, w.mass.apparent_mass), (v.envelope.gas_volume, w.envelope.gas_volume),
+                 (v.purity, w.purity), (v.tether.axial_stiffness, w.tether.axial_stiffness)):
+        np.testing.assert_allclose(np.asarray(b), np.asarray(a), rtol=1e-14)
+    for k in jaxstat.aero.DynamicDerivatives.names():
+        assert float(getattr(w.aero.derivatives, k)) == float(getattr(v.aero.derivatives, k))
+    assert float(statics.trim(w, 10.0).alpha) == pytest.approx(float(statics.trim(v, 10.0).alpha), abs=1e-12)
+
+
+# --- gradients of the builder -------------------------------------------------------------------------
+FIELDS = {
+    "length": lambda d: d.hull.length,
+    "diameter": lambda d: d.hull.diameter,
+    "fin span": lambda d: d.fins.span,
+    "point-mass x": lambda d: d.point_masses.x,
+}
+
+
+def _outputs(s):
+    return jnp.stack([s["hull_volume_m3"], s["XB_m"], s["Iyy_kgm2"], s["derivatives"]["Cnbeta"],
+                      s["semi_empirical"]["Cdh0"], s["XG_m"]])
+
+
+@pytest.mark.parametrize("field", list(FIELDS))
+def test_builder_gradient_matches_central_differences(design, field):
+    get = FIELDS[field]
+    x0 = get(design)
+    shape = jnp.shape(x0)
+
+    @jax.jit
+    def f(x):
+        return _outputs(summary(eqx.tree_at(get, design, jnp.reshape(x, shape))))
+
+    x = jnp.ravel(x0)[0]
+    jac = jax.jacfwd(f)(x)
+    for i in range(jac.shape[0]):
+        fd = central_fd(lambda s: f(s)[i], float(x))
+        assert float(jac[i]) == pytest.approx(fd, rel=1e-6, abs=1e-9 * max(1.0, abs(float(f(x)[i]))))
+
+
+def test_trim_angle_gradient_through_the_builder(design):
+    @jax.jit
+    def alpha(L):
+        return statics.trim(build(eqx.tree_at(lambda d: d.hull.length, design, L)), 10.0).alpha
+
+    L = float(design.hull.length)
+    g = float(jax.grad(alpha)(L))
+    fd = central_fd(alpha, L, rel_step=1e-5)
+    assert g == pytest.approx(fd, rel=1e-5)
+
+
+def test_vmap_over_designs_equals_a_loop(design):
+    lengths = jnp.array([30.0, 33.855, 38.0])
+    diameters = jnp.array([10.5, 11.1, 11.6])
+    batch = jax.vmap(lambda L, D: eqx.tree_at(lambda d: (d.hull.length, d.hull.diameter), design, (L, D)))(
+        lengths, diameters)
+    f = eqx.filter_jit(lambda d: _outputs(summary(d)))
+    stacked = eqx.filter_vmap(f)(batch)
+    for i in range(3):
+        one = eqx.tree_at(lambda d: (d.hull.length, d.hull.diameter), design, (lengths[i], diameters[i]))
+        np.testing.assert_allclose(np.asarray(stacked[i]), np.asarray(f(one)), rtol=1e-12)
+
+
+# --- load errors ----------------------------------------------------------------------------------------
+def _data():
+    return copy.deepcopy(read_design_file("test-aerostat-design"))
+
+
+@pytest.mark.parametrize("edit,key", [
+    (lambda d: d["design"]["fins"].update(station_m=40.0), "design.fins.station_m"),
+    (lambda d: d["design"]["fins"].update(station_m=31.0), "design.fins.station_m"),  # root mid-chord past the tail
+    (lambda d: d["design"]["fins"].update(span_m=1.0), "design.fins.span_m"),  # inside the hull
+    (lambda d: d["design"]["fins"].update(thickness_ratio=-0.1), "design.fins.thickness_ratio"),
+    (lambda d: d["design"]["hull"].update(length_m=0.0), "design.hull.length_m"),
+    (lambda d: d["design"]["hull"].update(max_diameter_m=-1.0), "design.hull.max_diameter_m"),
+    (lambda d: d["design"]["hull"].update(lenght_m=30.0), "design.hull.lenght_m"),
+    (lambda d: d["design"]["hull"].pop("length_m"), "design.hull.length_m"),
+    (lambda d: d["design"]["fins"].update(arrangement="T"), "design.fins.arrangement"),
+    (lambda d: d["design"]["gas"].update(purity=1.2), "design.gas.purity"),
+    (lambda d: d["design"]["gas"].update(ballonet_fraction=1.0), "design.gas.ballonet_fraction"),
+    (lambda d: d["design"]["tether"].update(density_kg_m3=1300.0), "design.tether"),
+    (lambda d: d["design"]["tether"].pop("breaking_strength_N"), "design.tether.breaking_strength_N"),
+    (lambda d: d["design"]["point_masses"][0].update(mass_kg=-5.0), "design.point_masses[0].mass_kg"),
+    (lambda d: d["design"]["confluence"].update(XC_m=50.0), "design.confluence.XC_m"),
+    (lambda d: d["design"]["operating"].update(height_m=30000.0), "design.operating.height_m"),
+])
+def test_bad_designs_are_refused_naming_the_key(edit, key):
+    data = _data()
+    edit(data)
+    with pytest.raises(InputError) as e:
+        design_from_dict(data)
+    assert e.value.argument == key
+    assert "\n" not in str(e.value.message)
+
+
+# --- jaxstat build ---------------------------------------------------------------------------------------
+KEYS = {"hull_volume_m3", "gas_volume_m3", "surface_area_m2", "length_m", "max_diameter_m", "XB_m", "ZB_m",
+        "structural_weight_N", "XS_m", "ZS_m", "Ixx_kgm2", "Iyy_kgm2", "Izz_kgm2", "Ixz_kgm2", "apparent_mass_kg",
+        "semi_empirical", "derivatives"}
+
+
+def test_cli_build_json_and_vehicle_file_accepted_by_other_commands(tmp_path):
+    out = tmp_path / "built.toml"
+    rc, stdout, stderr = run_cli("build", "--design", "test-aerostat-design", "--out", str(out), "--json")
+    assert rc == 0, stderr
+    payload = json.loads(stdout)
+    assert KEYS <= set(payload)
+    assert {"I1_hat", "I3_hat", "J1_hat", "J2_hat"} <= set(payload["semi_empirical"])
+    assert {"CLq", "Cmq", "CYbeta"} <= set(payload["derivatives"])
+    assert payload["vehicle_file"] == str(out)
+    for argv in (("trim", "--speed", "5:15:10"), ("stability", "--speed", "5"), ("cable", "--speed", "10")):
+        rc, stdout, stderr = run_cli(*argv, "--vehicle", str(out), "--json")
+        assert rc == 0, (argv, stderr)
+        json.loads(stdout)
+
+
+def test_cli_build_bad_design_is_one_line(tmp_path):
+    data = _data()
+    data["design"]["fins"]["station_m"] = 40.0
+    path = tmp_path / "bad.toml"
+    path.write_text(_to_toml(data))
+    rc, stdout, stderr = run_cli("build", "--design", str(path), "--json")
+    assert rc == 2 and stdout == ""
+    assert stderr.count("\n") == 1 and "design.fins.station_m" in stderr and "do not reach the hull" in stderr
+    rc, _, stderr = run_cli("build", "--design", "no-such-design")
+    assert rc == 2 and stderr.startswith("jaxstat build: error: --design:")
+
+
+def _to_toml(data):
+    """A minimal TOML writer for the design dicts of these tests."""
+    def value(v):
+        if isinstance(v, bool):
+            return "true" if v else "false"
+        if isinstance(v, str):
+            return json.dumps(v)
+        if isinstance(v, list):
+            return "[" + ", ".join(value(x) for x in v) + "]"
+        return repr(float(v))
+
+    lines = [f"{k} = {value(v)}" for k, v in data.items() if not isinstance(v, dict)]
+    for section, table in data["design"].items():
+        if isinstance(table, list):
+            for item in table:
+                lines += [f"[[design.{section}]]"] + [f"{k} = {value(v)}" for k, v in item.items()]
+        else:
+            lines += [f"[design.{section}]"] + [f"{k} = {value(v)}" for k, v in table.items()]
+    return "\n".join(lines) + "\n"
