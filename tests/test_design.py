@@ -131,21 +131,26 @@ def _outputs(s):
                       s["semi_empirical"]["Cdh0"], s["XG_m"]])
 
 
-@pytest.mark.parametrize("field", list(FIELDS))
-def test_builder_gradient_matches_central_differences(design, field):
-    get = FIELDS[field]
-    x0 = get(design)
-    shape = jnp.shape(x0)
+def test_builder_gradient_matches_central_differences(design):
+    """d(volume, XB, Iyy, Cnbeta, Cdh0, XG) / d(length, diameter, fin span, point-mass x): one
+    compiled Jacobian against central differences of the compiled builder."""
+    gets = list(FIELDS.values())
+    x0 = jnp.array([float(jnp.ravel(g(design))[0]) for g in gets])
 
-    @jax.jit
-    def f(x):
-        return _outputs(summary(eqx.tree_at(get, design, jnp.reshape(x, shape))))
+    def with_fields(x):
+        d = design
+        for i, g in enumerate(gets):
+            d = eqx.tree_at(g, d, jnp.reshape(x[i], jnp.shape(g(design))))
+        return d
 
-    x = jnp.ravel(x0)[0]
-    jac = jax.jacfwd(f)(x)
-    for i in range(jac.shape[0]):
-        fd = central_fd(lambda s: f(s)[i], float(x))
-        assert float(jac[i]) == pytest.approx(fd, rel=1e-6, abs=1e-9 * max(1.0, abs(float(f(x)[i]))))
+    f = jax.jit(lambda x: _outputs(summary(with_fields(x))))
+    jac = jax.jit(jax.jacfwd(lambda x: _outputs(summary(with_fields(x)))))(x0)
+    y0 = f(x0)
+    for j, name in enumerate(FIELDS):
+        e = jnp.zeros(4).at[j].set(1.0)
+        for i in range(jac.shape[0]):
+            fd = central_fd(lambda s: f(x0 + (s - x0[j]) * e)[i], float(x0[j]))
+            assert float(jac[i, j]) == pytest.approx(fd, rel=1e-6, abs=1e-9 * max(1.0, abs(float(y0[i])))), (name, i)
 
 
 def test_trim_angle_gradient_through_the_builder(design):
