@@ -253,7 +253,7 @@ def build(design: Design, *, speed=20.0, apparent_mass_method="lamb") -> Aerosta
 
 
 def summary(design: Design, *, speed=20.0, apparent_mass_method="lamb"):
-    """The ``jaxstat build --json`` fields (arrays; jit-able): hull_volume_m3, gas_volume_m3,
+    """The fields of the build command's JSON (arrays; jit-able): hull_volume_m3, gas_volume_m3,
     surface_area_m2 (hull), length_m, max_diameter_m, XB_m, ZB_m, structural_weight_N, XS_m,
     ZS_m, Ixx/Iyy/Izz/Ixz_kgm2 (about the CM, apparent inertia included, as Table 4.1),
     apparent_mass_kg (mx, my, mz), semi_empirical {...}, derivatives {...}, and more."""
