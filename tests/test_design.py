@@ -260,3 +260,38 @@ def _to_toml(data):
         else:
             lines += [f"[design.{section}]"] + [f"{k} = {value(v)}" for k, v in table.items()]
     return "\n".join(lines) + "\n"
+
+
+# --- the other families and forms ----------------------------------------------------------------------
+def test_power_hull_cross_fins_design_builds_and_writes(tmp_path):
+    data = _data()
+    data["design"]["hull"].update(family="power", nose_exponent=0.45, tail_exponent=0.9)
+    data["design"]["fins"].update(arrangement="cross", gas_filled=False, sweep_deg=35.0)
+    data["design"]["gas"]["ballonet_fraction"] = 0.1
+    d = design_from_dict(data)
+    v, p = eqx.filter_jit(derive)(d)
+    assert float(p["fin_gas_volume"]) == 0.0
+    assert float(p["gas_volume"]) == pytest.approx(0.9 * float(p["hull_volume"]), rel=1e-12)
+    assert abs(float(p["ZB"])) < 1e-12  # symmetric fins, no gas in them
+    # the cross's horizontal pair is the whole projected horizontal tail; its vertical pair splits into VT and PVT
+    assert float(p["tail"]["a_vt"]) == pytest.approx(2.0 * float(p["tail"]["a_pvt"]), rel=1e-12)
+    path = tmp_path / "power.toml"
+    path.write_text(vehicle_toml(v))
+    w = jaxstat.load_vehicle(str(path))
+    assert type(w.envelope.hull).__name__ == "TabulatedHull"
+    assert float(w.envelope.hull_volume) == float(v.envelope.hull_volume)
+    assert float(statics.trim(w, 10.0).alpha) == pytest.approx(float(statics.trim(v, 10.0).alpha), abs=1e-12)
+
+
+def test_tether_from_its_material_is_the_tether_from_its_properties(design):
+    data = _data()
+    t = data["design"]["tether"]
+    area = 0.25 * math.pi * t["diameter_m"] ** 2
+    material = dict(density_kg_m3=t.pop("unit_mass_kgm") / area, modulus_Pa=t.pop("axial_stiffness_N") / area,
+                    breaking_stress_Pa=t.pop("breaking_strength_N") / area)
+    t.update(material)
+    a, b = design_from_dict(data).tether, design.tether
+    for k in ("unit_mass", "axial_stiffness", "breaking_strength"):
+        assert float(getattr(a, k)) == pytest.approx(float(getattr(b, k)), rel=1e-14)
+    thicker = eqx.tree_at(lambda d: d.diameter, b, 2.0 * b.diameter)
+    assert float(thicker.breaking_strength) == pytest.approx(4.0 * float(b.breaking_strength), rel=1e-14)
