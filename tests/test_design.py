@@ -169,8 +169,9 @@ def test_vmap_over_designs_equals_a_loop(design):
     diameters = jnp.array([10.5, 11.1, 11.6])
     batch = jax.vmap(lambda L, D: eqx.tree_at(lambda d: (d.hull.length, d.hull.diameter), design, (L, D)))(
         lengths, diameters)
-    f = eqx.filter_jit(lambda d: _outputs(summary(d)))
-    stacked = eqx.filter_vmap(f)(batch)
+    stacked = eqx.filter_vmap(lambda d: _outputs(summary(d)))(batch)
+    # one compilation for every design of the same structure (no retrace on new values)
+    f = eqx.filter_jit(eqx.debug.assert_max_traces(lambda d: _outputs(summary(d)), max_traces=1))
     for i in range(3):
         one = eqx.tree_at(lambda d: (d.hull.length, d.hull.diameter), design, (lengths[i], diameters[i]))
         np.testing.assert_allclose(np.asarray(stacked[i]), np.asarray(f(one)), rtol=1e-12)
