@@ -87,6 +87,9 @@ def rows():
     }
     for k, (tol, note) in notes.items():
         add("Table 2.3", f"{k} from geometry", t23["Cn_alpha_star_f" if k == "Cn_alpha_f" else k], semi[k], tol, note)
+    add("Table 2.3", "(Cdc)f, fin cross-flow drag", 1.0, semi["Cdc_f"], "-",
+        "STATED in the design, not fitted: Figure 2.6 (Wardlaw's curves vs aspect and taper ratio) survives in the "
+        "thesis's text only as its axes; a fit needs the digitised figure. eta_k, eta_f, (Cdc)h are stated too")
     add("§2.4.1", "maximum cross-flow Reynolds number at 20 m/s", 152e5, p["reynolds_hull"] * D / Lh, "-",
         "the thesis's 1.52e7 is sea-level ISA air (1.225 kg/m^3, 1.79e-5 Pa s); the builder uses the "
         "operating condition (1.0554 kg/m^3, Sutherland)")
