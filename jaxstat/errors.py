@@ -10,11 +10,19 @@
 - Every solve reports its outcome as an ``eqx.Enumeration`` (as diffrax and optimistix do):
   ``TrimResults``, ``HoldResults``, ... live beside the solve; their first item is
   ``successful``. Under ``jit``/``vmap`` use ``throw=False`` and read ``result``.
+- A solve's compiled core never contains a host callback (an ``equinox.error_if``, a
+  ``jax.debug.callback``): such an executable is never written to JAX's persistent compilation
+  cache and cannot be ``jax.export``-ed. The core returns its values with the result code; the
+  public function ends with ``checked``, which raises ``SolveError`` on the host where the
+  result is concrete (the usual, eager call of a jitted core), and only where the public
+  function is itself traced by the caller's own ``jit`` falls back to ``error_if`` -- once, at
+  the very end, outside every loop.
 """
 
 from __future__ import annotations
 
 import jax
+import jax.numpy as jnp
 import numpy as np
 
 
@@ -71,4 +79,19 @@ def raise_if_failed(result, what: str, describe=None):
     raise SolveError(what, message)
 
 
-__all__ = ["InputError", "SolveError", "raise_if_failed", "result_message", "succeeded"]
+def checked(value, result, what: str, *, throw=True, describe=None):
+    """The ending of every public solve (see the module docstring): ``value`` as it is without
+    ``throw``; with it, ``raise_if_failed(result, what, describe)`` on the host where ``result``
+    is concrete, and where it is traced (the caller's own jit) ``value`` behind an
+    ``error_if`` on any member not successful, with the result's message."""
+    if not throw:
+        return value
+    if not result.is_traced():
+        raise_if_failed(result, what, describe)
+        return value
+    bad = jnp.ravel(result != result._enumeration.successful)
+    first = jax.tree.map(lambda v: jnp.ravel(v)[jnp.argmax(bad)], result)  # its message
+    return first.error_if(value, jnp.any(bad))
+
+
+__all__ = ["InputError", "SolveError", "checked", "raise_if_failed", "result_message", "succeeded"]

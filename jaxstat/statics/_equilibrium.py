@@ -22,7 +22,7 @@ import optimistix as optx
 from ..aero import coefficient_slopes, transfer_to_cm
 from ..atmosphere import check_condition, density_and_validity
 from ..constants import ISA_RHO0
-from ..errors import InputError
+from ..errors import InputError, checked
 from ..vehicle import Aerostat
 from ._inputs import check_density, check_lift, check_speed, concrete, net_static_lift, valid_density, valid_speed
 from ._tension import aerodynamic_forces, dynamic_pressure, tension_of
@@ -230,15 +230,22 @@ def trim(vehicle: Aerostat, speed, *, delta_T=None, rho=None, approximate=False,
     Returns a ``TrimResult``. Bad concrete input raises ``InputError`` (``trim_condition``);
     traced input outside the model gives ``TrimResults.invalid_condition``, a gross lift at or
     below the structural weight ``TrimResults.no_lift``. With ``throw`` (the default) a case
-    without trim raises (inside jit too) with its ``TrimResults`` message; under vmap use
-    ``throw=False`` and read ``result``.
+    without trim raises ``SolveError`` on the host (an eager call: the solve is one jitted,
+    callback-free core) and inside the caller's jit an error with its ``TrimResults`` message
+    (``jaxstat.errors.checked``); under vmap use ``throw=False`` and read ``result``.
     """
     speed, rho, ok = trim_condition(vehicle, speed, delta_T=delta_T, rho=rho)
+    out = _trim(vehicle, speed, rho, ok, approximate=approximate)
+    return checked(out, out.result, "trim", throw=throw,
+                   describe=lambda i: f"at {float(np.ravel(np.asarray(speed))[i]):g} m/s")
+
+
+@eqx.filter_jit
+def _trim(vehicle: Aerostat, speed, rho, ok, *, approximate=False):
+    """The callback-free core of ``trim`` at a checked condition (``trim_condition``)."""
     alpha, result = trim_alpha(vehicle, speed, rho, approximate=approximate)
     result = TrimResults.where(net_static_lift(vehicle, rho) > 0.0, result, TrimResults.no_lift)
     result = TrimResults.where(ok, result, TrimResults.invalid_condition)
-    if throw:
-        alpha = result.error_if(alpha, result != TrimResults.successful)
     dMg = jax.grad(lambda a: moment_about_cg(vehicle, a, speed, rho, approximate=approximate))(alpha)
     qSc = dynamic_pressure(rho, speed) * vehicle.envelope.reference_area * vehicle.envelope.reference_length
     if approximate:

@@ -9,7 +9,7 @@ import jax.numpy as jnp
 import numpy as np
 
 from ..atmosphere import purity_from_gross_lift
-from ..errors import raise_if_failed
+from ..errors import checked
 from ..vehicle import Aerostat, with_combined_cg
 from ._equilibrium import TrimResult, TrimResults, trim, trim_condition, trim_sweep
 from ._inputs import check_speed, concrete
@@ -83,16 +83,13 @@ def sensitivities(vehicle: Aerostat, speeds, *, delta_T=None, throw=True) -> Sen
     check_speed(speeds, "speeds")
     trim_condition(vehicle, 0.0, delta_T=delta_T)  # the atmosphere and the lift (InputError)
     out = _sensitivities(vehicle, speeds, delta_T=delta_T)
-    if throw:
-        result = out.trim.result
-        if concrete(result):
-            v = np.atleast_1d(np.asarray(speeds, dtype=float))
-            dT = float(vehicle.operating.delta_T if delta_T is None else delta_T)
-            raise_if_failed(result, "trim", lambda i: f"at {v[i]:g} m/s, ISA{dT:+g} K: no sensitivities")
-        else:
-            out = eqx.tree_at(lambda o: o.dalpha, out,
-                              result.error_if(out.dalpha, jnp.any(result != TrimResults.successful)))
-    return out
+
+    def describe(i):
+        v = np.atleast_1d(np.asarray(speeds, dtype=float))
+        dT = float(vehicle.operating.delta_T if delta_T is None else delta_T)
+        return f"at {v[i]:g} m/s, ISA{dT:+g} K: no sensitivities"
+
+    return checked(out, out.trim.result, "trim", throw=throw, describe=describe)
 
 
 @eqx.filter_jit

@@ -3,17 +3,20 @@ the tether's solution (``cable``)."""
 
 from __future__ import annotations
 
+import equinox as eqx
 import jax
 import jax.numpy as jnp
 import optimistix as optx
 
 from ..errors import InputError
 from ._common import (
+    CableResults,
     check_elements,
     check_number,
     check_profile,
     check_tether,
     check_top_host,
+    finish,
     top_and_anchor,
 )
 from ._neumark import neumark_profiles
@@ -110,6 +113,13 @@ def cable(
         optx.Newton(rtol=1e-12, atol=1e-9),
         h0,
         max_steps=50,
+        throw=False,
         adjoint=optx.ImplicitAdjoint(),
     )
-    return solve(sol.value, throw)
+    solution = solve(sol.value)
+    C = CableResults
+    converged = (sol.result == optx.RESULTS.successful) | (solution.result != C.successful)
+    solution = eqx.tree_at(lambda s: s.result, solution, C.where(converged, solution.result, C.anchor_not_converged))
+    if throw and not solution.result.is_traced() and bool(solution.result == C.outside_profile):
+        solve(sol.value, throw)  # the method's own host error (InputError for a table that does not cover it)
+    return finish(solution, throw)

@@ -10,7 +10,7 @@ import jax.numpy as jnp
 import numpy as np
 
 from ..arrays import is_concrete
-from ..errors import InputError, raise_if_failed, succeeded
+from ..errors import InputError, checked
 from .profiles import (
     AbstractProfile,
     ConstantProfile,
@@ -39,6 +39,11 @@ class CableResults(eqx.Enumeration):
                           "below -90 deg (or hangs on no tension) before it reaches the anchor; shorten it or raise "
                           "the top tension")
     non_finite = "the tether solve gave a non-finite tension, angle or position"
+    invalid_top_tension = "tether top tension T1 must be positive and finite"
+    invalid_top_angle = ("tether top angle gamma1 must be in (0, 90] deg: at or below 0 the aerostat cannot hold the "
+                         "tether up (its net lift is not positive)")
+    anchor_not_converged = ("the height of the tether with the profiles anchored to it did not converge (the root of "
+                            "F(h) - h = 0 of ``cable``)")
 
 
 class CableSolution(eqx.Module):
@@ -96,16 +101,11 @@ def valid_top(T1, gamma1):
     return (T1 > 0.0) & (gamma1 > 0.0) & (gamma1 <= 0.5 * jnp.pi)
 
 
-def check_top(T1, gamma1):
-    """T1 > 0 and 0 < gamma1 <= 90 deg, checked inside jit (equinox.error_if)."""
-    T1 = jnp.asarray(T1, float)
-    gamma1 = jnp.asarray(gamma1, float)
-    # written as "not inside" so that a NaN fails too
-    gamma1 = eqx.error_if(gamma1, ~((gamma1 > 0.0) & (gamma1 <= 0.5 * jnp.pi + 1e-12)),
-                          "tether top angle gamma1 must be in (0, 90] deg: at or below 0 the aerostat "
-                          "cannot hold the tether up (its net lift is not positive)")
-    T1 = eqx.error_if(T1, ~(T1 > 0.0), "tether top tension T1 must be positive and finite")
-    return T1, gamma1
+def top_arrays(T1, gamma1):
+    """T1, gamma1 as float arrays. Their range is checked on the host (``check_top_host``) and,
+    traced, in the solve's result (``node_result``: ``invalid_top_tension``,
+    ``invalid_top_angle``), never by a callback inside the compiled solve."""
+    return jnp.asarray(T1, float), jnp.asarray(gamma1, float)
 
 
 def check_elements(elements):
@@ -247,10 +247,11 @@ def inputs_ok(*, T1, gamma1, length, unit_weight, diameter, drag_coefficient, wi
 
 
 def node_result(ok, covered, T, gamma, x, z, fold=None):
-    """The ``CableResults`` item of a tether laid out at nodes T, gamma, x, z: ``invalid_input``
-    where not ``ok``, ``outside_profile`` where not ``covered``, ``folds_below_anchor`` where a
-    node below the top is at or below -90 deg (or above 90 deg; or ``fold`` is True),
-    ``non_finite`` where a number is not finite."""
+    """The ``CableResults`` item of a tether laid out at nodes T, gamma, x, z (index 0 the top):
+    ``invalid_top_tension`` / ``invalid_top_angle`` where T[0] / gamma[0] is out of range,
+    ``invalid_input`` where not ``ok``, ``outside_profile`` where not ``covered``,
+    ``folds_below_anchor`` where a node below the top is at or below -90 deg (or above 90 deg;
+    or ``fold`` is True), ``non_finite`` where a number is not finite."""
     R = CableResults
     below = gamma[1:]
     folds = jnp.any((below <= -_HALF_PI + FOLD_TOLERANCE) | (below > _HALF_PI + FOLD_TOLERANCE))
@@ -261,7 +262,10 @@ def node_result(ok, covered, T, gamma, x, z, fold=None):
     result = R.where(folds, R.folds_below_anchor, R.successful)
     result = R.where(~finite, R.non_finite, result)
     result = R.where(~jnp.asarray(covered, bool), R.outside_profile, result)
-    return R.where(~ok, R.invalid_input, result)
+    result = R.where(~ok, R.invalid_input, result)
+    # written as "not inside" so that a NaN fails too
+    result = R.where(~((gamma[0] > 0.0) & (gamma[0] <= _HALF_PI + 1e-12)), R.invalid_top_angle, result)
+    return R.where(~(T[0] > 0.0), R.invalid_top_tension, result)
 
 
 def table_coverage_error(argument, wind, lowest, highest):
@@ -281,22 +285,17 @@ def table_coverage_error(argument, wind, lowest, highest):
 
 
 def finish(solution, throw, what="cable", coverage=None):
-    """The host/jit ending every tether solve shares. With ``throw``: on the host (concrete
-    result) a table that does not cover the tether raises InputError (``coverage``: a
-    zero-argument function returning it or None), any other failure SolveError(what); under
-    jit a failure is an error_if with the result's message. Without ``throw`` the solution is
-    returned as it is (read ``solution.result``)."""
-    if not throw:
-        return solution
+    """The host/jit ending every tether solve shares (``jaxstat.errors.checked``). With
+    ``throw``: on the host (concrete result) a table that does not cover the tether raises
+    InputError (``coverage``: a zero-argument function returning it or None), any other failure
+    SolveError(what); under the caller's jit a failure is an error_if (on every array of the
+    solution) with the result's message. Without ``throw`` the solution is returned as it is
+    (read ``solution.result``)."""
     result = solution.result
-    if not result.is_traced():
-        if np.all(succeeded(result)):
-            return solution
-        if coverage is not None and np.any(np.asarray(result == CableResults.outside_profile)):
-            error = coverage()
-            if error is not None:
-                raise error
-        raise_if_failed(result, what)
-    # on every array of the solution: an unused field would drop the check with it
-    return result.error_if(solution, result != CableResults.successful)
+    if throw and coverage is not None and not result.is_traced() and np.any(
+            np.asarray(result == CableResults.outside_profile)):
+        error = coverage()
+        if error is not None:
+            raise error
+    return checked(solution, result, what, throw=throw)
 

@@ -36,7 +36,7 @@ from ._common import (
     check_number,
     check_profile,
     check_tether,
-    check_top,
+    top_arrays,
     check_top_host,
     check_uniform,
     finish,
@@ -106,7 +106,7 @@ def _check(T1, gamma1, length, unit_weight, diameter, drag_coefficient, wind_spe
 
 
 def _setup(T1, gamma1, length, unit_weight, diameter, drag_coefficient, wind_speed, density):
-    T1, gamma1 = check_top(T1, gamma1)
+    T1, gamma1 = top_arrays(T1, gamma1)
     wind_speed = jnp.asarray(wind_speed, float)
     density = jnp.asarray(density, float)
     nd = normal_drag_per_length(density, wind_speed, diameter, drag_coefficient)

@@ -15,7 +15,7 @@ import jax
 import jax.numpy as jnp
 import optimistix as optx
 
-from ..errors import raise_if_failed
+from ..errors import checked
 from ._cable import method_solver
 from ._common import (
     CableResults,
@@ -24,7 +24,7 @@ from ._common import (
     check_number,
     check_profile,
     check_tether,
-    check_top,
+    top_arrays,
     check_top_host,
     check_uniform,
     table_coverage_error,
@@ -83,7 +83,7 @@ def hold_height(
     counted from; give ``top_altitude`` (m MSL of the confluence point, the anchor at
     top - height) or ``anchor_altitude`` (m MSL). Other arguments as ``cable``.
     Returns ``HoldResult``; with ``throw`` a height out of reach raises (SolveError on the
-    host, an error_if under jit).
+    host, an error_if under the caller's jit: ``jaxstat.errors.checked``).
     Concrete inputs out of range raise InputError naming the argument (as ``cable``; height
     > 0 m, nominal_length finite); a wind table that does not cover the anchor to ``height``
     raises InputError("wind") on the host (``HoldResults.outside_profile`` under jit).
@@ -101,7 +101,7 @@ def hold_height(
     H = jnp.asarray(height, float)
     top, anchor = top_and_anchor(H, top_altitude, anchor_altitude)
     solver = method_solver(method)
-    T1, gamma1 = check_top(T1, gamma1)
+    T1, gamma1 = top_arrays(T1, gamma1)
     wind = wind.anchored(anchor, H)
     density = density.anchored(anchor, H)
     common = dict(unit_weight=unit_weight, diameter=diameter, drag_coefficient=drag_coefficient)
@@ -143,7 +143,8 @@ def hold_height(
     unreached = (~root_ok | (solution.gamma0 < 0.0)
                  | (solution.result == C.folds_below_anchor))
     result = HoldResults.where(unreached, HoldResults.no_solution, HoldResults.successful)
-    cable_failed = (solution.result == C.invalid_input) | (solution.result == C.non_finite)
+    cable_failed = ((solution.result == C.invalid_input) | (solution.result == C.non_finite)
+                    | (solution.result == C.invalid_top_tension) | (solution.result == C.invalid_top_angle))
     result = HoldResults.where(cable_failed, HoldResults.cable_failed, result)
     result = HoldResults.where(solution.result == C.outside_profile, HoldResults.outside_profile, result)
     result = HoldResults.where(~(H > 0.0), HoldResults.height_not_positive, result)
@@ -151,10 +152,7 @@ def hold_height(
         error = table_coverage_error("wind", wind, 0.0, H)
         if error is not None:
             raise error
-    if throw and not result.is_traced():
-        raise_if_failed(result, "hold_height")  # on the host: SolveError with the result's message
-    elif throw:
-        length = result.error_if(length, result != HoldResults.successful)
     extra = length - nominal_length
-    return HoldResult(length=length, extra_length=extra, extra_weight=extra * unit_weight, solution=solution,
+    held = HoldResult(length=length, extra_length=extra, extra_weight=extra * unit_weight, solution=solution,
                       result=result)
+    return checked(held, result, "hold_height", throw=throw)

@@ -21,7 +21,7 @@ from ._common import (
     check_elements,
     check_profile,
     check_tether,
-    check_top,
+    top_arrays,
     check_top_host,
     check_number,
     finish,
@@ -108,7 +108,7 @@ def pa2(
     elements = _check(T1, gamma1, length, unit_weight, diameter, drag_coefficient, wind, density, top_altitude,
                       elements)
     dl = length / elements
-    T1, gamma1 = check_top(T1, gamma1)
+    T1, gamma1 = top_arrays(T1, gamma1)
 
     def step(carry, _):
         T, gamma, altitude = carry
@@ -166,7 +166,7 @@ def pa1(
     elements = _check(T1, gamma1, length, unit_weight, diameter, drag_coefficient, wind, density, top_altitude,
                       elements)
     dl = length / elements
-    T1, gamma1 = check_top(T1, gamma1)
+    T1, gamma1 = top_arrays(T1, gamma1)
 
     def step(carry, _):
         T, gamma, altitude = carry
