@@ -38,7 +38,8 @@ from .constants import (
 )
 
 from .arrays import as_float, first_bad, is_concrete
-from .errors import InputError
+from .errors import InputError, checked
+from .numerics.implicit import implicit_root, no_gradient
 
 HEIGHT_RANGE_M = (-500.0, 11000.0)
 """Pressure heights (m MSL) of the ISA troposphere model, both ends included."""
@@ -187,6 +188,13 @@ class Atmosphere(eqx.Module):
         return isa_pressure(self.height_m)
 
 
+class PayloadResults(eqx.Enumeration):
+    """The outcome of ``envelope_volume_for_payload``."""
+
+    successful = ""
+    no_volume = "no envelope volume carries this payload: check payload_kg, height_m and free lift"
+
+
 def envelope_volume_for_payload(
     payload_kg,
     height_m,
@@ -200,6 +208,7 @@ def envelope_volume_for_payload(
     fixed_mass_kg=0.0,
     area_per_volume_23=7.4481 / 1.4792 ** (2.0 / 3.0),
     volume_guess_m3=1000.0,
+    throw=True,
 ):
     """Gas volume Vg (m^3) that carries payload PL (kg) to height hp (m), eq 1.10.
 
@@ -207,23 +216,29 @@ def envelope_volume_for_payload(
     ms = fabric areal mass * surface area + fixed mass and the surface area of a hull of
     the thesis's shape, A = area_per_volume_23 * Vg^(2/3) (Table 2.1: A/Dh^2 = 7.4481,
     V/Dh^3 = 1.4792). Solved by Newton's method (optimistix); differentiable in every
-    argument through implicit differentiation.
+    argument through implicit differentiation. With ``throw`` (the default) a payload that no
+    volume carries raises ``SolveError`` (``jaxstat.errors.checked``); with ``throw=False`` read
+    the result: the function then returns (Vg, ``PayloadResults`` item).
     """
     rho_a = air_density(height_m, delta_T)  # checks a concrete condition
     rho_g = helium_density(rho_a, purity)
 
-    def residual(V, _):
-        ms = fabric_areal_mass_kgm2 * area_per_volume_23 * V ** (2.0 / 3.0) + fixed_mass_kg
-        lift = V * (rho_a - rho_g) * (1.0 - free_lift_fraction)
-        return lift - ms - tether_length_factor * tether_unit_mass_kgm * height_m - payload_kg
+    # every input of the root as an argument (no closure), so that it is differentiated implicitly
+    args = (rho_a - rho_g, free_lift_fraction, fabric_areal_mass_kgm2 * area_per_volume_23, fixed_mass_kg,
+            tether_length_factor * tether_unit_mass_kgm * height_m + payload_kg)
+
+    def residual(V, args):
+        net_density, free_lift, fabric_per_V23, fixed, tether_and_payload = args
+        ms = fabric_per_V23 * V ** (2.0 / 3.0) + fixed
+        lift = V * net_density * (1.0 - free_lift)
+        return lift - ms - tether_and_payload
 
     solver = optx.Newton(rtol=1e-12, atol=1e-9)
-    sol = optx.root_find(
-        residual, solver, jnp.asarray(volume_guess_m3, dtype=float), throw=False, max_steps=64
-    )
-    V = sol.value
-    return eqx.error_if(
-        V,
-        (sol.result != optx.RESULTS.successful) | (V <= 0.0),
-        "no envelope volume carries this payload: check payload_kg, height_m and free lift",
-    )
+    sol = optx.root_find(residual, solver, jnp.asarray(volume_guess_m3, dtype=float), args=no_gradient(args),
+                         throw=False, max_steps=64)
+    V = implicit_root(residual, sol.value, args)
+    failed = (sol.result != optx.RESULTS.successful) | ~(V > 0.0)
+    result = PayloadResults.where(failed, PayloadResults.no_volume, PayloadResults.successful)
+    if not throw:
+        return V, result
+    return checked(V, result, "envelope_volume_for_payload")

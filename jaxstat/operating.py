@@ -31,7 +31,7 @@ import numpy as np
 from .arrays import is_concrete as _is_concrete
 from .atmosphere import check_condition, density_and_validity, valid_condition
 from .constants import ISA_RHO0
-from .errors import InputError, raise_if_failed
+from .errors import InputError, checked
 from .statics import TrimResults, check_speed, net_static_lift, tension, trim, valid_speed
 from .tether import (
     CableDerivatives,
@@ -156,14 +156,25 @@ def operating_point(vehicle, speed, *, delta_T=None, height=None, rho=None, alph
     (static). Concrete input is checked first (``check_operating_condition``: InputError);
     traced input outside the model gives ``invalid_condition``, a gross lift at or below the
     structural weight ``no_lift``. With ``throw`` a point whose result is not successful raises:
-    ``SolveError`` on the host where the result is concrete (eager calls), inside jit with the
-    result's message; with ``throw=False`` read ``result``.
+    ``SolveError`` on the host where the result is concrete (eager calls of the jitted,
+    callback-free core), inside the caller's jit with the result's message
+    (``jaxstat.errors.checked``); with ``throw=False`` read ``result``.
     """
-    R = OperatingPointResults
     check_operating_condition(vehicle, speed, delta_T=delta_T, height=height, rho=rho, alpha=alpha)
     speed = jnp.asarray(speed, dtype=float)
     dT = vehicle.operating.delta_T if delta_T is None else jnp.asarray(delta_T, dtype=float)
     h = vehicle.operating.height_m if height is None else jnp.asarray(height, dtype=float)
+    rho = None if rho is None else jnp.asarray(rho, dtype=float)
+    alpha = None if alpha is None else jnp.asarray(alpha, dtype=float)
+    op = _operating_point(vehicle, speed, dT, h, rho, alpha, elements)
+    return checked(op, op.result, "operating point", throw=throw,
+                   describe=lambda i: f"at {float(speed):g} m/s, ISA{float(dT):+g} K, {float(h):g} m")
+
+
+@eqx.filter_jit
+def _operating_point(vehicle, speed, dT, h, rho, alpha, elements):
+    """The callback-free core of ``operating_point`` (arrays, or None for rho and alpha)."""
+    R = OperatingPointResults
     if rho is None:
         rho, ok = density_and_validity(h, dT)
     else:
@@ -193,22 +204,16 @@ def operating_point(vehicle, speed, *, delta_T=None, height=None, rho=None, alph
     result = R.where(no_lift, R.no_lift, result)
     result = R.where(ok, result, R.invalid_condition)
     result = R.where((speed < MIN_SPEED) & (result == R.successful), R.below_min_speed, result)
-    if throw and _is_concrete(result):
-        raise_if_failed(result, "operating point",
-                        lambda i: f"at {float(speed):g} m/s, ISA{float(dT):+g} K, {float(h):g} m")
     speed_asked, rho_asked, dT_asked, h_asked = speed, rho, dT, h
     speed, rho, dT, h = V, r, dT_s, h_s
 
     # double where: where no state exists, a harmless one; the cable is solved at the real speed
-    R_ok = result == R.successful
-    state = R_ok | (result == R.below_min_speed)
+    state = (result == R.successful) | (result == R.below_min_speed)
     tether = vehicle.tether
     wl = tether.unit_weight * tether.length
     alpha = jnp.where(state, alpha, 0.0)
     T1 = jnp.where(state, T1, 2.0 * wl)
     gamma1 = jnp.where(state, gamma1, 0.25 * jnp.pi)
-    if throw:
-        alpha, T1, gamma1 = result.error_if((alpha, T1, gamma1), ~R_ok)
 
     sol = pa2(T1, gamma1, length=tether.length, unit_weight=tether.unit_weight, diameter=tether.diameter,
               drag_coefficient=tether.drag_coefficient, wind=ConstantProfile(speed), density=ISADensityProfile(dT),
@@ -217,11 +222,6 @@ def operating_point(vehicle, speed, *, delta_T=None, height=None, rho=None, alph
     cable_failed = state & (sol.result != CableResults.successful)
     result = R.where(cable_failed, R.cable_failed, result)
     R_ok = result == R.successful
-    if throw and _is_concrete(result):
-        raise_if_failed(result, "operating point",
-                        lambda i: f"at {float(speed_asked):g} m/s, ISA{float(dT_asked):+g} K, {float(h_asked):g} m")
-    if throw:
-        sol = R.cable_failed.error_if(sol, cable_failed)
     # the stiffnesses of a point that is not successful come from a fixed substitute cable (top at
     # 45 deg and twice the tether's weight, anchor at 30 deg, the top at (0.5 l, 0.8 l) from it,
     # MIN_SPEED): not the vehicle's, but finite with finite derivatives

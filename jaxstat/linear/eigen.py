@@ -17,7 +17,7 @@ import jax.numpy as jnp
 import numpy as np
 
 from ..arrays import is_concrete as _concrete
-from ..errors import InputError, raise_if_failed
+from ..errors import InputError, checked, raise_if_failed
 from ..numerics import smooth_max
 from ..operating import OperatingPointResults, check_operating_condition, operating_point
 from ..statics import apply_parameters
@@ -103,6 +103,20 @@ def _describe(speeds, delta_T):
     return lambda i: f"at speed {v[i]:g} m/s{isa}: no linear model"
 
 
+def _array(value):
+    """A float array (None stays None): what the jitted cores take, so that a new value is not a
+    new trace (``eqx.filter_jit`` holds Python numbers static)."""
+    return None if value is None else jnp.asarray(value, dtype=float)
+
+
+def _first_failure(results):
+    """The first of a batch of ``OperatingPointResults`` that is not successful (or successful)."""
+    R = OperatingPointResults
+    bad = jnp.ravel(results != R.successful)
+    first = jax.tree.map(lambda v: jnp.ravel(v)[jnp.argmax(bad)], results)
+    return R.where(jnp.any(bad), first, R.successful)
+
+
 def _check_linear_speeds(vehicle, speeds, delta_T, argument):
     """Concrete speeds of the linear model: at least MIN_SPEED, and the condition as
     ``check_operating_condition`` checks it (InputError naming ``argument``, ``delta_T``)."""
@@ -115,10 +129,6 @@ def _check_linear_speeds(vehicle, speeds, delta_T, argument):
     check_operating_condition(vehicle, speeds, delta_T=delta_T, speed_name=argument)
 
 
-def _fail_inside_jit(result, value):
-    return result.error_if(value, jnp.any(result != OperatingPointResults.successful))
-
-
 def modes(vehicle, speed, *, delta_T=None, elements=CABLE_ELEMENTS, thesis_lateral_quirk=False, throw=True):
     """{"longitudinal": Modes, "lateral": Modes} at wind speed ``speed`` (m/s).
 
@@ -128,14 +138,9 @@ def modes(vehicle, speed, *, delta_T=None, elements=CABLE_ELEMENTS, thesis_later
     it. With ``throw=False`` the modes of the substitute state come back unchecked (use
     ``eigenvalue_sweep``, which returns the result beside them)."""
     _check_linear_speeds(vehicle, speed, delta_T, "speed")
-    out, result = _modes(vehicle, speed, delta_T=delta_T, elements=elements,
+    out, result = _modes(vehicle, jnp.asarray(speed, dtype=float), delta_T=_array(delta_T), elements=elements,
                          thesis_lateral_quirk=thesis_lateral_quirk)
-    if throw:
-        if _concrete(result):
-            raise_if_failed(result, "operating point", _describe(speed, delta_T))
-        else:
-            out = _fail_inside_jit(result, out)
-    return out
+    return checked(out, result, "operating point", throw=throw, describe=_describe(speed, delta_T))
 
 
 @eqx.filter_jit
@@ -172,27 +177,20 @@ def eigenvalue_sweep(vehicle, speeds, *, delta_T=None, elements=CABLE_ELEMENTS, 
     Returns (longitudinal (n, 6), lateral (n, 6), result (n,) ``OperatingPointResults``).
     Concrete input is checked first (``InputError``: speeds below MIN_SPEED or outside
     [0, MAX_SPEED], delta_T, the lift). With ``throw`` (the default) a speed without an
-    operating point (no trim, no net lift) raises ``SolveError`` on the host (and inside jit):
-    no eigenvalue is returned for it. With ``throw=False`` such a row carries a result that is
-    not successful (and substitute eigenvalues: mask them). Traced speeds below MIN_SPEED raise
-    inside jit.
+    operating point (no trim, no net lift) raises ``SolveError`` on the host (and inside the
+    caller's jit): no eigenvalue is returned for it. With ``throw=False`` such a row carries a
+    result that is not successful (and substitute eigenvalues: mask them); a traced speed below
+    MIN_SPEED is the result ``below_min_speed``.
     """
     _check_linear_speeds(vehicle, speeds, delta_T, "speeds")
-    lg, la, result = _eigenvalue_sweep(vehicle, speeds, delta_T=delta_T, elements=elements,
-                                       thesis_lateral_quirk=thesis_lateral_quirk)
-    if throw:
-        if _concrete(result):
-            raise_if_failed(result, "operating point", _describe(speeds, delta_T))
-        else:
-            lg, la = _fail_inside_jit(result, (lg, la))
+    lg, la, result = _eigenvalue_sweep(vehicle, jnp.asarray(speeds, dtype=float), delta_T=_array(delta_T),
+                                       elements=elements, thesis_lateral_quirk=thesis_lateral_quirk)
+    lg, la = checked((lg, la), result, "operating point", throw=throw, describe=_describe(speeds, delta_T))
     return lg, la, result
 
 
 @eqx.filter_jit
 def _eigenvalue_sweep(vehicle, speeds, *, delta_T=None, elements=CABLE_ELEMENTS, thesis_lateral_quirk=False):
-    speeds = jnp.asarray(speeds, dtype=float)
-    speeds = eqx.error_if(speeds, jnp.any(speeds < MIN_SPEED),
-                          f"speed below {MIN_SPEED} m/s, the smallest at which the linear cable model is defined")
     return jax.vmap(lambda V: _eigenvalues_at(vehicle, V, delta_T, elements, thesis_lateral_quirk))(speeds)
 
 
@@ -232,36 +230,51 @@ def _real_root_count(lam, rtol=1e-9):
     return jnp.sum(jnp.abs(lam.imag) <= rtol * scale)
 
 
-@eqx.filter_jit
 def split_speed(vehicle, lower=1.0, upper=25.0, *, family="longitudinal", delta_T=None, points=49,
-                iterations=48, elements=CABLE_ELEMENTS):
+                iterations=48, elements=CABLE_ELEMENTS, throw=True):
     """The lowest wind speed (m/s) in [lower, upper] where a complex pair of ``family``
     becomes two real roots (the longitudinal mode 1 split of Fig 4.7, thesis 14.4 m/s).
 
     A ``points``-speed vmapped sweep brackets the first change in the number of real
     roots; bisection (``iterations`` halvings) refines it. Returns NaN without a split.
+    Concrete input is checked (``InputError``: lower, upper at least MIN_SPEED, delta_T, the
+    lift). With ``throw`` (the default) an operating point that fails at a grid or bisection
+    speed (no trim, no net lift, ...) raises ``SolveError`` (``jaxstat.errors.checked``): its
+    roots are the substitute state's, so no split speed is returned; with ``throw=False`` the
+    speed comes back regardless.
     """
+    _check_linear_speeds(vehicle, jnp.asarray([lower, upper], dtype=float), delta_T, "lower")
+    Vs, result = _split_speed(vehicle, _array(lower), _array(upper), family=family, delta_T=_array(delta_T),
+                              points=points, iterations=iterations, elements=elements)
+    return checked(Vs, result, "operating point", throw=throw,
+                   describe=lambda i: f"between {float(lower):g} and {float(upper):g} m/s: no split speed")
+
+
+@eqx.filter_jit
+def _split_speed(vehicle, lower, upper, *, family, delta_T, points, iterations, elements):
     matrix = select_family(family, longitudinal_matrix, lateral_matrix)
+    R = OperatingPointResults
 
     def count(V):
         op = operating_point(vehicle, V, delta_T=delta_T, elements=elements, throw=False)
-        return _real_root_count(eigenvalues(matrix(vehicle, op)))
+        return _real_root_count(eigenvalues(matrix(vehicle, op))), op.result
 
     grid = jnp.linspace(lower, upper, points)
-    counts = jax.vmap(count)(grid)
+    counts, results = jax.vmap(count)(grid)
     changed = counts > counts[0]
     i = jnp.argmax(changed)
     found = jnp.any(changed)
     i = jnp.maximum(i, 1)
 
-    def bisect(_, bracket):
-        lo, hi = bracket
+    def bisect(_, carry):
+        lo, hi, result = carry
         mid = 0.5 * (lo + hi)
-        up = count(mid) > counts[0]
-        return jnp.where(up, lo, mid), jnp.where(up, mid, hi)
+        n, r = count(mid)
+        up = n > counts[0]
+        return jnp.where(up, lo, mid), jnp.where(up, mid, hi), R.where(result == R.successful, r, result)
 
-    lo, hi = jax.lax.fori_loop(0, iterations, bisect, (grid[i - 1], grid[i]))
-    return jnp.where(found, 0.5 * (lo + hi), jnp.nan)
+    lo, hi, result = jax.lax.fori_loop(0, iterations, bisect, (grid[i - 1], grid[i], _first_failure(results)))
+    return jnp.where(found, 0.5 * (lo + hi), jnp.nan), result
 
 
 # ----------------------------------------------------------------------------------------
@@ -311,30 +324,44 @@ def with_design_parameters(vehicle, params, rho=None):
     return vehicle
 
 
-@eqx.filter_jit
 def eigenvalues_for(vehicle, speed, params=None, *, delta_T=None, elements=CABLE_ELEMENTS,
-                    thesis_lateral_quirk=False):
+                    thesis_lateral_quirk=False, throw=True):
     """(longitudinal, lateral) canonically ordered eigenvalues at ``speed`` (m/s) with the
-    design parameters ``params`` (dict) applied: trim -> cable -> matrices -> eig."""
-    v = with_design_parameters(vehicle, params or {})
-    lg, la, _ = _eigenvalues_at(v, jnp.asarray(speed, float), delta_T, elements, thesis_lateral_quirk)
-    return lg, la
+    design parameters ``params`` (dict) applied: trim -> cable -> matrices -> eig.
+    Concrete input is checked (``InputError``); with ``throw`` (the default) a failed operating
+    point raises ``SolveError`` (``jaxstat.errors.checked``); with ``throw=False`` its
+    eigenvalues are the substitute state's (read the result with ``eigenvalue_sweep``)."""
+    _check_linear_speeds(vehicle, speed, delta_T, "speed")
+    lg, la, result = _eigenvalues_for(vehicle, jnp.asarray(speed, dtype=float), params or {}, delta_T=_array(delta_T),
+                                      elements=elements, thesis_lateral_quirk=thesis_lateral_quirk)
+    return checked((lg, la), result, "operating point", throw=throw, describe=_describe(speed, delta_T))
 
 
 @eqx.filter_jit
-def eigenvalue_gradients(vehicle, speed, *, delta_T=None, elements=CABLE_ELEMENTS):
+def _eigenvalues_for(vehicle, speed, params, *, delta_T, elements, thesis_lateral_quirk):
+    return _eigenvalues_at(with_design_parameters(vehicle, params), speed, delta_T, elements, thesis_lateral_quirk)
+
+
+def eigenvalue_gradients(vehicle, speed, *, delta_T=None, elements=CABLE_ELEMENTS, throw=True):
     """d Re(lambda_i)/dp at ``speed`` (m/s) for every p in DESIGN_PARAMETERS, by forward
     mode through trim (implicit differentiation), the PA-2 cable, the matrices and the
     eigenvalues. Returns {"longitudinal": {p: (6,)}, "lateral": {p: (6,)}}, eigenvalues in
-    canonical order (units: 1/s per unit of p)."""
-    p0 = nominal_design_parameters(vehicle)
+    canonical order (units: 1/s per unit of p). Concrete input is checked (``InputError``);
+    with ``throw`` (the default) a failed operating point raises ``SolveError``: no gradient
+    of a substitute state is returned."""
+    _check_linear_speeds(vehicle, speed, delta_T, "speed")
+    jac, result = _eigenvalue_gradients(vehicle, jnp.asarray(speed, dtype=float), delta_T=_array(delta_T),
+                                        elements=elements)
+    return checked(jac, result, "operating point", throw=throw, describe=_describe(speed, delta_T))
 
+
+@eqx.filter_jit
+def _eigenvalue_gradients(vehicle, speed, *, delta_T, elements):
     def real_parts(p):
-        lg, la = eigenvalues_for(vehicle, speed, p, delta_T=delta_T, elements=elements)
-        return {"longitudinal": lg.real, "lateral": la.real}
+        lg, la, result = _eigenvalues_at(with_design_parameters(vehicle, p), speed, delta_T, elements, False)
+        return {"longitudinal": lg.real, "lateral": la.real}, result
 
-    jac = jax.jacfwd(real_parts)(p0)
-    return jac
+    return jax.jacfwd(real_parts, has_aux=True)(nominal_design_parameters(vehicle))
 
 
 UNHELD_REAL_PART = 1.0
@@ -378,9 +405,11 @@ def stability_margin(vehicle, speeds, *, temperature=2e-4, delta_T=None, element
     vehicle) such a point counts as UNHELD_REAL_PART, as in ``margin_of_points``."""
     _check_linear_speeds(vehicle, speeds, delta_T, "speeds")
     speeds = jnp.atleast_1d(jnp.asarray(speeds, dtype=float))
-    speeds = eqx.error_if(speeds, jnp.any(speeds < MIN_SPEED),
-                          f"speed below {MIN_SPEED} m/s, the smallest at which the linear cable model is defined")
     ops = jax.vmap(lambda V: operating_point(vehicle, V, delta_T=delta_T, elements=elements, throw=False))(speeds)
     if throw and _concrete(ops.result):
         raise_if_failed(ops.result, "operating point", _describe(speeds, delta_T))
-    return margin_of_points(vehicle, ops, temperature=temperature)
+    margin = margin_of_points(vehicle, ops, temperature=temperature)
+    if throw and not _concrete(speeds):  # the caller's jit: the one check left, at the very end
+        margin = eqx.error_if(margin, jnp.any(speeds < MIN_SPEED),
+                              f"speed below {MIN_SPEED} m/s, the smallest at which the linear cable model is defined")
+    return margin

@@ -2,7 +2,7 @@
 
 The pitching-moment balance about the combined CM (eq 3.14) is solved for the trim angle
 by bisection then Newton on a bracket (|alpha| < 30 deg by default: with the CG moved a spurious root
-near -53 deg exists), with implicit differentiation (optimistix ``ImplicitAdjoint``), so
+near -53 deg exists), with implicit differentiation (``jaxstat.numerics.implicit``), so
 the derivative of alpha_t with respect to any vehicle parameter is exact.
 
 The balance is solved in dimensional form, Mg(alpha) = 0, which is regular at zero wind;
@@ -23,6 +23,7 @@ from ..aero import coefficient_slopes, transfer_to_cm
 from ..atmosphere import check_condition, density_and_validity
 from ..constants import ISA_RHO0
 from ..errors import InputError, checked
+from ..numerics.implicit import implicit_root, no_gradient
 from ..vehicle import Aerostat
 from ._inputs import check_density, check_lift, check_speed, concrete, net_static_lift, valid_density, valid_speed
 from ._tension import aerodynamic_forces, dynamic_pressure, tension_of
@@ -168,7 +169,8 @@ def trim_alpha(vehicle: Aerostat, speed, rho, *, approximate=False, bracket=TRIM
     """Trim angle (rad) and its ``TrimResults`` item; differentiable (implicit function theorem).
 
     Twelve bisection steps on [-bracket, bracket] locate the stable root (Mg changing from +
-    to -) to 0.03 deg; Newton's method (optimistix, implicit adjoint) then converges it.
+    to -) to 0.03 deg; Newton's method (optimistix) then converges it, without gradient; the
+    derivative is the implicit function theorem's (``jaxstat.numerics.implicit``).
     """
     lo, hi = -bracket, bracket
     args = (vehicle, speed, rho, approximate)
@@ -176,13 +178,13 @@ def trim_alpha(vehicle: Aerostat, speed, rho, *, approximate=False, bracket=TRIM
     bracketed = (f_lo > 0.0) & (f_hi < 0.0)
     y0 = _bracketing_start(args, jnp.asarray(lo, float), jnp.asarray(hi, float))
     solver = optx.Newton(rtol=1e-13, atol=1e-13)
-    sol = optx.root_find(_residual, solver, y0, args=args, throw=False, max_steps=32,
-                         adjoint=optx.ImplicitAdjoint())
-    converged = (sol.result == optx.RESULTS.successful) & (jnp.abs(sol.value) <= bracket)
+    sol = optx.root_find(_residual, solver, y0, args=no_gradient(args), throw=False, max_steps=32)
+    alpha = implicit_root(_residual, sol.value, args)
+    converged = (sol.result == optx.RESULTS.successful) & (jnp.abs(alpha) <= bracket)
     result = TrimResults.where(
         bracketed, TrimResults.where(converged, TrimResults.successful, TrimResults.not_converged), TrimResults.no_trim
     )
-    return sol.value, result
+    return alpha, result
 
 
 def _condition_text(vehicle, delta_T, rho):

@@ -11,8 +11,8 @@ import numpy as np
 from ..atmosphere import purity_from_gross_lift
 from ..errors import checked
 from ..vehicle import Aerostat, with_combined_cg
-from ._equilibrium import TrimResult, TrimResults, trim, trim_condition, trim_sweep
-from ._inputs import check_speed, concrete
+from ._equilibrium import TrimResult, trim, trim_condition, trim_sweep
+from ._inputs import check_speed
 
 
 SENSITIVITY_PARAMETERS = ("XC", "ZC", "XG", "ZG", "XB", "ZB", "CL", "CD", "Cmn", "Bg", "WS")

@@ -9,6 +9,7 @@ import jax.numpy as jnp
 import optimistix as optx
 
 from ..errors import InputError
+from ..numerics.implicit import implicit_root, no_gradient
 from ._common import (
     CableResults,
     check_elements,
@@ -88,7 +89,13 @@ def cable(
     T1 = jnp.asarray(T1, float)
     gamma1 = jnp.asarray(gamma1, float)
 
-    def solve(h, throw=False):
+    # every input of the root as an argument (no closure), so that it is differentiated implicitly
+    inputs = (T1, gamma1, length, unit_weight, diameter, drag_coefficient, wind, density, top_altitude,
+              anchor_altitude)
+
+    def solve(h, inputs, throw=False):
+        T1, gamma1, length, unit_weight, diameter, drag_coefficient, wind, density, top_altitude, anchor_altitude = (
+            inputs)
         top, anchor = top_and_anchor(h, top_altitude, anchor_altitude)
         return solver(
             T1,
@@ -106,20 +113,19 @@ def cable(
 
     h_guess = jnp.asarray(length, float) * jnp.sin(gamma1)
     if not needs_root:
-        return solve(h_guess, throw)
-    h0 = jax.lax.stop_gradient(solve(h_guess).height)
-    sol = optx.root_find(
-        lambda h, _: solve(h).height - h,
-        optx.Newton(rtol=1e-12, atol=1e-9),
-        h0,
-        max_steps=50,
-        throw=False,
-        adjoint=optx.ImplicitAdjoint(),
-    )
-    solution = solve(sol.value)
+        return solve(h_guess, inputs, throw)
+
+    def residual(h, inputs):
+        return solve(h, inputs).height - h
+
+    h0 = jax.lax.stop_gradient(solve(h_guess, inputs).height)
+    sol = optx.root_find(residual, optx.Newton(rtol=1e-12, atol=1e-9), h0, args=no_gradient(inputs), max_steps=50,
+                         throw=False)
+    h = implicit_root(residual, sol.value, inputs)
+    solution = solve(h, inputs)
     C = CableResults
     converged = (sol.result == optx.RESULTS.successful) | (solution.result != C.successful)
     solution = eqx.tree_at(lambda s: s.result, solution, C.where(converged, solution.result, C.anchor_not_converged))
     if throw and not solution.result.is_traced() and bool(solution.result == C.outside_profile):
-        solve(sol.value, throw)  # the method's own host error (InputError for a table that does not cover it)
+        solve(h, inputs, throw)  # the method's own host error (InputError for a table that does not cover it)
     return finish(solution, throw)

@@ -45,6 +45,7 @@ from ._common import (
     normal_drag_per_length,
     tau,
 )
+from ..numerics.implicit import implicit_root, no_gradient
 from .profiles import AbstractProfile
 
 _GL_NODES, _GL_WEIGHTS = np.polynomial.legendre.leggauss(64)
@@ -84,17 +85,18 @@ def _angle_at(s, gamma1, K, p):
         s, gamma1, K, p = args
         return K * _integrals(g, gamma1, p)[0] - s
 
+    args = (s, gamma1, K, p)
+    s0, gamma10, K0, p0 = no_gradient(args)
     sol = optx.root_find(
         residual,
         optx.Bisection(rtol=1e-14, atol=1e-14, flip=True),
-        0.5 * gamma1,
-        args=(s, gamma1, K, p),
-        options=dict(lower=-_HALF_PI, upper=gamma1),
+        0.5 * gamma10,
+        args=(s0, gamma10, K0, p0),
+        options=dict(lower=-_HALF_PI, upper=gamma10),
         max_steps=200,
         throw=False,
-        adjoint=optx.ImplicitAdjoint(),
     )
-    return sol.value
+    return implicit_root(residual, sol.value, args)
 
 
 def _check(T1, gamma1, length, unit_weight, diameter, drag_coefficient, wind_speed, density):

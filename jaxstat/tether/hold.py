@@ -16,6 +16,7 @@ import jax.numpy as jnp
 import optimistix as optx
 
 from ..errors import checked
+from ..numerics.implicit import implicit_root, no_gradient
 from ._cable import method_solver
 from ._common import (
     CableResults,
@@ -105,40 +106,41 @@ def hold_height(
     wind = wind.anchored(anchor, H)
     density = density.anchored(anchor, H)
     common = dict(unit_weight=unit_weight, diameter=diameter, drag_coefficient=drag_coefficient)
+    # every input of the root as an argument (no closure), so that it is differentiated implicitly
+    inputs = (T1, gamma1, wind, density, top, H, common)
 
-    def solve(length):
+    def solve(length, inputs):
+        T1, gamma1, wind, density, top, _, common = inputs
         return solver(T1, gamma1, length=length, wind=wind, density=density, top_altitude=top,
                       elements=elements, throw=False, **common)
 
     if method == "neumark":  # the root needs only the ends: skip the per-node root finds
         check_uniform(wind, density)
 
-        def height_of(length):
+        def height_of(length, inputs):
+            T1, gamma1, wind, density, _, _, common = inputs
             return neumark_ends(T1, gamma1, length=length, wind_speed=wind.value, density=density.value,
                                 throw=False, **common).z1
     else:
 
-        def height_of(length):
-            return solve(length).height
+        def height_of(length, inputs):
+            return solve(length, inputs).height
+
+    def residual(length, inputs):
+        return height_of(length, inputs) - inputs[5]
 
     l0 = jax.lax.stop_gradient(H / jnp.sin(gamma1))
-    sol = optx.root_find(
-        lambda l, _: height_of(l) - H,
-        optx.Newton(rtol=1e-12, atol=1e-9),
-        l0,
-        max_steps=60,
-        throw=False,
-        adjoint=optx.ImplicitAdjoint(),
-    )
-    length = sol.value
+    sol = optx.root_find(residual, optx.Newton(rtol=1e-12, atol=1e-9), l0, args=no_gradient(inputs), max_steps=60,
+                         throw=False)
+    length = implicit_root(residual, sol.value, inputs)
     # the nodes only where the root is a solution; elsewhere (the root may be NaN) at a valid
     # stand-in length, so that a failed root is the result no_solution, not a bad input
     root_ok = (sol.result == optx.RESULTS.successful) & jnp.isfinite(length) & (length > 0.0)
     if method == "neumark":
         length = jnp.where(root_ok, length, 1e-3)
-        solution = solve(length)
+        solution = solve(length, inputs)
     else:
-        solution = solve(jnp.where(root_ok, length, l0))
+        solution = solve(jnp.where(root_ok, length, l0), inputs)
     C = CableResults
     unreached = (~root_ok | (solution.gamma0 < 0.0)
                  | (solution.result == C.folds_below_anchor))
