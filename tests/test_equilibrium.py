@@ -8,7 +8,7 @@ import pytest
 
 import jaxstat
 from jaxstat import statics
-from jaxstat.errors import succeeded
+from jaxstat.errors import SolveError, succeeded
 from jaxstat.statics import TrimResults
 
 from .helpers import central_fd, thesis_results
@@ -136,7 +136,7 @@ def test_no_trim_gives_a_result_under_vmap_and_an_error_eagerly():
     res = statics.trim_sweep(v, jnp.array([0.0, 5.0]), jnp.array([15.0]))
     assert np.all(np.asarray(res.result == TrimResults.no_trim))
     assert not np.any(succeeded(res.result))
-    with pytest.raises(eqx.EquinoxRuntimeError, match="no stable trim angle inside the bracket"):
+    with pytest.raises(SolveError, match="no stable trim angle inside the bracket"):  # eagerly: on the host
         statics.trim(v, 0.0)
     with pytest.raises(eqx.EquinoxRuntimeError, match="no stable trim angle inside the bracket"):
         eqx.filter_jit(lambda vv: statics.trim(vv, 0.0).alpha)(v)
