@@ -98,9 +98,13 @@ class Modes(eqx.Module):
 
 
 def _describe(speeds, delta_T):
-    v = np.atleast_1d(np.asarray(speeds, dtype=float))
-    isa = "" if delta_T is None or not _concrete(delta_T) else f", ISA{float(delta_T):+g} K"
-    return lambda i: f"at speed {v[i]:g} m/s{isa}: no linear model"
+    """The condition of the i-th failed speed, for ``raise_if_failed`` (read only on the host)."""
+    def describe(i):
+        v = np.atleast_1d(np.asarray(speeds, dtype=float))
+        isa = "" if delta_T is None or not _concrete(delta_T) else f", ISA{float(delta_T):+g} K"
+        return f"at speed {v[i]:g} m/s{isa}: no linear model"
+
+    return describe
 
 
 def _array(value):

@@ -14,6 +14,9 @@ scalar, or elementwise in y, the implicit function theorem needs no solve:
 
 from __future__ import annotations
 
+import functools as ft
+
+import equinox as eqx
 import jax
 import jax.numpy as jnp
 
@@ -29,13 +32,29 @@ def implicit_root(residual, root, args):
     """``root`` (a root of ``residual(y, args) = 0``, scalar or elementwise in y), carrying the
     derivative of the implicit function theorem with respect to ``args``.
 
-    The value is ``root`` unchanged; forward and reverse mode give dy = -F_args dargs / F_y with
-    F_y evaluated at the root (without gradient). Where F_y is zero or not finite, or F is not
-    finite (a failed solve: its result code says so), the derivative is zero, not NaN.
+    The value is ``root`` unchanged, and nothing more is evaluated unless a derivative is taken
+    (a ``jax.custom_jvp``); forward and reverse mode give dy = -F_args dargs / F_y with F_y
+    evaluated at the root. Where F_y is zero or not finite (a failed solve: its result code
+    says so), the derivative is zero, not NaN.
     """
-    y = jax.lax.stop_gradient(root)
-    F = residual(y, args)
-    F_y = jax.lax.stop_gradient(jax.jvp(lambda z: residual(z, no_gradient(args)), (y,), (jnp.ones_like(y),))[1])
-    ok = jnp.isfinite(F_y) & (F_y != 0.0) & jnp.isfinite(F)
-    step = -jnp.where(ok, F, 0.0) / jnp.where(ok, F_y, 1.0)
-    return y + (step - jax.lax.stop_gradient(step))  # value y exactly; derivative that of the step
+    dynamic, static = eqx.partition(args, eqx.is_array)
+    return _implicit(residual, static, jax.lax.stop_gradient(root), dynamic)
+
+
+@ft.partial(jax.custom_jvp, nondiff_argnums=(0, 1))
+def _implicit(residual, static, root, dynamic):
+    return root
+
+
+@_implicit.defjvp
+def _implicit_jvp(residual, static, primals, tangents):
+    root, dynamic = primals
+    _, t_dynamic = tangents
+
+    def F(y, d):
+        return residual(y, eqx.combine(d, static))
+
+    F_y = jax.jvp(lambda y: F(y, dynamic), (root,), (jnp.ones_like(root),))[1]
+    F_t = jax.jvp(lambda d: F(root, d), (dynamic,), (t_dynamic,))[1]
+    ok = jnp.isfinite(F_y) & (F_y != 0.0)
+    return root, jnp.where(ok, -F_t / jnp.where(ok, F_y, 1.0), 0.0)
