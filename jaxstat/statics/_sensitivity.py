@@ -104,8 +104,7 @@ def _sensitivities(vehicle: Aerostat, speeds, *, delta_T=None):
         return t.alpha, t.dCmg_dalpha
 
     def one(speed):
-        da = jax.grad(lambda p: outputs(p, speed)[0])(p0)
-        ds = jax.grad(lambda p: outputs(p, speed)[1])(p0)
+        da, ds = jax.jacrev(lambda p: outputs(p, speed))(p0)  # one trim solve for both derivatives
         t = trim(vehicle, speed, rho=rho, throw=False)
         return da, ds, t
 
