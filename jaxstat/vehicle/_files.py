@@ -14,6 +14,7 @@ import tomllib
 from importlib import resources
 from pathlib import Path
 
+import equinox as eqx
 import numpy as np
 
 from .. import aero as aero_mod
@@ -379,6 +380,11 @@ def _build_aero(flat, curve_scales):
     )
 
 
+# one compiled call instead of some thirty eager operations, each its own executable (the hull's
+# quadratures): loading a vehicle is on every command's path
+_apparent_mass_matrices = eqx.filter_jit(apparent_mass.apparent_mass_matrices)
+
+
 def build_vehicle(flat, curve_scales=None) -> Aerostat:
     """Build an Aerostat from a validated flat dict (see ``validate``).
 
@@ -452,7 +458,7 @@ def build_vehicle(flat, curve_scales=None) -> Aerostat:
     XG, _ = vehicle.centre_of_mass(rho)
     masses = flat["mass.apparent_mass_kg"]
     method = flat["mass.apparent_mass_method"]
-    computed_m, computed_I = apparent_mass.apparent_mass_matrices(hull, rho, Vh, XG, method=method)
+    computed_m, computed_I = _apparent_mass_matrices(hull, rho, Vh, XG, method=method)
     if masses is None:
         masses = computed_m
     elif len(masses) != 3 or any(m < 0 for m in masses):
