@@ -173,4 +173,4 @@ def test_linear_gradients_and_split_speed_refuse_failed_points(no_trim, v):
 
 def test_a_traced_speed_below_the_minimum_is_a_result_code(v):
     _, _, result = jax.jit(lambda s: linear.eigenvalue_sweep(v, s, throw=False))(jnp.array([0.2, 5.0]))
-    assert list(np.asarray(result == linear.OperatingPointResults.below_min_speed)) == [True, False]
+    assert list(np.asarray(result == operating.OperatingPointResults.below_min_speed)) == [True, False]
