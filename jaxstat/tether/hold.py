@@ -15,7 +15,8 @@ import jax
 import jax.numpy as jnp
 import optimistix as optx
 
-from ..errors import raise_if_failed
+from ..errors import checked
+from ..numerics.implicit import implicit_root, no_gradient
 from ._cable import method_solver
 from ._common import (
     CableResults,
@@ -24,7 +25,7 @@ from ._common import (
     check_number,
     check_profile,
     check_tether,
-    check_top,
+    top_arrays,
     check_top_host,
     check_uniform,
     table_coverage_error,
@@ -83,7 +84,7 @@ def hold_height(
     counted from; give ``top_altitude`` (m MSL of the confluence point, the anchor at
     top - height) or ``anchor_altitude`` (m MSL). Other arguments as ``cable``.
     Returns ``HoldResult``; with ``throw`` a height out of reach raises (SolveError on the
-    host, an error_if under jit).
+    host, an error_if under the caller's jit: ``jaxstat.errors.checked``).
     Concrete inputs out of range raise InputError naming the argument (as ``cable``; height
     > 0 m, nominal_length finite); a wind table that does not cover the anchor to ``height``
     raises InputError("wind") on the host (``HoldResults.outside_profile`` under jit).
@@ -101,49 +102,51 @@ def hold_height(
     H = jnp.asarray(height, float)
     top, anchor = top_and_anchor(H, top_altitude, anchor_altitude)
     solver = method_solver(method)
-    T1, gamma1 = check_top(T1, gamma1)
+    T1, gamma1 = top_arrays(T1, gamma1)
     wind = wind.anchored(anchor, H)
     density = density.anchored(anchor, H)
     common = dict(unit_weight=unit_weight, diameter=diameter, drag_coefficient=drag_coefficient)
+    # every input of the root as an argument (no closure), so that it is differentiated implicitly
+    inputs = (T1, gamma1, wind, density, top, H, common)
 
-    def solve(length):
+    def solve(length, inputs):
+        T1, gamma1, wind, density, top, _, common = inputs
         return solver(T1, gamma1, length=length, wind=wind, density=density, top_altitude=top,
                       elements=elements, throw=False, **common)
 
     if method == "neumark":  # the root needs only the ends: skip the per-node root finds
         check_uniform(wind, density)
 
-        def height_of(length):
+        def height_of(length, inputs):
+            T1, gamma1, wind, density, _, _, common = inputs
             return neumark_ends(T1, gamma1, length=length, wind_speed=wind.value, density=density.value,
                                 throw=False, **common).z1
     else:
 
-        def height_of(length):
-            return solve(length).height
+        def height_of(length, inputs):
+            return solve(length, inputs).height
+
+    def residual(length, inputs):
+        return height_of(length, inputs) - inputs[5]
 
     l0 = jax.lax.stop_gradient(H / jnp.sin(gamma1))
-    sol = optx.root_find(
-        lambda l, _: height_of(l) - H,
-        optx.Newton(rtol=1e-12, atol=1e-9),
-        l0,
-        max_steps=60,
-        throw=False,
-        adjoint=optx.ImplicitAdjoint(),
-    )
-    length = sol.value
+    sol = optx.root_find(residual, optx.Newton(rtol=1e-12, atol=1e-9), l0, args=no_gradient(inputs), max_steps=60,
+                         throw=False)
+    length = implicit_root(residual, sol.value, inputs)
     # the nodes only where the root is a solution; elsewhere (the root may be NaN) at a valid
     # stand-in length, so that a failed root is the result no_solution, not a bad input
     root_ok = (sol.result == optx.RESULTS.successful) & jnp.isfinite(length) & (length > 0.0)
     if method == "neumark":
         length = jnp.where(root_ok, length, 1e-3)
-        solution = solve(length)
+        solution = solve(length, inputs)
     else:
-        solution = solve(jnp.where(root_ok, length, l0))
+        solution = solve(jnp.where(root_ok, length, l0), inputs)
     C = CableResults
     unreached = (~root_ok | (solution.gamma0 < 0.0)
                  | (solution.result == C.folds_below_anchor))
     result = HoldResults.where(unreached, HoldResults.no_solution, HoldResults.successful)
-    cable_failed = (solution.result == C.invalid_input) | (solution.result == C.non_finite)
+    cable_failed = ((solution.result == C.invalid_input) | (solution.result == C.non_finite)
+                    | (solution.result == C.invalid_top_tension) | (solution.result == C.invalid_top_angle))
     result = HoldResults.where(cable_failed, HoldResults.cable_failed, result)
     result = HoldResults.where(solution.result == C.outside_profile, HoldResults.outside_profile, result)
     result = HoldResults.where(~(H > 0.0), HoldResults.height_not_positive, result)
@@ -151,10 +154,7 @@ def hold_height(
         error = table_coverage_error("wind", wind, 0.0, H)
         if error is not None:
             raise error
-    if throw and not result.is_traced():
-        raise_if_failed(result, "hold_height")  # on the host: SolveError with the result's message
-    elif throw:
-        length = result.error_if(length, result != HoldResults.successful)
     extra = length - nominal_length
-    return HoldResult(length=length, extra_length=extra, extra_weight=extra * unit_weight, solution=solution,
+    held = HoldResult(length=length, extra_length=extra, extra_weight=extra * unit_weight, solution=solution,
                       result=result)
+    return checked(held, result, "hold_height", throw=throw)
