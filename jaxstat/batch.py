@@ -65,9 +65,10 @@ def _pad_and_shard(tree, size, mesh):
 
 
 def batch_mesh(devices=None):
-    """A 1-D jax.sharding.Mesh named 'batch' over ``devices`` (default: all of them), or
-    None when there is only one device."""
-    devices = jax.devices() if devices is None else list(devices)
+    """A 1-D jax.sharding.Mesh named 'batch' over ``devices`` (default: this process's own,
+    ``jax.local_devices()``: in a multi-process study every process solves its own chunks),
+    or None when there is only one device."""
+    devices = jax.local_devices() if devices is None else list(devices)
     if len(devices) < 2:
         return None
     return jax.sharding.Mesh(np.asarray(devices), ("batch",))
@@ -161,8 +162,9 @@ def simulate_batch(model: DynamicsModel, winds, *, batch_model=False, batch_wind
 
     pad_to: pad the batch to this many members (repeats of member 0, dropped again) so a
     short last chunk reuses the compiled solve. mesh: 'auto' shards the batch axis across
-    all JAX devices when there are several (``batch_mesh``; the batch is padded to a
-    multiple of the device count); None keeps one device; or a 1-D Mesh named 'batch'.
+    this process's JAX devices when there are several (``batch_mesh``; the batch is padded to a
+    multiple of the device count); None keeps one device; or a 1-D Mesh named 'batch'. The
+    devices are the process's own (``jax.local_devices()``), in a multi-process study too.
 
     linear_solver, pid, newton: as in ``simulate``. save_states: keep every member's state
     history in ``Trajectory.ys`` (default False: ys is None and only the outputs are saved,

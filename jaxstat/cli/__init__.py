@@ -12,7 +12,7 @@ Errors are reported by type (``common.run_command``): ``InputError`` as
 
 from __future__ import annotations
 
-from . import dynamics, linear, statics, tether
+from . import dynamics, linear, statics, study, tether
 from .common import Parser, run_command
 
 PROG = "jaxstat"
@@ -21,7 +21,7 @@ PROG = "jaxstat"
 def build_parser():
     parser = Parser(prog=PROG, description="Differentiable tethered-aerostat analysis (SI units, degrees at the edges).")
     sub = parser.add_subparsers(dest="command", required=True, parser_class=Parser)
-    for module in (statics, tether, linear, dynamics):
+    for module in (statics, tether, linear, dynamics, study):
         module.register(sub)
     return parser
 

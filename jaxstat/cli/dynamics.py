@@ -1,4 +1,5 @@
-"""``jaxstat simulate`` and ``jaxstat montecarlo``: the chapter-5 nonlinear runs.
+"""``jaxstat simulate``: the chapter-5 nonlinear runs (``jaxstat montecarlo``, their
+studies, is in ``jaxstat.cli.study``).
 
 diffrax (through ``jaxstat.dynamics``) is imported inside the handlers only, so that
 ``jaxstat --help`` does not load it.
@@ -6,7 +7,6 @@ diffrax (through ``jaxstat.dynamics``) is imported inside the handlers only, so 
 
 from __future__ import annotations
 
-import sys
 
 import numpy as np
 
@@ -19,7 +19,6 @@ from .common import (
     check_output_path,
     check_payload,
     emit,
-    note,
     parse_float,
     parse_int,
     load_plotting,
@@ -108,97 +107,6 @@ def _simulate(args):
     emit(args, payload, lines)
 
 
-def _montecarlo(args):
-    import jax
-    import jax.numpy as jnp
-
-    from ..batch import failures, simulate_batch, use_cpu_devices
-    from ..dynamics import montecarlo_wind
-
-    # Before the first computation: the chunks are sharded over the CPU's cores as JAX devices.
-    devices = None if args.devices == "auto" else parse_int(args.devices, "--devices")
-    if not use_cpu_devices(devices) and devices is not None and devices != jax.local_device_count():
-        note("jaxstat montecarlo", f"JAX already runs on {jax.local_device_count()} device(s); "
-             f"--devices {devices} takes effect in a fresh process")
-    runs = parse_int(args.runs, "--runs", minimum=1)
-    chunk = parse_int(args.chunk, "--chunk", minimum=1)
-    seed = parse_int(args.seed, "--seed", minimum=0)
-    duration = parse_float(args.duration, "--duration")
-    rtol, atol = _tolerances(args)
-    mean = parse_float(args.mean_wind, "--mean-wind")
-    amplitude = parse_float(args.gust_amplitude, "--gust-amplitude")
-    model = _model(args)
-    keys = jax.random.split(jax.random.PRNGKey(seed), runs)
-
-    def make_wind(key):
-        return montecarlo_wind(args.scenario, key, mean_speed=mean, max_gust_amplitude=amplitude, duration=duration)
-
-    peaks, failed, messages = [], [], []
-    done = 0
-    for start in range(0, runs, chunk):
-        batch = keys[start:start + chunk]
-        ws = jax.vmap(make_wind)(batch)
-        traj, bad = simulate_batch(model, ws, duration=duration, save_every=args.save_every_mc, solver=args.solver,
-                                   rtol=rtol, atol=atol, pad_to=chunk, outputs=("tension_N",))
-        bad_mask = np.asarray(bad, bool).reshape(-1)
-        peaks.append(np.asarray(jnp.max(traj.outputs["tension_N"], axis=-1)))
-        failed.append(bad_mask)
-        chunk_messages = [None] * bad_mask.size
-        for f in failures(traj):  # per member: the guard or the solver's cause
-            chunk_messages[f["index"]] = f["reason"]
-        messages.extend(chunk_messages)
-        done += batch.shape[0]
-        if args.fail_fast and bad_mask.any():
-            i = int(np.flatnonzero(bad_mask)[0])
-            if not args.json or args.progress:
-                sys.stderr.write("\n")
-            raise SolveError("montecarlo", f"run {start + i} failed: {messages[start + i]} (--fail-fast: any failed "
-                                           f"run is fatal; {done} of {runs} runs done)")
-        if not args.json or args.progress:
-            width = 30
-            filled = int(width * done / runs)
-            sys.stderr.write(f"\r[{'#' * filled}{'.' * (width - filled)}] {done}/{runs} runs")
-            sys.stderr.flush()
-    if not args.json or args.progress:
-        sys.stderr.write("\n")
-    peaks = np.concatenate(peaks)
-    failed = np.concatenate(failed)
-    # a member flagged as a success with a non-finite peak is a failure too (never a NaN statistic)
-    failed = failed | ~np.isfinite(peaks)
-    for i in np.flatnonzero(failed):
-        if messages[i] is None:
-            messages[i] = "non-finite tension"
-    good = peaks[~failed]
-    indices = [int(i) for i in np.flatnonzero(failed)]
-    stats = {"mean": None, "p50": None, "p95": None, "p99": None, "max": None}
-    if good.size:
-        stats = {
-            "mean": float(np.mean(good)),
-            "p50": float(np.percentile(good, 50)),
-            "p95": float(np.percentile(good, 95)),
-            "p99": float(np.percentile(good, 99)),
-            "max": float(np.max(good)),
-        }
-    kinds = {}
-    for i in indices:
-        kinds[messages[i]] = kinds.get(messages[i], 0) + 1
-    payload = {"runs": runs, "peak_tension_N": stats, "failed_runs": len(indices),
-               "failed_run_indices": indices,
-               # the statistics cover the runs that succeeded only (null when none did)
-               "statistics_exclude_failed": bool(indices), "statistics_runs": int(good.size),
-               "failure_messages": kinds}
-    prefix = "jaxstat montecarlo"
-    if indices and good.size:
-        shown = ", ".join(str(i) for i in indices[:20]) + (", ..." if len(indices) > 20 else "")
-        why = "; ".join(f"{n} x {m}" for m, n in kinds.items())
-        note(prefix, f"{len(indices)} of {runs} runs failed (runs {shown}: {why}); the statistics exclude them and "
-                     f"cover the other {good.size} runs")
-    emit(args, payload)
-    if indices and not good.size:
-        why = "; ".join(f"{n} x {m}" for m, n in kinds.items())
-        raise SolveError("montecarlo", f"all {runs} runs failed ({why}); no statistics")
-
-
 def _common(p, duration="350"):
     p.add_argument("--duration", default=duration, help="simulated time, s")
     p.add_argument("--nodes", default="10", help="tether segments N")
@@ -227,18 +135,3 @@ def register(subparsers):
     _common(p)
     add_output_options(p)
     p.set_defaults(func=_simulate)
-
-    p = subparsers.add_parser("montecarlo", help="peak-tension statistics over random turbulence or gusts")
-    p.add_argument("--scenario", default="turbulence", choices=["turbulence", "gust"])
-    p.add_argument("--runs", default="100", help="number of runs")
-    p.add_argument("--chunk", default="100", help="runs per vmapped batch")
-    p.add_argument("--devices", default="auto",
-                   help="CPU devices to shard each chunk over (default auto: one per core; 1: no sharding)")
-    p.add_argument("--progress", action="store_true", help="show the progress bar with --json too")
-    p.add_argument("--fail-fast", "--strict", dest="fail_fast", action="store_true",
-                   help="any failed run is fatal: stop at the first chunk with one, exit 2 (default: report the "
-                        "failed runs, exclude them from the statistics, exit 2 only when all failed)")
-    p.set_defaults(save_every_mc=1.0)
-    _common(p, duration="350")
-    add_output_options(p, plot=False)
-    p.set_defaults(func=_montecarlo)
