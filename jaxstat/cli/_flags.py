@@ -47,6 +47,12 @@ FLAGS = {
     "count": "--devices",
     "runs": "--runs",
     "chunk": "--chunk",
+    # the studies (jaxstat.study)
+    "results_dir": "--results",
+    "coordinator": "--coordinator",
+    "num_processes": "--num-processes",
+    "process_id": "--process-id",
+    "timeout": "--timeout-s",
 }
 
 _OPTIMIZE = {

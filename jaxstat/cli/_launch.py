@@ -21,7 +21,7 @@ from ..errors import SolveError
 GRACE_S = 3.0
 """How long the other workers may go on after one failed before they are stopped."""
 
-_LAUNCHER_ONLY = {"processes", "coordinator", "num_processes", "process_id", "results", "progress", "json",
+_LAUNCHER_ONLY = {"processes", "coordinator", "num_processes", "process_id", "results", "progress", "no_progress",
                   "devices"}
 
 

@@ -1,0 +1,283 @@
+"""Issue 16: studies split into chunks (jaxstat.study), resumable from a results directory,
+on one process or several (jax.distributed on CPU).
+
+The in-process tests replace ``jaxstat.batch.simulate_batch`` by a fake whose peak tension
+is a function of the run's gust amplitude (so of its index and seed only): they check the
+store, the resume and the refusals without a solve. The multi-process tests run the real
+command in subprocesses with tiny runs."""
+
+import errno
+import json
+import os
+import socket
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+
+from tests.helpers import run_cli
+
+ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+
+
+def one_line_error(rc, err, prefix):
+    assert rc == 2, err
+    assert len(err.strip().splitlines()) == 1, err
+    assert "Traceback" not in err, err
+    assert err.startswith(prefix), err
+
+
+# --- the split ---------------------------------------------------------------------------
+def test_chunks_cover_every_run_once_for_any_process_count():
+    from jaxstat.study import assign_chunks, chunk_ranges
+
+    ranges = chunk_ranges(10, 3)
+    assert ranges == [(0, 3), (3, 6), (6, 9), (9, 10)]
+    for k in (1, 2, 3, 5):
+        dealt = sorted(c for p in range(k) for c in assign_chunks([0, 2, 3], k, p))
+        assert dealt == [0, 2, 3]
+
+
+def test_a_runs_key_depends_on_its_index_and_seed_only():
+    from jaxstat.study import MonteCarlo
+
+    a = MonteCarlo(model=None, scenario="gust", runs=10, seed=3, duration=20.0, mean_speed=10.0,
+                   max_gust_amplitude=10.0, chunk=4)
+    b = MonteCarlo(model=None, scenario="gust", runs=7, seed=3, duration=20.0, mean_speed=10.0,
+                   max_gust_amplitude=10.0, chunk=2)
+    np.testing.assert_array_equal(np.asarray(a.keys(4, 7)), np.asarray(b.keys(4, 7)))
+
+
+# --- in process, with a fake batch ---------------------------------------------------------
+def _fake_batch(monkeypatch, fail=(), calls=None):
+    import jax
+    import jax.numpy as jnp
+
+    import jaxstat.batch as batch
+    from jaxstat.dynamics import OneMinusCosineGust
+
+    class Traj:
+        def __init__(self, outputs, bad):
+            self.outputs, self.bad = outputs, bad
+
+    def fake(model, winds, *, pad_to=None, **kwargs):
+        gust = [w for w in jax.tree.leaves(winds, is_leaf=lambda x: isinstance(x, OneMinusCosineGust))
+                if isinstance(w, OneMinusCosineGust)][0]
+        amp = np.asarray(gust.amplitude)
+        bad = np.isin(np.round(amp, 9), np.round(np.asarray(fail, float), 9))
+        if calls is not None:
+            calls.append(amp.size)
+        T = 1000.0 + 100.0 * amp[:, None] + np.zeros((amp.size, 3))
+        return Traj({"tension_N": jnp.asarray(np.where(bad[:, None], np.nan, T))}, bad), jnp.asarray(bad)
+
+    def fake_failures(traj):
+        return [{"index": int(i), "code": "overstretched", "reason": "", "message": ""}
+                for i in np.flatnonzero(traj.bad)]
+
+    monkeypatch.setattr(batch, "simulate_batch", fake)
+    monkeypatch.setattr(batch, "failures", fake_failures)
+    monkeypatch.setattr(batch, "use_cpu_devices", lambda count=None: True)
+
+
+MC = ("montecarlo", "--scenario", "gust", "--runs", "7", "--chunk", "2", "--duration", "20", "--nodes", "2",
+      "--devices", "1", "--json")
+
+
+def _mc(*extra):
+    rc, out, err = run_cli(*MC, *extra)
+    return rc, (json.loads(out) if out.strip() else None), err
+
+
+def test_json_keys_and_resume_reuses_finished_chunks(tmp_path, monkeypatch):
+    calls = []
+    _fake_batch(monkeypatch, calls=calls)
+    rc, first, err = _mc("--results", str(tmp_path / "r"))
+    assert rc == 0, err
+    assert list(first)[:4] == ["runs", "peak_tension_N", "failed_runs", "failed_run_indices"]
+    assert first["processes"] == 1 and first["reused_chunks"] == 0 and first["runs"] == 7
+    chunks = sorted(p.name for p in (tmp_path / "r").iterdir())
+    assert chunks == ["chunk-000000.npz", "chunk-000001.npz", "chunk-000002.npz", "chunk-000003.npz",
+                      "manifest.json"]
+    with np.load(tmp_path / "r" / "chunk-000003.npz") as z:
+        assert set(z.files) == {"index", "key", "gust_amplitude_ms", "peak_tension_N", "failure_code"}
+        assert z["index"].tolist() == [6]
+    os.unlink(tmp_path / "r" / "chunk-000001.npz")  # as if the study had died before that chunk
+    calls.clear()
+    rc, again, err = _mc("--results", str(tmp_path / "r"))
+    assert rc == 0, err
+    assert again["reused_chunks"] == 3 and calls == [2]  # only the missing chunk ran
+    assert again["peak_tension_N"] == first["peak_tension_N"]
+    rc, plain, err = _mc()  # no store: the same statistics
+    assert plain["peak_tension_N"] == first["peak_tension_N"] and plain["reused_chunks"] == 0
+
+
+def test_other_arguments_against_the_same_directory_are_refused(tmp_path, monkeypatch):
+    _fake_batch(monkeypatch)
+    assert _mc("--results", str(tmp_path))[0] == 0
+    rc, out, err = run_cli(*MC, "--results", str(tmp_path), "--seed", "1")
+    one_line_error(rc, err, "jaxstat montecarlo: error: --results: ")
+    assert "seed: 1 here, 0 there" in err and out == ""
+
+
+def test_full_disk_is_one_line_and_keeps_every_finished_chunk(tmp_path, monkeypatch):
+    import jaxstat.study._store as store
+
+    _fake_batch(monkeypatch)
+    real = np.savez
+    written = []
+
+    def full(f, **arrays):
+        if len(written) == 2:
+            raise OSError(errno.ENOSPC, "No space left on device")
+        written.append(1)
+        real(f, **arrays)
+
+    monkeypatch.setattr(store.np, "savez", full)
+    rc, out, err = run_cli(*MC, "--results", str(tmp_path))
+    one_line_error(rc, err, "jaxstat montecarlo: error: --results: ")
+    assert "No space left on device" in err and "2 finished chunk(s) there are kept" in err
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["chunk-000000.npz", "chunk-000001.npz", "manifest.json"]
+    monkeypatch.setattr(store.np, "savez", real)
+    rc, d, err = _mc("--results", str(tmp_path))
+    assert rc == 0 and d["reused_chunks"] == 2, err
+
+
+def test_read_only_results_directory_is_one_line(tmp_path, monkeypatch):
+    import tempfile
+
+    _fake_batch(monkeypatch)
+
+    def read_only(*a, **k):
+        raise OSError(errno.EROFS, "Read-only file system")
+
+    monkeypatch.setattr(tempfile, "mkstemp", read_only)
+    rc, out, err = run_cli(*MC, "--results", str(tmp_path / "r"))
+    one_line_error(rc, err, "jaxstat montecarlo: error: --results: ")
+    assert "Read-only file system" in err
+
+
+@pytest.mark.parametrize("suffix", [".csv", ".npz"])
+def test_per_run_table(tmp_path, monkeypatch, suffix):
+    _fake_batch(monkeypatch, fail=())
+    path = tmp_path / f"runs{suffix}"
+    rc, d, err = _mc("--table", str(path))
+    assert rc == 0, err
+    if suffix == ".npz":
+        with np.load(path) as z:
+            runs, peaks, results = z["run"], z["peak_tension_N"], z["result"]
+            np.testing.assert_allclose(peaks, 1000.0 + 100.0 * z["gust_amplitude_ms"])
+    else:
+        lines = path.read_text().splitlines()
+        assert lines[0] == "run,key_0,key_1,gust_amplitude_ms,peak_tension_N,result"
+        cells = [ln.split(",") for ln in lines[1:]]
+        runs = np.array([int(c[0]) for c in cells])
+        peaks = np.array([float(c[4]) for c in cells])
+        results = [c[5] for c in cells]
+    assert runs.tolist() == list(range(7)) and set(results) == {"successful"}
+    assert np.max(peaks) == pytest.approx(d["peak_tension_N"]["max"], rel=1e-9)
+
+
+def test_flags_of_a_distributed_study_are_checked(monkeypatch):
+    _fake_batch(monkeypatch)
+    rc, out, err = run_cli(*MC, "--coordinator", "127.0.0.1:1234")
+    one_line_error(rc, err, "jaxstat montecarlo: error: --coordinator: needs --num-processes K and --process-id I")
+    rc, out, err = run_cli(*MC, "--coordinator", "127.0.0.1:1234", "--num-processes", "2", "--process-id", "2")
+    one_line_error(rc, err, "jaxstat montecarlo: error: --process-id: ")
+    rc, out, err = run_cli(*MC, "--coordinator", "nowhere", "--num-processes", "2", "--process-id", "1")
+    one_line_error(rc, err, "jaxstat montecarlo: error: --coordinator: 'nowhere': expected HOST:PORT")
+    rc, out, err = run_cli(*MC, "--processes", "2", "--coordinator", "127.0.0.1:1234", "--num-processes", "2",
+                           "--process-id", "0")
+    one_line_error(rc, err, "jaxstat montecarlo: error: --processes: ")
+
+
+def test_unreachable_coordinator_is_one_line_within_the_timeout(monkeypatch):
+    import time
+
+    from jaxstat.study import free_port
+
+    _fake_batch(monkeypatch)
+    t0 = time.monotonic()
+    rc, out, err = run_cli(*MC, "--coordinator", f"127.0.0.1:{free_port()}", "--num-processes", "2",
+                           "--process-id", "1", "--timeout-s", "1.5")
+    one_line_error(rc, err, "jaxstat montecarlo: error: --coordinator: ")
+    assert "no coordinator answered within 1.5 s" in err
+    assert time.monotonic() - t0 < 30
+
+
+def test_coordinator_port_in_use_is_one_line(monkeypatch):
+    _fake_batch(monkeypatch)
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        s.listen()
+        port = s.getsockname()[1]
+        rc, out, err = run_cli(*MC, "--coordinator", f"127.0.0.1:{port}", "--num-processes", "2",
+                               "--process-id", "0")
+    one_line_error(rc, err, "jaxstat montecarlo: error: --coordinator: ")
+    assert f"port {port} is already in use" in err
+
+
+# --- several processes (subprocesses, real solves, tiny runs) -------------------------------------------------
+SMALL = ["montecarlo", "--scenario", "gust", "--duration", "6", "--nodes", "2", "--solver", "tsit5",
+         "--gust-amplitude", "8", "--json"]
+
+
+def _cli(*argv, timeout=300):
+    env = dict(os.environ, JAX_PLATFORMS="cpu")
+    env.pop("XLA_FLAGS", None)
+    return subprocess.run([sys.executable, "-m", "jaxstat.cli", *argv], capture_output=True, text=True, cwd=ROOT,
+                          env=env, timeout=timeout)
+
+
+@pytest.mark.slow
+def test_one_and_two_processes_and_any_chunk_give_the_same_statistics(tmp_path):
+    one = _cli(*SMALL, "--runs", "5", "--chunk", "5", "--devices", "1")
+    two = _cli(*SMALL, "--runs", "5", "--chunk", "2", "--processes", "2", "--results", str(tmp_path / "r"))
+    assert one.returncode == 0, one.stderr[-2000:]
+    assert two.returncode == 0, two.stderr[-2000:]
+    a, b = json.loads(one.stdout), json.loads(two.stdout)
+    assert a["processes"] == 1 and b["processes"] == 2 and b["reused_chunks"] == 0
+    assert b["runs"] == 5 and b["failed_runs"] == a["failed_runs"] == 0
+    for k, v in a["peak_tension_N"].items():
+        assert b["peak_tension_N"][k] == pytest.approx(v, rel=1e-9, abs=1e-9), k
+    assert not two.stderr.strip(), two.stderr  # no worker noise reaches the user
+
+
+def _children(pid):
+    with open(f"/proc/{pid}/task/{pid}/children") as f:
+        return [int(c) for c in f.read().split()]
+
+
+@pytest.mark.slow
+def test_a_killed_worker_is_reported_and_a_rerun_completes_the_study(tmp_path):
+    import signal
+    import time
+
+    results = tmp_path / "r"
+    argv = [*SMALL, "--runs", "8", "--chunk", "1", "--results", str(results)]
+    env = dict(os.environ, JAX_PLATFORMS="cpu")
+    launcher = subprocess.Popen([sys.executable, "-m", "jaxstat.cli", *argv, "--processes", "2"], cwd=ROOT, env=env,
+                                stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    try:
+        deadline = time.monotonic() + 240
+        while not list(results.glob("chunk-*.npz")) and time.monotonic() < deadline and launcher.poll() is None:
+            time.sleep(0.05)
+        workers = _children(launcher.pid)
+        assert len(workers) == 2
+        os.kill(workers[1], signal.SIGKILL)
+        out, err = launcher.communicate(timeout=120)
+    finally:
+        if launcher.poll() is None:
+            launcher.kill()
+    finished = len(list(results.glob("chunk-*.npz")))
+    assert 1 <= finished < 8
+    one_line_error(launcher.returncode, err, "jaxstat montecarlo: error: processes: worker 1 of 2 failed (ended by "
+                                             "SIGKILL)")
+    assert f"{finished} of 8 chunks are finished" in err and "missing chunks" in err and out == ""
+    rerun = _cli(*argv, "--devices", "1")
+    assert rerun.returncode == 0, rerun.stderr[-2000:]
+    resumed = json.loads(rerun.stdout)
+    assert resumed["reused_chunks"] == finished and resumed["runs"] == 8
+    fresh = _cli(*SMALL, "--runs", "8", "--chunk", "4", "--devices", "1")
+    for k, v in json.loads(fresh.stdout)["peak_tension_N"].items():
+        assert resumed["peak_tension_N"][k] == pytest.approx(v, rel=1e-9), k
