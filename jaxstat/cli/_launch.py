@@ -85,7 +85,7 @@ def launch(command, argv, processes, *, store, ranges, devices, timeout, progres
                    "--num-processes", str(processes), "--process-id", str(i), "--results", store.directory,
                    "--devices", str(devices), "--timeout-s", str(timeout), "--no-progress"]
             procs.append(subprocess.Popen(cmd, stdout=out, stderr=err, stdin=subprocess.DEVNULL, env=env))
-        failed_at = None
+        failed_at, first = None, None
         sizes = {c: b - a for c, (a, b) in enumerate(ranges)}
         start_done = set(store.finished())
         while True:
@@ -95,16 +95,12 @@ def launch(command, argv, processes, *, store, ranges, devices, timeout, progres
                 progress.refresh()
             if all(c is not None for c in codes):
                 break
-            if failed_at is None and any(c not in (None, 0) for c in codes):
-                failed_at = time.monotonic()
-            if failed_at is not None and time.monotonic() - failed_at > GRACE_S:
+            if first is None and any(c not in (None, 0) for c in codes):
+                failed_at, first = time.monotonic(), next(i for i, c in enumerate(codes) if c not in (None, 0))
+            if first is not None and time.monotonic() - failed_at > GRACE_S:
+                # SIGKILL: jax's preemption service takes SIGTERM; only chunks in flight are lost
                 for p in procs:
                     if p.poll() is None:
-                        p.terminate()
-                for p in procs:
-                    try:
-                        p.wait(timeout=10)
-                    except subprocess.TimeoutExpired:
                         p.kill()
                         p.wait()
                 break
@@ -119,10 +115,9 @@ def launch(command, argv, processes, *, store, ranges, devices, timeout, progres
         if codes[0] is not None and codes[0] >= 0 and out_texts[0] and all(c == 0 for c in codes[1:]):
             lines = [ln for ln in err_texts[0].splitlines() if ln.startswith(f"jaxstat {command}:")]
             return codes[0], out_texts[0], lines
-        bad = next(i for i, c in enumerate(codes) if c != 0)
-        # the first failure is the cause; the workers stopped after it ended by SIGTERM
-        causes = [(i, c) for i, c in enumerate(codes) if c not in (0, -signal.SIGTERM)] or [(bad, codes[bad])]
-        i, c = causes[0]
+        # the first worker that failed is the cause (the others were stopped after it)
+        i = first if first is not None else next(i for i, c in enumerate(codes) if c != 0)
+        c = codes[i]
         why = _error_line(err_texts[i]) if c > 0 else None
         why = why or (f"ended by {_signal_name(c)}" if c < 0 else f"exit status {c}")
         done = store.finished()
