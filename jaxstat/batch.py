@@ -46,7 +46,7 @@ def _batch_size(tree, argument):
     return int(leaves[0].shape[0])
 
 
-def _pad_and_shard(tree, size, mesh):
+def pad_and_shard(tree, size, mesh):
     """Pad every array leaf's batch axis to ``size`` (repeating member 0) and, with a mesh,
     place it sharded along that axis (NamedSharding over the 1-D mesh 'batch')."""
     from jax.sharding import NamedSharding, PartitionSpec
@@ -193,9 +193,9 @@ def simulate_batch(model: DynamicsModel, winds, *, batch_model=False, batch_wind
         n_dev = mesh.devices.size
         size = -(-size // n_dev) * n_dev
     if batch_wind:
-        winds = _pad_and_shard(winds, size, mesh)
+        winds = pad_and_shard(winds, size, mesh)
     if batch_model:
-        model = _pad_and_shard(model, size, mesh)
+        model = pad_and_shard(model, size, mesh)
     y0 = None if y0 is None else check_initial_state(model, y0)
     traj, failed = _solve_batch(model, winds, y0, ts, config, bool(batch_model), bool(batch_wind))
     if size != B:
@@ -204,5 +204,5 @@ def simulate_batch(model: DynamicsModel, winds, *, batch_model=False, batch_wind
     return traj, failed
 
 
-__all__ = ["available_cores", "batch_mesh", "failure_codes", "failures", "simulate_batch", "stack_models",
+__all__ = ["available_cores", "batch_mesh", "pad_and_shard", "failure_codes", "failures", "simulate_batch", "stack_models",
            "use_cpu_devices"]

@@ -18,6 +18,7 @@ from ..errors import InputError, SolveError
 from .dynamics import _common
 from .common import (
     add_output_options,
+    add_vehicle_options,
     atomic_write,
     check_output_path,
     emit,
@@ -336,3 +337,111 @@ def register(subparsers):
     _common(p, duration="350")
     add_output_options(p, plot=False)
     p.set_defaults(func=_montecarlo, parser=p)
+    register_sweep(subparsers)
+
+
+# --- sweep ---------------------------------------------------------------------------------
+QUANTITY_LABELS = {"stability-margin": "stability margin, 1/s (over the speeds)",
+                   "trim-deg": "trim angle, deg (largest over the speeds)",
+                   "blowby-m": "blow-by, m (largest over the speeds)"}
+
+
+def _grid(items):
+    from .common import parse_range
+
+    keys, axes = [], []
+    for item in items or []:
+        if "=" not in item:
+            raise InputError("--set-grid", f"{item!r}: expected KEY=start:stop:step or KEY=a,b,c")
+        key, text = (s.strip() for s in item.split("=", 1))
+        keys.append(key)
+        axes.append(tuple(float(v) for v in parse_range(text, "--set-grid")))
+    if not keys:
+        raise InputError("--set-grid", "give at least one KEY=start:stop:step")
+    return tuple(keys), tuple(axes)
+
+
+def _sweep_study(args, opts):
+    from ..study import Sweep
+    from .common import key_values, parse_range
+
+    keys, axes = _grid(args.set_grid)
+    speeds = tuple(float(v) for v in parse_range(args.speeds, "--speeds", minimum=0.0))
+    return Sweep(quantity=args.quantity, keys=keys, axes=axes, speeds=speeds, vehicle=args.vehicle,
+                 set=tuple(sorted(key_values(args.set, "--set").items())),
+                 scale=tuple(sorted(key_values(args.scale, "--scale").items())), chunk=opts.chunk)
+
+
+def _sweep(args):
+    from .common import check_figure_path
+
+    from ..study import chunk_ranges
+
+    opts = StudyOptions(args)
+    if args.plot:
+        check_figure_path(args.plot)
+    study = _sweep_study(args, opts)
+    study.vehicle_at(study.values_at(0, 1)[0])  # the keys and the vehicle checked before any process starts
+    ranges = chunk_ranges(study.points, opts.chunk)
+    if opts.processes > 1:
+        _launch_local(args, "sweep", opts, ranges=ranges, manifest=study.manifest(), parser=args.parser)
+        return
+    runtime = start_member(opts, "sweep")
+    with leave_at_once(runtime, "sweep"):
+        result = run_member(opts, "sweep", runtime, ranges=ranges, manifest=study.manifest(), compute=study.compute,
+                            empty=study.empty())
+        if result is None:
+            return
+        rows, reused = result
+        if opts.table:
+            columns = {"point": rows["index"], **{k: rows["grid"][:, i] for i, k in enumerate(study.keys)}}
+            if rows["value"].ndim == 2:
+                for j, V in enumerate(study.speeds):
+                    columns[f"{args.quantity}@{V:g}"] = rows["value"][:, j]
+            else:
+                columns[args.quantity] = rows["value"]
+            write_table(opts.table, columns)
+    runtime.shutdown()
+    value = rows["value"].reshape(*study.shape, *rows["value"].shape[1:])
+    ok = rows["ok"].reshape(value.shape)
+    failed = int(np.sum(~ok))
+    payload = {"quantity": args.quantity, "keys": list(study.keys),
+               "grid": {k: list(a) for k, a in zip(study.keys, study.axes)}, "speeds_ms": list(study.speeds),
+               "values": np.where(ok, value, np.nan).tolist(), "failed": failed, "points": study.points,
+               "processes": opts.num_processes, "reused_chunks": reused}
+    payload["values"] = _nulls(payload["values"])  # a point without trim has no value: null, never a number
+    if failed:
+        note(f"{PROG} sweep", f"{failed} of {ok.size} values have no {'trim' if args.quantity == 'trim-deg' else 'operating point'} (null in the JSON)")
+    if args.plot:
+        from .common import load_plotting, save_figure
+
+        shown = value if value.ndim == len(study.keys) else np.nanmax(np.where(ok, value, np.nan), axis=-1)
+        if len(study.keys) > 2:
+            raise InputError("--plot", "draws one or two --set-grid keys")
+        x, y = study.axes[0], (study.axes[1] if len(study.keys) == 2 else None)
+        fig = load_plotting().sweep_heatmap_figure(x, y, shown, xlabel=study.keys[0],
+                                                   ylabel=study.keys[1] if y is not None else None,
+                                                   label=QUANTITY_LABELS[args.quantity],
+                                                   title=f"{args.vehicle}: {args.quantity}")
+        save_figure(fig, args.plot)
+    emit(args, payload)
+
+
+def _nulls(x):
+    if isinstance(x, list):
+        return [_nulls(v) for v in x]
+    return None if x != x else x
+
+
+def register_sweep(subparsers):
+    from ..study._sweep import QUANTITIES
+
+    p = subparsers.add_parser("sweep", help="a design quantity over a grid of vehicle values and wind speeds")
+    p.add_argument("--set-grid", action="append", metavar="KEY=start:stop:step",
+                   help="a vehicle key (as --set: XC, ZC, ...) and its values (repeatable: the grid is the product)")
+    p.add_argument("--speeds", default="0:25:5", help="wind speeds, m/s")
+    p.add_argument("--quantity", default="stability-margin", choices=list(QUANTITIES))
+    add_study_options(p)
+    add_vehicle_options(p)
+    add_output_options(p)
+    p.set_defaults(func=_sweep, parser=p, chunk="64")

@@ -15,6 +15,7 @@ from ._statics import (
     tension_figure,
     trim_figure,
 )
+from ._study import sweep_heatmap_figure
 from ._tether import cable_figure
 
 __all__ = [
@@ -27,6 +28,7 @@ __all__ = [
     "response_figure",
     "root_locus_figure",
     "sensitivity_figure",
+    "sweep_heatmap_figure",
     "tension_figure",
     "trajectory_figure",
     "trim_figure",
