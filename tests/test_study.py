@@ -218,6 +218,11 @@ def test_coordinator_port_in_use_is_one_line(monkeypatch):
 
 
 # --- several processes (subprocesses, real solves, tiny runs) -------------------------------------------------
+# A run's inputs (its PRNG key, its gust amplitude) are the same bit for bit whatever the chunk
+# or the process. Its peak tension agrees to the solver's tolerance (--rtol 1e-5), not always
+# to the last bit: XLA vectorises a batch of 1 and one of 4 differently, and the adaptive step
+# controller can turn that rounding into another step sequence (seen: 3e-7 relative on a mean).
+RTOL = 1e-5
 SMALL = ["montecarlo", "--scenario", "gust", "--duration", "6", "--nodes", "2", "--solver", "tsit5",
          "--gust-amplitude", "8", "--json"]
 
@@ -231,16 +236,21 @@ def _cli(*argv, timeout=300):
 
 @pytest.mark.slow
 def test_one_and_two_processes_and_any_chunk_give_the_same_statistics(tmp_path):
-    one = _cli(*SMALL, "--runs", "5", "--chunk", "5", "--devices", "1")
-    two = _cli(*SMALL, "--runs", "5", "--chunk", "2", "--processes", "2", "--results", str(tmp_path / "r"))
+    one = _cli(*SMALL, "--runs", "5", "--chunk", "5", "--devices", "1", "--table", str(tmp_path / "one.npz"))
+    two = _cli(*SMALL, "--runs", "5", "--chunk", "2", "--processes", "2", "--results", str(tmp_path / "r"),
+               "--table", str(tmp_path / "two.npz"))
     assert one.returncode == 0, one.stderr[-2000:]
     assert two.returncode == 0, two.stderr[-2000:]
     a, b = json.loads(one.stdout), json.loads(two.stdout)
     assert a["processes"] == 1 and b["processes"] == 2 and b["reused_chunks"] == 0
     assert b["runs"] == 5 and b["failed_runs"] == a["failed_runs"] == 0
     for k, v in a["peak_tension_N"].items():
-        assert b["peak_tension_N"][k] == pytest.approx(v, rel=1e-9, abs=1e-9), k
+        assert b["peak_tension_N"][k] == pytest.approx(v, rel=RTOL), k
     assert not two.stderr.strip(), two.stderr  # no worker noise reaches the user
+    with np.load(tmp_path / "one.npz") as x, np.load(tmp_path / "two.npz") as y:
+        for k in ("run", "key_0", "key_1", "gust_amplitude_ms"):
+            np.testing.assert_array_equal(x[k], y[k])
+        np.testing.assert_allclose(x["peak_tension_N"], y["peak_tension_N"], rtol=RTOL)
 
 
 def _children(pid):
@@ -280,4 +290,46 @@ def test_a_killed_worker_is_reported_and_a_rerun_completes_the_study(tmp_path):
     assert resumed["reused_chunks"] == finished and resumed["runs"] == 8
     fresh = _cli(*SMALL, "--runs", "8", "--chunk", "4", "--devices", "1")
     for k, v in json.loads(fresh.stdout)["peak_tension_N"].items():
-        assert resumed["peak_tension_N"][k] == pytest.approx(v, rel=1e-9), k
+        assert resumed["peak_tension_N"][k] == pytest.approx(v, rel=RTOL), k
+
+
+# --- the design sweep ------------------------------------------------------------------------
+SWEEP = ("sweep", "--set-grid", "XC=10:15:5", "--set-grid", "ZC=8", "--speeds", "0,10", "--quantity", "trim-deg",
+         "--chunk", "1", "--devices", "1", "--json")
+
+
+def test_sweep_is_trim_on_each_grid_vehicle_and_resumes(tmp_path):
+    import jaxstat
+    from jaxstat.statics import trim
+
+    rc, out, err = run_cli(*SWEEP, "--results", str(tmp_path / "r"), "--plot", str(tmp_path / "map.png"))
+    assert rc == 0, err
+    d = json.loads(out)
+    assert d["keys"] == ["XC", "ZC"] and d["grid"] == {"XC": [10.0, 15.0], "ZC": [8.0]} and d["points"] == 2
+    assert np.shape(d["values"]) == (2, 1, 2) and d["failed"] == 0 and d["reused_chunks"] == 0
+    assert (tmp_path / "map.png").stat().st_size > 0
+    for i, XC in enumerate((10.0, 15.0)):
+        vehicle = jaxstat.load_vehicle("test-aerostat", set={"XC": XC, "ZC": 8.0})
+        for j, V in enumerate((0.0, 10.0)):
+            alpha = float(np.degrees(trim(vehicle, V).alpha))
+            assert d["values"][i][0][j] == pytest.approx(alpha, rel=1e-9, abs=1e-9)
+    os.unlink(tmp_path / "r" / "chunk-000001.npz")
+    rc, out, err = run_cli(*SWEEP, "--results", str(tmp_path / "r"))
+    assert rc == 0, err
+    again = json.loads(out)
+    assert again["reused_chunks"] == 1 and again["values"] == d["values"]
+    other = [("blowby-m" if a == "trim-deg" else a) for a in SWEEP]
+    rc, out, err = run_cli(*other, "--results", str(tmp_path / "r"))
+    one_line_error(rc, err, "jaxstat sweep: error: --results: ")
+    assert "quantity: 'blowby-m' here, 'trim-deg' there" in err
+
+
+@pytest.mark.parametrize("argv, message", [
+    (("--set-grid", "XC"), "--set-grid: 'XC': expected KEY=start:stop:step"),
+    (("--set-grid", "XC=5:1:1"), "--set-grid: 5:1:1: need start <= stop"),
+    (("--set-grid", "NOPE=1,2"), "--set: unknown key 'NOPE'"),
+    (("--set-grid", "XC=1,2", "--speeds", "-5"), "--speeds: -5: values must be >= 0"),
+])
+def test_sweep_bad_grid_is_one_line(argv, message):
+    rc, out, err = run_cli("sweep", *argv, "--json")
+    one_line_error(rc, err, f"jaxstat sweep: error: {message}")

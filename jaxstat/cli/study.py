@@ -434,7 +434,7 @@ def _nulls(x):
 
 
 def register_sweep(subparsers):
-    from ..study._sweep import QUANTITIES
+    from ..study import QUANTITIES
 
     p = subparsers.add_parser("sweep", help="a design quantity over a grid of vehicle values and wind speeds")
     p.add_argument("--set-grid", action="append", metavar="KEY=start:stop:step",

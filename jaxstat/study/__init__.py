@@ -16,9 +16,11 @@ from ._montecarlo import NON_FINITE_PEAK, SAVE_EVERY_S, MonteCarlo, failure_mess
 from ._runtime import END_BARRIER_TIMEOUT_S, Runtime, check_port_free, free_port, split_address, wait_reachable
 from ._split import assign_chunks, chunk_ranges
 from ._store import MANIFEST, ResultsStore
+from ._sweep import QUANTITIES, Sweep
 
 __all__ = [
-    "END_BARRIER_TIMEOUT_S", "MANIFEST", "NON_FINITE_PEAK", "SAVE_EVERY_S", "MonteCarlo", "ResultsStore", "Runtime",
+    "END_BARRIER_TIMEOUT_S", "MANIFEST", "NON_FINITE_PEAK", "QUANTITIES", "SAVE_EVERY_S", "MonteCarlo", "ResultsStore",
+    "Runtime", "Sweep",
     "assign_chunks", "check_port_free", "chunk_ranges", "failure_messages", "free_port", "model_digest",
     "run_chunks", "split_address", "summarize", "wait_reachable",
 ]
