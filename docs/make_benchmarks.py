@@ -6,7 +6,7 @@
 import pathlib
 
 HERE = pathlib.Path(__file__).parent
-ORDER = ["trim", "tether", "linear", "dynamics", "optimize"]
+ORDER = ["trim", "tether", "linear", "dynamics", "study", "optimize"]
 
 
 def main():

@@ -1,4 +1,4 @@
-"""The design sweep's heat map (``jaxstat sweep --plot``)."""
+"""The design sweep's heat map (the figure of ``jaxstat sweep``)."""
 
 from __future__ import annotations
 

@@ -53,23 +53,24 @@ def run_chunks(ranges, compute, empty, *, store=None, runtime, on_plan=None, on_
     mask = np.zeros(n, bool)
     local = sorted(c for c in (store.finished() if store is not None else set()) if c < n)
     mask[local] = True
-    mask = runtime.allgather(mask).any(axis=0)
-    reused = int(mask.sum())
-    mine = assign_chunks(np.flatnonzero(~mask), runtime.num_processes, runtime.process_id)
+    masks = runtime.allgather(mask)  # (processes, chunks): which process holds which finished chunk
+    held = masks.any(axis=0)
+    reused = int(held.sum())
+    # each finished chunk is sent in the gather by the first process that holds it (a shared
+    # directory: process 0; directories of their own: the process that has it)
+    mine_held = np.flatnonzero(held & (np.argmax(masks, axis=0) == runtime.process_id))
+    mine = assign_chunks(np.flatnonzero(~held), runtime.num_processes, runtime.process_id)
     if on_plan is not None:
         on_plan(mine)
-    kept = []  # without a store the computed records stay in memory
+    kept = [store.read_chunk(c) for c in mine_held] if store is not None else []
     for c in mine:
         record = compute(*ranges[c])
         if store is not None:
             store.write_chunk(c, record)
-        else:
-            kept.append(record)
         if on_chunk is not None:
             on_chunk(c, record)
+        kept.append(record)  # the rows of this process's chunks (a few numbers per run)
     runtime.barrier("jaxstat-study-computed", timeout=END_BARRIER_TIMEOUT_S)
-    if store is not None:
-        kept = [store.read_chunk(c) for c in sorted(store.finished()) if c < n]
     if not kept:  # a process with nothing to give still sends rows of the right shapes
         kept = [empty]
     rows = runtime.gather_rows(_rows(kept))

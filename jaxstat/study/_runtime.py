@@ -56,7 +56,7 @@ def check_port_free(port, argument="coordinator"):
                 if family == socket.AF_INET6 and e.errno not in (98, 48):  # no IPv6 here: try IPv4
                     continue
                 raise InputError(argument, f"port {port} is already in use on this machine; pick another "
-                                           "--coordinator port") from None
+                                           "coordinator port") from None
             return
 
 
@@ -133,7 +133,7 @@ class Runtime:
             text = str(e).splitlines()[0] if str(e) else type(e).__name__
             if "RPC server" in text:
                 raise InputError("coordinator", f"port {port}: the coordinator could not listen there ({text}); "
-                                                "pick another --coordinator port") from None
+                                                "pick another coordinator port") from None
             raise SolveError("distributed", f"process {self.process_id} of {self.num_processes} could not join the "
                                             f"study at {host}:{port} within {wait} s ({text[:200]})") from None
         self.started = True
@@ -174,9 +174,10 @@ class Runtime:
         out = {}
         for key in sorted(record):
             v = np.asarray(record[key])
-            padded = np.zeros((size, *v.shape[1:]), dtype=v.dtype)
+            wire = np.uint8 if v.dtype == bool else v.dtype  # booleans travel as bytes
+            padded = np.zeros((size, *v.shape[1:]), dtype=wire)
             padded[:len(v)] = v
-            every = self.allgather(padded)
+            every = self.allgather(padded).astype(v.dtype)
             out[key] = np.concatenate([every[p, :counts[p]] for p in range(self.num_processes)])
         return out
 
