@@ -329,6 +329,8 @@ def test_sweep_is_trim_on_each_grid_vehicle_and_resumes(tmp_path):
     (("--set-grid", "XC=5:1:1"), "--set-grid: 5:1:1: need start <= stop"),
     (("--set-grid", "NOPE=1,2"), "--set: unknown key 'NOPE'"),
     (("--set-grid", "XC=1,2", "--speeds", "-5"), "--speeds: -5: values must be >= 0"),
+    (("--set-grid", "XC=1,2", "--quantity", "lift"), "--quantity: must be one of stability-margin, trim-deg, blowby-m"),
+    (("--set-grid", "XC=1,2", "--set-grid", "XC=3"), "--set-grid: a key appears twice"),
 ])
 def test_sweep_bad_grid_is_one_line(argv, message):
     rc, out, err = run_cli("sweep", *argv, "--json")

@@ -81,6 +81,7 @@ COMMAND_FLAGS = {
     # simulate's wind file
     "simulate": {"wind": "--scenario", "path": "--wind-csv", "times": "--wind-csv", "velocities": "--wind-csv"},
     "montecarlo": {"wind": "--scenario", "mean_speed": "--mean-wind"},
+    "sweep": {"speeds": "--speeds", "speed": "--speeds", "grid": "--set-grid", "quantity": "--quantity"},
     # jaxstat-optimize
     "confluence": _OPTIMIZE,
     "cg": _OPTIMIZE,

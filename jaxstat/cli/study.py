@@ -434,13 +434,13 @@ def _nulls(x):
 
 
 def register_sweep(subparsers):
-    from ..study import QUANTITIES
-
     p = subparsers.add_parser("sweep", help="a design quantity over a grid of vehicle values and wind speeds")
     p.add_argument("--set-grid", action="append", metavar="KEY=start:stop:step",
                    help="a vehicle key (as --set: XC, ZC, ...) and its values (repeatable: the grid is the product)")
     p.add_argument("--speeds", default="0:25:5", help="wind speeds, m/s")
-    p.add_argument("--quantity", default="stability-margin", choices=list(QUANTITIES))
+    p.add_argument("--quantity", default="stability-margin",
+                   help="stability-margin (the linear model's margin over the speeds, 1/s; the default), trim-deg or "
+                        "blowby-m (per speed)")
     add_study_options(p)
     add_vehicle_options(p)
     add_output_options(p)
