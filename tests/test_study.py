@@ -335,3 +335,22 @@ def test_sweep_is_trim_on_each_grid_vehicle_and_resumes(tmp_path):
 def test_sweep_bad_grid_is_one_line(argv, message):
     rc, out, err = run_cli("sweep", *argv, "--json")
     one_line_error(rc, err, f"jaxstat sweep: error: {message}")
+
+
+@pytest.mark.parametrize("argv", [
+    ["montecarlo", "--scenario", "gust", "--runs", "7", "--set", "XC=12", "--set", "ZC=9", "--fail-fast", "--json",
+     "--processes", "2", "--results", "r", "--table", "t.csv"],
+    ["sweep", "--set-grid", "XC=5:25:5", "--set-grid", "ZC=8", "--speeds", "0:10:5", "--quantity", "trim-deg",
+     "--plot", "m.png", "--processes", "3"],
+])
+def test_a_worker_runs_the_same_command(argv):
+    """The launcher's workers get the user's command line back, less the launcher's own flags."""
+    from jaxstat.cli import build_parser
+    from jaxstat.cli._launch import _LAUNCHER_ONLY, worker_argv
+
+    args = build_parser().parse_args(argv)
+    again = build_parser().parse_args([argv[0], *worker_argv(args.parser, args)])
+    for key, value in vars(args).items():
+        if key not in _LAUNCHER_ONLY and key not in ("parser", "func"):
+            assert getattr(again, key) == value, key
+    assert again.processes == "1" and again.results is None

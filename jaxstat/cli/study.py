@@ -20,11 +20,16 @@ from .common import (
     add_output_options,
     add_vehicle_options,
     atomic_write,
+    check_figure_path,
     check_output_path,
     emit,
+    key_values,
+    load_plotting,
     note,
     parse_float,
     parse_int,
+    parse_range,
+    save_figure,
 )
 
 PROG = "jaxstat"
@@ -347,8 +352,6 @@ QUANTITY_LABELS = {"stability-margin": "stability margin, 1/s (over the speeds)"
 
 
 def _grid(items):
-    from .common import parse_range
-
     keys, axes = [], []
     for item in items or []:
         if "=" not in item:
@@ -363,7 +366,6 @@ def _grid(items):
 
 def _sweep_study(args, opts):
     from ..study import Sweep
-    from .common import key_values, parse_range
 
     keys, axes = _grid(args.set_grid)
     speeds = tuple(float(v) for v in parse_range(args.speeds, "--speeds", minimum=0.0))
@@ -373,15 +375,16 @@ def _sweep_study(args, opts):
 
 
 def _sweep(args):
-    from .common import check_figure_path
-
     from ..study import chunk_ranges
 
     opts = StudyOptions(args)
     if args.plot:
         check_figure_path(args.plot)
     study = _sweep_study(args, opts)
-    study.vehicle_at(study.values_at(0, 1)[0])  # the keys and the vehicle checked before any process starts
+    if args.plot and len(study.keys) > 2:
+        raise InputError("--plot", "draws one or two --set-grid keys")
+    if opts.coordinator is None:  # the keys and the vehicle checked before any process starts (a member of a
+        study.vehicle_at(study.values_at(0, 1)[0])  # distributed study computes nothing before it joins)
     ranges = chunk_ranges(study.points, opts.chunk)
     if opts.processes > 1:
         _launch_local(args, "sweep", opts, ranges=ranges, manifest=study.manifest(), parser=args.parser)
@@ -411,13 +414,11 @@ def _sweep(args):
                "processes": opts.num_processes, "reused_chunks": reused}
     payload["values"] = _nulls(payload["values"])  # a point without trim has no value: null, never a number
     if failed:
-        note(f"{PROG} sweep", f"{failed} of {ok.size} values have no {'trim' if args.quantity == 'trim-deg' else 'operating point'} (null in the JSON)")
+        what = "trim" if args.quantity == "trim-deg" else "operating point"
+        note(f"{PROG} sweep", f"{failed} of {ok.size} values have no {what} (null in the JSON)")
     if args.plot:
-        from .common import load_plotting, save_figure
-
-        shown = value if value.ndim == len(study.keys) else np.nanmax(np.where(ok, value, np.nan), axis=-1)
-        if len(study.keys) > 2:
-            raise InputError("--plot", "draws one or two --set-grid keys")
+        # per speed: the largest value over the speeds that have one (fmax skips NaN)
+        shown = value if value.ndim == len(study.keys) else np.fmax.reduce(np.where(ok, value, np.nan), axis=-1)
         x, y = study.axes[0], (study.axes[1] if len(study.keys) == 2 else None)
         fig = load_plotting().sweep_heatmap_figure(x, y, shown, xlabel=study.keys[0],
                                                    ylabel=study.keys[1] if y is not None else None,
