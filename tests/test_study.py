@@ -234,6 +234,17 @@ def _cli(*argv, timeout=300):
                           env=env, timeout=timeout)
 
 
+def test_processes_that_do_not_join_are_one_line_within_the_timeout():
+    """jax.distributed would end process 0 with a fatal C++ error at its own deadline."""
+    from jaxstat.study import free_port
+
+    r = _cli(*SMALL, "--runs", "2", "--coordinator", f"127.0.0.1:{free_port()}", "--num-processes", "2",
+             "--process-id", "0", "--timeout-s", "2", timeout=120)
+    one_line_error(r.returncode, r.stderr, "jaxstat montecarlo: error: distributed: process 0: not all 2 processes "
+                                           "joined the study")
+    assert r.stdout == ""
+
+
 @pytest.mark.slow
 def test_one_and_two_processes_and_any_chunk_give_the_same_statistics(tmp_path):
     one = _cli(*SMALL, "--runs", "5", "--chunk", "5", "--devices", "1", "--table", str(tmp_path / "one.npz"))

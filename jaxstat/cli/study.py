@@ -125,7 +125,7 @@ def start_member(opts, command):
 
     runtime = Runtime(opts.coordinator, opts.num_processes, opts.process_id, opts.timeout)
     _set_devices(opts, command)
-    return runtime.start()
+    return runtime.start(on_timeout=lambda error: _leave(command, error))
 
 
 class leave_at_once:
@@ -140,14 +140,19 @@ class leave_at_once:
 
     def __exit__(self, kind, error, tb):
         if isinstance(error, (InputError, SolveError)) and self.runtime.started:
-            from ._flags import flag_for
-
-            where = flag_for(self.command, error.argument) if isinstance(error, InputError) else error.what
-            sys.stderr.write(f"{PROG} {self.command}: error: {where}: {error.message}\n")
-            sys.stdout.flush()
-            sys.stderr.flush()
-            os._exit(2)
+            _leave(self.command, error)
         return False
+
+
+def _leave(command, error):
+    """Report ``error`` as run_command does and end the process now (exit 2)."""
+    from ._flags import flag_for
+
+    where = flag_for(command, error.argument) if isinstance(error, InputError) else error.what
+    sys.stdout.flush()
+    sys.stderr.write(f"{PROG} {command}: error: {where}: {error.message}\n")
+    sys.stderr.flush()
+    os._exit(2)
 
 
 def run_member(opts, command, runtime, *, ranges, manifest, compute, empty):

@@ -113,11 +113,18 @@ class Runtime:
     def distributed(self):
         return self.num_processes > 1
 
-    def start(self):
+    def start(self, on_timeout=None):
         """Join the study: process 0 starts the coordination service; every process connects
-        and waits until all have joined (within the timeout)."""
+        and waits until all have joined (within the timeout).
+
+        jax.distributed ends the process with a fatal C++ error when the others have not
+        joined by its own deadline; ``on_timeout(error)``, called from a watchdog thread at
+        the timeout (before jax's deadline, which is 30 s later), may report ``error`` (a
+        SolveError) and leave the process first (``os._exit``)."""
         if not self.distributed:
             return self
+        import threading
+
         import jax
 
         host, port = self.coordinator
@@ -126,9 +133,16 @@ class Runtime:
         else:
             wait_reachable(host, port, self.timeout)
         wait = max(1, int(round(self.timeout)))
+        late = SolveError("distributed", f"process {self.process_id}: not all {self.num_processes} processes joined "
+                                         f"the study at {host}:{port} within {self.timeout:g} s; start every process "
+                                         "with the same command")
+        watchdog = None if on_timeout is None else threading.Timer(self.timeout, on_timeout, args=(late,))
+        if watchdog is not None:
+            watchdog.daemon = True
+            watchdog.start()
         try:
             jax.distributed.initialize(f"{host}:{port}", self.num_processes, self.process_id,
-                                       initialization_timeout=wait, shutdown_timeout_seconds=wait)
+                                       initialization_timeout=wait + 30, shutdown_timeout_seconds=wait)
         except Exception as e:  # jax's runtime errors carry gRPC's status text
             text = str(e).splitlines()[0] if str(e) else type(e).__name__
             if "RPC server" in text:
@@ -136,6 +150,9 @@ class Runtime:
                                                 "pick another coordinator port") from None
             raise SolveError("distributed", f"process {self.process_id} of {self.num_processes} could not join the "
                                             f"study at {host}:{port} within {wait} s ({text[:200]})") from None
+        finally:
+            if watchdog is not None:
+                watchdog.cancel()
         self.started = True
         return self
 
