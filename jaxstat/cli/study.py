@@ -93,16 +93,16 @@ class StudyOptions:
         self.show_progress = (not args.no_progress) and (args.progress or sys.stderr.isatty())
 
 
-def _set_devices(opts, command, local_processes=1):
+def _set_devices(opts, command):
     """Before the first computation: this process's chunks are sharded over its CPU cores as
-    JAX devices (auto: the process's share of the cores)."""
+    JAX devices (auto: one per core; the --processes launcher gives each worker its share)."""
     import jax
 
     from .. import batch
 
     count = opts.devices
     if count is None:
-        count = max(1, batch.available_cores() // local_processes)
+        count = batch.available_cores()
     if not batch.use_cpu_devices(count) and opts.devices is not None and opts.devices != jax.local_device_count():
         note(f"{PROG} {command}", f"JAX already runs on {jax.local_device_count()} device(s); "
                                   f"--devices {opts.devices} takes effect in a fresh process")
