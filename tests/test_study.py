@@ -143,6 +143,15 @@ def test_full_disk_is_one_line_and_keeps_every_finished_chunk(tmp_path, monkeypa
     assert rc == 0 and d["reused_chunks"] == 2, err
 
 
+def test_a_damaged_chunk_is_one_line(tmp_path, monkeypatch):
+    _fake_batch(monkeypatch)
+    assert _mc("--results", str(tmp_path))[0] == 0
+    (tmp_path / "chunk-000002.npz").write_bytes(b"not a zip")
+    rc, out, err = run_cli(*MC, "--results", str(tmp_path))
+    one_line_error(rc, err, "jaxstat montecarlo: error: --results: ")
+    assert "chunk-000002.npz: unreadable chunk" in err
+
+
 def test_read_only_results_directory_is_one_line(tmp_path, monkeypatch):
     import tempfile
 

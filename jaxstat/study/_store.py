@@ -12,6 +12,7 @@ import json
 import os
 import re
 import tempfile
+import zipfile
 
 import numpy as np
 
@@ -106,8 +107,14 @@ class ResultsStore:
         self._write(self.path(index), lambda f: np.savez(f, **arrays), f"chunk {int(index)}")
 
     def read_chunk(self, index):
-        with np.load(self.path(index), allow_pickle=False) as z:
-            return {k: z[k] for k in z.files}
+        """Chunk ``index`` as written (a dict of numpy arrays)."""
+        path = self.path(index)
+        try:
+            with np.load(path, allow_pickle=False) as z:
+                return {k: z[k] for k in z.files}
+        except (OSError, ValueError, zipfile.BadZipFile) as e:
+            raise InputError("results_dir", f"{path}: unreadable chunk ({e}); delete it and rerun to compute it "
+                                            "again") from None
 
 
 __all__ = ["MANIFEST", "ResultsStore"]
