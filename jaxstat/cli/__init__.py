@@ -2,8 +2,9 @@
 
 One package, one module per chapter: ``statics`` (atmosphere, hull, aero, tension, trim,
 sensitivity, moment), ``tether`` (cable), ``linear`` (stability, response), ``dynamics``
-(simulate, montecarlo). Each registers its subcommands; heavy dependencies (diffrax,
-matplotlib) are imported inside the handlers, so ``jaxstat --help`` loads neither.
+(simulate), ``study`` (montecarlo, sweep). Each registers its subcommands; heavy
+dependencies (diffrax, matplotlib) are imported inside the handlers, so ``jaxstat --help``
+loads neither.
 
 Errors are reported by type (``common.run_command``): ``InputError`` as
 ``jaxstat CMD: error: <flag>: <message>`` (the library's argument name mapped to the flag by
