@@ -107,11 +107,14 @@ def main():
         small = args.chunk * procs
         t_small, _ = _study(small, args.chunk, args.duration, extra)
         t_all, out = _study(args.runs, args.chunk, args.duration, extra)
-        steady = (args.runs - small) / max(t_all - t_small, 1e-9)
+        # a machine busy with other jobs can make the small run the slower one: no steady rate then
+        steady = (args.runs - small) / (t_all - t_small) if t_all > t_small else float("nan")
         stats[label] = out["peak_tension_N"]
         steady_of[label], fixed_of[label] = steady, t_small
-        rows.append(f"| {label} | {t_all:.1f} | {args.runs / t_all:.1f} | {t_small:.1f} | {steady:.1f} | "
-                    f"{out['failed_runs']} | **{steady / thr_sp:.1f}x** |")
+        rate = "-" if steady != steady else f"{steady:.1f}"
+        ratio = "-" if steady != steady else f"**{steady / thr_sp:.1f}x**"
+        rows.append(f"| {label} | {t_all:.1f} | {args.runs / t_all:.2f} | {t_small:.1f} | {rate} | "
+                    f"{out['failed_runs']} | {ratio} |")
         print(rows[-1], flush=True)
     spread = max(abs(s["mean"] - stats[configs[0][0]]["mean"]) for s in stats.values())
     startup = _runtime_startup()
