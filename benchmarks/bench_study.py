@@ -132,17 +132,19 @@ def main():
              f"coordination service) {join:.2f} s, a barrier and a first gloo gather {collect:.2f} s, leaving "
              f"{leave:.2f} s (the slower process of the two).", ""]
     # a K-machine study: each machine one process sharded over its cores, at the sharded row's rate
-    sharded = configs[1][0]
-    rate, fixed = steady_of[sharded], fixed_of[sharded]
-    lines += [f"What a K-machine study would cost, from these numbers: each machine like this one runs one process "
-              f"sharded over its {cores} cores at {rate:.1f} cases/s after a fixed {fixed:.0f} s (start-up and "
-              f"compilation, in parallel on every machine) plus {join:.1f} s to join; the gather moves 29 bytes per "
-              "run. Time = fixed + join + R / (K x rate), assuming no machine is slower than this one:", "",
-              "| runs R | K = 1 | K = 4 | K = 16 | K = 64 |", "|---|---|---|---|---|"]
-    for R in (10_000, 1_000_000):
-        cells = [f"{(fixed + join + R / (K * rate)) / 60:.1f} min" for K in (1, 4, 16, 64)]
-        lines.append(f"| {R:,} | " + " | ".join(cells) + " |")
-    lines.append("")
+    rate, fixed = steady_of[configs[1][0]], fixed_of[configs[1][0]]
+    if rate != rate:
+        lines += ["No K-machine estimate: the sharded row has no steady rate (rerun on a quieter machine).", ""]
+    else:
+        lines += [f"What a K-machine study would cost, from these numbers: each machine like this one runs one "
+                  f"process sharded over its {cores} cores at {rate:.1f} cases/s after a fixed {fixed:.0f} s "
+                  f"(start-up and compilation, in parallel on every machine) plus {join:.1f} s to join; the gather "
+                  "moves 29 bytes per run. Time = fixed + join + R / (K x rate), assuming no machine is slower "
+                  "than this one:", "", "| runs R | K = 1 | K = 4 | K = 16 | K = 64 |", "|---|---|---|---|---|"]
+        for R in (10_000, 1_000_000):
+            cells = [f"{(fixed + join + R / (K * rate)) / 60:.1f} min" for K in (1, 4, 16, 64)]
+            lines.append(f"| {R:,} | " + " | ".join(cells) + " |")
+        lines.append("")
     text = "\n".join(lines)
     print(text)
     if not args.quick:
