@@ -374,3 +374,13 @@ def test_a_worker_runs_the_same_command(argv):
         if key not in _LAUNCHER_ONLY and key not in ("parser", "func"):
             assert getattr(again, key) == value, key
     assert again.processes == "1" and again.results is None
+
+
+@pytest.mark.slow
+def test_sweep_on_two_processes_is_the_single_process_sweep(tmp_path):
+    rc, out, err = run_cli(*SWEEP)
+    assert rc == 0, err
+    two = _cli(*SWEEP, "--processes", "2", "--results", str(tmp_path / "r"))
+    assert two.returncode == 0, two.stderr[-2000:]
+    a, b = json.loads(out), json.loads(two.stdout)
+    assert b["processes"] == 2 and a["values"] == b["values"]
