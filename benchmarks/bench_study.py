@@ -27,7 +27,7 @@ import numpy as np
 
 HERE = pathlib.Path(__file__).parent
 ROOT = HERE.parent
-sys.path.insert(0, str(HERE))
+sys.path[:0] = [str(ROOT), str(HERE)]  # this checkout's jaxstat, and bench_dynamics
 
 NODES, UNIT_MASS, RTOL, ATOL = 10, 0.294, 1e-3, 1e-6  # P4's model and its matched tolerance
 MAX_GUST = 15.0
@@ -138,7 +138,7 @@ def main():
     else:
         lines += [f"What a K-machine study would cost, from these numbers: each machine like this one runs one "
                   f"process sharded over its {cores} cores at {rate:.1f} cases/s after a fixed {fixed:.0f} s "
-                  f"(start-up and compilation, in parallel on every machine) plus {join:.1f} s to join; the gather "
+                  f"(start-up and compilation, in parallel on every machine) plus {join:.2f} s to join; the gather "
                   "moves 29 bytes per run. Time = fixed + join + R / (K x rate), assuming no machine is slower "
                   "than this one:", "", "| runs R | K = 1 | K = 4 | K = 16 | K = 64 |", "|---|---|---|---|---|"]
         for R in (10_000, 1_000_000):
