@@ -46,7 +46,7 @@ def _batch_size(tree, argument):
     return int(leaves[0].shape[0])
 
 
-def _pad_and_shard(tree, size, mesh):
+def pad_and_shard(tree, size, mesh):
     """Pad every array leaf's batch axis to ``size`` (repeating member 0) and, with a mesh,
     place it sharded along that axis (NamedSharding over the 1-D mesh 'batch')."""
     from jax.sharding import NamedSharding, PartitionSpec
@@ -65,9 +65,10 @@ def _pad_and_shard(tree, size, mesh):
 
 
 def batch_mesh(devices=None):
-    """A 1-D jax.sharding.Mesh named 'batch' over ``devices`` (default: all of them), or
-    None when there is only one device."""
-    devices = jax.devices() if devices is None else list(devices)
+    """A 1-D jax.sharding.Mesh named 'batch' over ``devices`` (default: this process's own,
+    ``jax.local_devices()``: in a multi-process study every process solves its own chunks),
+    or None when there is only one device."""
+    devices = jax.local_devices() if devices is None else list(devices)
     if len(devices) < 2:
         return None
     return jax.sharding.Mesh(np.asarray(devices), ("batch",))
@@ -161,8 +162,9 @@ def simulate_batch(model: DynamicsModel, winds, *, batch_model=False, batch_wind
 
     pad_to: pad the batch to this many members (repeats of member 0, dropped again) so a
     short last chunk reuses the compiled solve. mesh: 'auto' shards the batch axis across
-    all JAX devices when there are several (``batch_mesh``; the batch is padded to a
-    multiple of the device count); None keeps one device; or a 1-D Mesh named 'batch'.
+    this process's JAX devices when there are several (``batch_mesh``; the batch is padded to a
+    multiple of the device count); None keeps one device; or a 1-D Mesh named 'batch'. The
+    devices are the process's own (``jax.local_devices()``), in a multi-process study too.
 
     linear_solver, pid, newton: as in ``simulate``. save_states: keep every member's state
     history in ``Trajectory.ys`` (default False: ys is None and only the outputs are saved,
@@ -191,9 +193,9 @@ def simulate_batch(model: DynamicsModel, winds, *, batch_model=False, batch_wind
         n_dev = mesh.devices.size
         size = -(-size // n_dev) * n_dev
     if batch_wind:
-        winds = _pad_and_shard(winds, size, mesh)
+        winds = pad_and_shard(winds, size, mesh)
     if batch_model:
-        model = _pad_and_shard(model, size, mesh)
+        model = pad_and_shard(model, size, mesh)
     y0 = None if y0 is None else check_initial_state(model, y0)
     traj, failed = _solve_batch(model, winds, y0, ts, config, bool(batch_model), bool(batch_wind))
     if size != B:
@@ -202,5 +204,5 @@ def simulate_batch(model: DynamicsModel, winds, *, batch_model=False, batch_wind
     return traj, failed
 
 
-__all__ = ["available_cores", "batch_mesh", "failure_codes", "failures", "simulate_batch", "stack_models",
+__all__ = ["available_cores", "batch_mesh", "pad_and_shard", "failure_codes", "failures", "simulate_batch", "stack_models",
            "use_cpu_devices"]

@@ -47,6 +47,12 @@ FLAGS = {
     "count": "--devices",
     "runs": "--runs",
     "chunk": "--chunk",
+    # the studies (jaxstat.study)
+    "results_dir": "--results",
+    "coordinator": "--coordinator",
+    "num_processes": "--num-processes",
+    "process_id": "--process-id",
+    "timeout": "--timeout-s",
 }
 
 _OPTIMIZE = {
@@ -76,6 +82,7 @@ COMMAND_FLAGS = {
     "simulate": {"wind": "--scenario", "path": "--wind-csv", "times": "--wind-csv", "velocities": "--wind-csv"},
     "montecarlo": {"wind": "--scenario", "mean_speed": "--mean-wind"},
     "build": {"design": "--design", "name_or_path": "--design"},
+    "sweep": {"speeds": "--speeds", "speed": "--speeds", "grid": "--set-grid", "quantity": "--quantity"},
     # jaxstat-optimize
     "confluence": _OPTIMIZE,
     "cg": _OPTIMIZE,
