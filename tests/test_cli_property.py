@@ -314,6 +314,39 @@ def _memoised_apparent_mass():
         yield
 
 
+@pytest.fixture(scope="module", autouse=True)
+def _shared_parser_and_vehicle_builds():
+    """The rest of a fast command's fixed cost, measured: building the argument parser (~25%:
+    argparse, a few hundred arguments), parsing the vehicle's TOML and building the Aerostat
+    (~45%: a few hundred leaf conversions). The test builds the parser once (argparse does not
+    change a parser while parsing) and memoises the two pure functions on their inputs (the
+    dict, which load_vehicle deep-copies; the flat validated dict and the curve scales), so
+    each of the 1000 runs pays for what it changes. The values are the functions' own; a
+    refused input still raises at every run (failures are not memoised)."""
+    from jaxstat.vehicle import _files
+
+    parser = cli.build_parser()
+    read_real, build_real = _files.read_vehicle_file, _files.build_vehicle
+    files, builds = {}, {}
+
+    def read(name_or_path):
+        if name_or_path not in files:
+            files[name_or_path] = read_real(name_or_path)
+        return files[name_or_path]
+
+    def build(flat, curve_scales=None):
+        key = repr((sorted(flat.items()), sorted((curve_scales or {}).items())))
+        if key not in builds:
+            builds[key] = build_real(flat, curve_scales=curve_scales)
+        return builds[key]
+
+    with pytest.MonkeyPatch.context() as mp:
+        mp.setattr(cli, "build_parser", lambda: parser)
+        mp.setattr(_files, "read_vehicle_file", read)
+        mp.setattr(_files, "build_vehicle", build)
+        yield
+
+
 def _record(argv, why):
     with open(COLLECT, "a") as f:
         f.write(json.dumps({"argv": argv, "why": why}) + "\n")
