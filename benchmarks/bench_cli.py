@@ -157,10 +157,10 @@ def main():
     ap = argparse.ArgumentParser()
     ap.add_argument("--repeats", type=int, default=3, help="K: each time is the best of K runs")
     ap.add_argument("--commands", default=None, help="comma list of command names (default: all)")
-    ap.add_argument("--quick", action="store_true", help="smoke run: atmosphere, trim, simulate, K = 1, print only")
+    ap.add_argument("--quick", action="store_true", help="smoke run: K = 1, print only (default commands: atmosphere, trim, simulate)")
     args = ap.parse_args()
     repeats = 1 if args.quick else args.repeats
-    chosen = QUICK if args.quick else (args.commands.split(",") if args.commands else [c[0] for c in COMMANDS])
+    chosen = args.commands.split(",") if args.commands else (QUICK if args.quick else [c[0] for c in COMMANDS])
     unknown = set(chosen) - {c[0] for c in COMMANDS}
     if unknown:
         ap.error(f"--commands: unknown {sorted(unknown)}; known: {[c[0] for c in COMMANDS]}")

@@ -1,12 +1,14 @@
 """Assemble docs/benchmarks.md from the sections each benchmark writes to docs/benchmarks/.
 
     python benchmarks/bench_trim.py && python docs/make_benchmarks.py
+
+(`benchmarks/bench_cli.py` writes `cli.md`: the README commands as whole processes, cold and warm.)
 """
 
 import pathlib
 
 HERE = pathlib.Path(__file__).parent
-ORDER = ["trim", "tether", "linear", "dynamics", "optimize"]
+ORDER = ["trim", "tether", "linear", "dynamics", "optimize", "cli"]
 
 
 def main():
