@@ -38,10 +38,18 @@ os.environ.setdefault("MPLBACKEND", "Agg")
 # programs its tests share are compiled once, in one worker, instead of once per worker.
 # The files whose tests share nothing but a subprocess each (the notebooks) are spread test by
 # test. Units start longest first (longest-processing-time scheduling), so the workers finish
-# together: SECONDS holds each unit's time, measured on the 2-core machine (``--durations``),
-# rounded; an unlisted file counts as short. Refresh it when a file's time changes a lot.
+# together: SECONDS holds each unit's time in seconds on the 2-core machine (``--durations``),
+# rounded; an unlisted file (a new one) counts as short. Refresh it when a file's time changes a lot.
 SPREAD = {"test_notebooks.py"}
-SECONDS = {}
+SECONDS = {  # 2026-12-15, the full suite under -n 2 on a loaded machine, scaled to its CPU time
+    "test_dynamics_batch.py": 230, "test_reliability_statics.py": 140, "test_optimize.py": 130,
+    "test_equilibrium.py": 115, "test_linear.py": 70, "test_rosenbrock.py": 65, "test_reliability_dynamics.py": 50,
+    "test_tether.py": 45, "test_reliability_tether.py": 30, "test_cli_property.py": 20, "test_vehicle_cli.py": 15,
+    "test_cli.py": 10, "test_foundation.py": 10, "test_dynamics.py": 10,
+    "test_notebook_runs[06_design_optimisation]": 95, "test_notebook_runs[05_linear]": 70,
+    "test_notebook_runs[07_nonlinear]": 60, "test_notebook_runs[04_tether]": 60,
+    "test_notebook_runs[03_equilibrium]": 20, "test_notebook_runs[01_inputs]": 15,
+}
 
 
 def pytest_collection_modifyitems(config, items):
