@@ -4,7 +4,6 @@ objective minimised by scipy L-BFGS-B with finite-difference gradients, as that 
 
 import types
 
-import numpy as np
 from scipy.optimize import minimize
 
 from _baselines import done, inputs, load
