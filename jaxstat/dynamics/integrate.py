@@ -20,6 +20,7 @@ member. Before the solve, bad input is refused with ``InputError`` (see ``simula
 
 from __future__ import annotations
 
+import contextlib
 import math
 import operator
 
@@ -340,13 +341,59 @@ def _check(model, sol_result, ts, depth, strain, tension, finite):
 
 
 @eqx.filter_jit
+def _model_rhs(model: DynamicsModel, t, y, wind):
+    """``model.rhs`` as its own jitted function: the solvers call the right-hand side many
+    times per step (Rodas4: the t-derivative and its stage loop; diffrax traces a step up to
+    three times), and every call with the same shapes reuses one traced program."""
+    return model.rhs(t, y, wind)
+
+
+class ModelField(eqx.Module):
+    """The vector field (t, y, wind) -> dy/dt of ``model`` (a pytree: the model's numbers
+    travel as leaves through diffrax's loop, no closure over them)."""
+
+    model: DynamicsModel
+
+    def __call__(self, t, y, wind):
+        return _model_rhs(self.model, t, y, wind)
+
+
+@contextlib.contextmanager
+def _inputs_checked_on_host():
+    """Trace diffrax's own input checks without host callbacks.
+
+    ``diffrax.diffeqsolve`` checks its time arguments with ``equinox.error_if`` (dt0 has the
+    sign of t1 - t0; the save times increase and lie in [t0, t1]); with traced times each is a
+    host callback in the executable, which keeps it out of JAX's persistent compilation
+    cache and out of ``jax.export``. ``simulate`` and ``jaxstat.batch`` check exactly these on
+    the host before the solve (``save_times``, ``SolveConfig``), so inside the solve they are
+    traced as equinox's "nan" mode (a failing check turns its value into NaN: the run then
+    fails loudly through ``Trajectory.result`` / ``check``), never as a callback. Failures of
+    the solve itself are carried out as result codes (``throw=False`` inside; raised on the
+    host by ``simulate``). equinox reads its mode (EQX_ON_ERROR) at trace time from
+    ``equinox._errors``; the previous mode is restored afterwards.
+    """
+    from equinox import _errors
+
+    previous = getattr(_errors, "EQX_ON_ERROR", None)
+    if previous is None:  # another equinox: its checks stay as they are (the tests see it)
+        yield
+        return
+    _errors.EQX_ON_ERROR = "nan"
+    try:
+        yield
+    finally:
+        _errors.EQX_ON_ERROR = previous
+
+
+@eqx.filter_jit
 def solve(model: DynamicsModel, wind, y0, ts, config: SolveConfig) -> Trajectory:
     """Integrate ``model`` from ``y0`` over the save times ``ts`` in ``wind`` as ``config``
     says (one compiled function; ``simulate`` and ``jaxstat.batch`` call it). The
     plausibility guards (``SimulationResults``) are evaluated here on every saved sample;
     with ``config.throw`` a failed run raises (an ``equinox`` runtime error) inside the
     compiled call."""
-    term = diffrax.ODETerm(lambda t, y, args: model.rhs(t, y, args))
+    term = diffrax.ODETerm(ModelField(model))
     solver = config.make_solver(model)
     jumps = jnp.reshape(wind.breakpoints(), (-1,))
     if jumps.shape[0] == 0:  # a wind without breakpoints (ConstantWind, turbulence)
@@ -370,11 +417,12 @@ def solve(model: DynamicsModel, wind, y0, ts, config: SolveConfig) -> Trajectory
         return {k: values[k] for k in outputs}, (depth, strain, values["tension_N"])
 
     saveat = diffrax.SaveAt(ts=ts) if config.save_states else diffrax.SaveAt(ts=ts, fn=outputs_at)
-    sol = diffrax.diffeqsolve(
-        term, solver, t0=ts[0], t1=ts[-1], dt0=config.dt0, y0=y0, args=wind,
-        saveat=saveat, stepsize_controller=controller, max_steps=config.steps,
-        throw=False, adjoint=diffrax.RecursiveCheckpointAdjoint(checkpoints=config.checkpoints),
-    )
+    with _inputs_checked_on_host():
+        sol = diffrax.diffeqsolve(
+            term, solver, t0=ts[0], t1=ts[-1], dt0=config.dt0, y0=y0, args=wind,
+            saveat=saveat, stepsize_controller=controller, max_steps=config.steps,
+            throw=False, adjoint=diffrax.RecursiveCheckpointAdjoint(checkpoints=config.checkpoints),
+        )
     if config.save_states:
         ys = sol.ys
         saved, guards = jax.vmap(lambda t, y: outputs_at(t, y, wind))(sol.ts, sol.ys)
@@ -523,7 +571,7 @@ def check_stiffness(model: DynamicsModel, config: SolveConfig):
                                    f"or tighter tolerances")
 
 
-__all__ = ["BELOW_GROUND_TOLERANCE_M", "MAX_STRAIN", "MAX_TENSION_RATIO", "SimulationResults",
+__all__ = ["BELOW_GROUND_TOLERANCE_M", "ModelField", "MAX_STRAIN", "MAX_TENSION_RATIO", "SimulationResults",
            "EXPLICIT_STIFFNESS_LIMIT", "check_initial_state", "check_stiffness", "check_wind_covers",
            "explicit_stiffness", "explicit_tension_noise", "plausibility_samples", "DEFAULT_SOLVER", "IMPLICIT", "LINEAR_SOLVERS", "OUTPUT_KEYS", "SOLVERS", "SolveConfig", "Trajectory",
            "initial_state", "save_times", "simulate", "solve", "state_outputs"]

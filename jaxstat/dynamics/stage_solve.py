@@ -163,6 +163,9 @@ class TetherStageSolve(AbstractStageSolve):
 
     def factor(self, vf, t, y, args, c):
         del vf  # the vector field is self.model.rhs (tests check the blocks against jacfwd of it)
+        return _factor(self, t, y, args, c)
+
+    def _factor(self, t, y, args, c):
         Jx, Jv, J_ee, J_ex, J_ev, J_ve = self.jacobian_blocks(t, y, args)
         Tw = -c * Jv - (c * c) * Jx
         # The system in the node velocities and the envelope, a bordered block-tridiagonal
@@ -189,5 +192,12 @@ class TetherStageSolve(AbstractStageSolve):
         dv, de = solve_bordered(factors, r, f + c * mv(J_ex, b2[-1]), mv=_mv, border_mv=mv, unroll=self.unroll)
         dx = b2 + c * dv
         return jnp.concatenate([jnp.concatenate([dv, dx], axis=1).reshape(-1), de])
+
+@eqx.filter_jit
+def _factor(stage_solve: TetherStageSolve, t, y, wind, c):
+    """``TetherStageSolve._factor`` as its own jitted function: diffrax traces a solver step up
+    to three times, and each trace after the first reuses this one's program."""
+    return stage_solve._factor(t, y, wind, c)
+
 
 __all__ = ["TetherStageSolve"]

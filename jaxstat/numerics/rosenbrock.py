@@ -60,13 +60,13 @@ _H = np.array([
 ])
 
 
+_A_FULL = np.concatenate([_A, np.zeros((6, 1))], axis=1)  # (6, 6): stage i's row, zero from column i
+_C_FULL = np.concatenate([_C, np.zeros((6, 1))], axis=1)
+
+
 def _combine(coeffs, ks):
-    """sum_j coeffs[j] ks[j] over the nonzero coefficients (Python floats: unrolled)."""
-    out = None
-    for a, k in zip(coeffs, ks):
-        if a != 0.0:
-            out = a * k if out is None else out + a * k
-    return out
+    """sum_j coeffs[j] ks[j] (coeffs (6,) numpy, ks (6, n)): one fused product and reduction."""
+    return jnp.sum(jnp.asarray(coeffs)[:, None] * ks, axis=0)
 
 
 class AbstractStageSolve(eqx.Module):
@@ -137,21 +137,20 @@ class Rodas4(diffrax.AbstractAdaptiveSolver):
         vf = terms.vf
         f0, f_t = jax.jvp(lambda t: vf(t, y0, args), (t0,), (jnp.ones_like(t0),))
         lin = self.stage_solve.factor(vf, t0, y0, args, c)
-        ks = []
-        for i in range(6):
-            if i == 0:
-                fi = f0
-            else:
-                fi = vf(t0 + _c[i] * h, y0 + _combine(_A[i, :i], ks), args)
-            rhs = fi
-            coupling = _combine(_C[i, :i], ks)
-            if coupling is not None:
-                rhs = rhs + coupling / h
-            if _d[i] != 0.0:
-                rhs = rhs + (_d[i] * h) * f_t
-            # (I / c - J) k = rhs  <=>  (I - c J) k = c rhs
-            ks.append(self.stage_solve.solve(lin, c * rhs))
-        y1 = y0 + _combine(_A[5], ks) + ks[5]
+        A, C, cs, ds = (jnp.asarray(x) for x in (_A_FULL, _C_FULL, _c, _d))
+
+        # (I / c - J) k_i = rhs_i  <=>  (I - c J) k_i = c rhs_i. Stages 1..5 run in one loop over
+        # the tableau (their right-hand side, coupling and stage solve appear once in the
+        # program: a sixth of the code of the unrolled stages to trace and compile).
+        ks = jnp.zeros((6,) + y0.shape, y0.dtype).at[0].set(self.stage_solve.solve(lin, c * (f0 + (_d[0] * h) * f_t)))
+
+        def stage(i, ks):
+            fi = vf(t0 + cs[i] * h, y0 + _combine(A[i], ks), args)
+            rhs = fi + _combine(C[i], ks) / h + (ds[i] * h) * f_t
+            return ks.at[i].set(self.stage_solve.solve(lin, c * rhs))
+
+        ks = jax.lax.fori_loop(1, 6, stage, ks)
+        y1 = y0 + _combine(_A_FULL[5], ks) + ks[5]
         dense_info = dict(y0=y0, y1=y1, h1=_combine(_H[0], ks), h2=_combine(_H[1], ks))
         # A non-finite step (a singular matrix, an overflow) is rejected like a failed Newton
         # iteration of the implicit RK solvers: an infinite error estimate shrinks the step.
