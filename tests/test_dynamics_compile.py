@@ -1,0 +1,176 @@
+"""What the nonlinear solve compiles to (issue 14): no host callback in the executable (so JAX's
+persistent compilation cache and ``jax.export`` can keep it), the right-hand side traced once
+per solve, and the restructured Rodas4 (stages 1-5 in one loop, the right-hand side and the
+tether factorisation as jitted functions) computing the same numbers as the unrolled method.
+
+Checked against the method, not the thesis: one Rodas4 step against the unrolled stages of
+Hairer & Wanner's RODAS written out here, and a short run of simulation 1 against the same
+solve with that unrolled solver and a plain (unjitted) right-hand side.
+"""
+
+from __future__ import annotations
+
+import collections
+
+import diffrax
+import jax
+import jax.numpy as jnp
+import numpy as np
+import pytest
+
+import jaxstat
+from jaxstat import dynamics as dyn
+from jaxstat.dynamics import integrate, stage_solve
+from jaxstat.dynamics import model as model_mod
+from jaxstat.numerics import Rodas4, rosenbrock
+
+NODES = 3
+DURATION = 20.0  # s: the wind's ramp (0-10 s) and the first swing after it
+
+
+@pytest.fixture(scope="module")
+def case():
+    vehicle = jaxstat.load_vehicle("test-aerostat")
+    model = dyn.make_model(vehicle, nodes=NODES, tether_unit_mass=0.294)
+    wind = dyn.scenario_wind("thesis-sim1")
+    ts = jnp.asarray(integrate.save_times(DURATION, 0.5))
+    return model, wind, dyn.initial_state(model), ts
+
+
+def _lowered_text(case, **config):
+    model, wind, y0, ts = case
+    return integrate.solve.lower(model, wind, y0, ts, integrate.SolveConfig(**config)).as_text()
+
+
+def _solver_cases():
+    for solver in integrate.SOLVERS:
+        yield solver, "block"
+        if solver == integrate.DEFAULT_SOLVER:
+            yield solver, "dense"
+
+
+@pytest.mark.parametrize("solver,linear_solver", list(_solver_cases()))
+def test_solve_has_no_host_callback(case, solver, linear_solver):
+    """The compiled solve of every registered solver (throw=False: simulate's own concrete
+    path, the CLI's and the batch's) holds no host callback (equinox's error_if lowers to
+    one); its failures come out as result codes."""
+    text = _lowered_text(case, solver=solver, linear_solver=linear_solver, rtol=1e-5, atol=1e-5, throw=False)
+    assert "callback" not in text
+
+
+def test_user_traced_simulate_and_equilibrium_have_no_host_callback(case):
+    """simulate(throw=False) under the caller's jit, and the equilibrium solve."""
+    model, wind, _, _ = case
+    text = jax.jit(lambda m: dyn.simulate(m, wind, duration=DURATION, throw=False).outputs["tension_N"]).lower(
+        model).as_text()
+    assert "callback" not in text
+    text = jax.jit(dyn.equilibrium_state).lower(model, jnp.array([10.0, 0.0, 0.0])).as_text()
+    assert "callback" not in text
+
+
+def test_right_hand_side_traced_once_per_solve(case, monkeypatch):
+    """Lowering a fresh rodas4 solve traces the right-hand side once (it was 19 times: each of
+    Rodas4's 6 stage evaluations in each of diffrax's 3 traces of a step, and once to check
+    the term), ``forces`` twice (the right-hand side and the saved outputs; it was 20) and the
+    tether's Jacobian blocks once (it was 3)."""
+    counts = collections.Counter()
+
+    def counting(name, fn):
+        def wrapper(*args, **kwargs):
+            counts[name] += 1
+            return fn(*args, **kwargs)
+        return wrapper
+
+    monkeypatch.setattr(model_mod.DynamicsModel, "rhs", counting("rhs", model_mod.DynamicsModel.rhs))
+    monkeypatch.setattr(model_mod.DynamicsModel, "forces", counting("forces", model_mod.DynamicsModel.forces))
+    monkeypatch.setattr(stage_solve.TetherStageSolve, "jacobian_blocks",
+                        counting("jacobian", stage_solve.TetherStageSolve.jacobian_blocks))
+    jax.clear_caches()
+    _lowered_text(case, rtol=1e-5, atol=1e-5, throw=False, max_steps=1234)  # a configuration of its own
+    assert counts["rhs"] == 1
+    assert counts["forces"] == 2
+    assert counts["jacobian"] == 1
+
+
+class UnrolledRodas4(Rodas4):
+    """Rodas4 with its six stages written out one by one (the form before the stage loop)."""
+
+    def step(self, terms, t0, t1, y0, args, solver_state, made_jump):
+        del solver_state, made_jump
+
+        def combine(coeffs, ks):
+            out = None
+            for a, k in zip(coeffs, ks):
+                if a != 0.0:
+                    out = a * k if out is None else out + a * k
+            return out
+
+        A, C, c_, d, H = rosenbrock._A, rosenbrock._C, rosenbrock._c, rosenbrock._d, rosenbrock._H
+        h = t1 - t0
+        c = rosenbrock.GAMMA * h
+        vf = terms.vf
+        f0, f_t = jax.jvp(lambda t: vf(t, y0, args), (t0,), (jnp.ones_like(t0),))
+        lin = self.stage_solve.factor(vf, t0, y0, args, c)
+        ks = []
+        for i in range(6):
+            rhs = f0 if i == 0 else vf(t0 + c_[i] * h, y0 + combine(A[i, :i], ks), args)
+            coupling = combine(C[i, :i], ks)
+            if coupling is not None:
+                rhs = rhs + coupling / h
+            if d[i] != 0.0:
+                rhs = rhs + (d[i] * h) * f_t
+            ks.append(self.stage_solve.solve(lin, c * rhs))
+        y1 = y0 + combine(A[5], ks) + ks[5]
+        dense_info = dict(y0=y0, y1=y1, h1=combine(H[0], ks), h2=combine(H[1], ks))
+        y_error = jnp.where(jnp.all(jnp.isfinite(y1)), ks[5], jnp.inf)
+        return y1, y_error, dense_info, None, diffrax.RESULTS.successful
+
+
+def test_stage_loop_step_matches_unrolled_stages(case):
+    """One Rodas4 step of simulation 1 in the ramp (t = 5 s: the wind's rate enters through
+    d_i h f_t) with the tether's stage solve: the state, the error estimate and the dense
+    output equal the unrolled method's to rounding."""
+    model, wind, y0, _ = case
+    term = diffrax.ODETerm(integrate.ModelField(model))
+    solve = dyn.TetherStageSolve(model)
+    y = y0 + 1e-3 * jnp.sin(jnp.arange(y0.size, dtype=float))  # off the initial equilibrium
+
+    def step(solver):
+        return jax.jit(lambda y: solver.step(term, 5.0, 5.05, y, wind, None, False)[:3])(y)
+
+    new, ref = step(Rodas4(stage_solve=solve)), step(UnrolledRodas4(stage_solve=solve))
+    scale = float(np.max(np.abs(np.asarray(y))))  # rounding of the state (the error estimate is a difference)
+    for a, b in zip(jax.tree.leaves(new), jax.tree.leaves(ref)):
+        np.testing.assert_allclose(np.asarray(a), np.asarray(b), rtol=1e-12, atol=1e-14 * scale)
+
+
+def test_simulation_1_same_numbers_as_unrolled_solve(case, monkeypatch):
+    """20 s of simulation 1 by simulate (the default rodas4, the eager path) against the same
+    solve with the unrolled Rodas4 and the right-hand side called as a plain function: the
+    same steps and the same outputs to 1e-9; and the eager path's executable has no callback."""
+    model, wind, _, ts = case
+    lowered = []
+    real_solve = integrate.solve
+
+    def recording_solve(*args):
+        lowered.append(real_solve.lower(*args).as_text())
+        return real_solve(*args)
+
+    monkeypatch.setattr(integrate, "solve", recording_solve)
+    new = dyn.simulate(model, wind, duration=DURATION, save_every=0.5, rtol=1e-5, atol=1e-5)
+    monkeypatch.setattr(integrate, "solve", real_solve)
+    assert lowered and "callback" not in lowered[0]
+
+    def unrolled(self, m):
+        return UnrolledRodas4(stage_solve=dyn.TetherStageSolve(m))
+
+    monkeypatch.setattr(integrate.SolveConfig, "make_solver", unrolled)
+    monkeypatch.setattr(integrate, "_model_rhs", lambda m, t, y, w: m.rhs(t, y, w))
+    # checkpoints only matter in reverse mode; a value of its own makes this a fresh trace
+    config = integrate.SolveConfig(rtol=1e-5, atol=1e-5, checkpoints=17, throw=False)
+    ref = integrate.solve(model, wind, dyn.initial_state(model), ts, config)
+    assert int(new.num_steps) == int(ref.num_steps)
+    np.testing.assert_allclose(np.asarray(new.ys), np.asarray(ref.ys), rtol=1e-9, atol=1e-9)
+    for key in integrate.OUTPUT_KEYS:
+        np.testing.assert_allclose(np.asarray(new.outputs[key]), np.asarray(ref.outputs[key]), rtol=1e-9,
+                                   atol=1e-9, err_msg=key)
