@@ -223,7 +223,6 @@ def main():
     import jaxstat
     from jaxstat import dynamics as dyn
     from jaxstat.batch import simulate_batch, use_cpu_devices
-    from jaxstat.numerics import smooth_max
 
     # One JAX device per core (before the first computation), so P4 can shard its batches.
     # The single runs of P3 and P5 stay on device 0 (measured: no slower than with one device).
@@ -234,10 +233,16 @@ def main():
     p.add_argument("--chunk", type=int, default=100, help="P4: cases per vmapped solve")
     p.add_argument("--scipy-cases", type=int, default=5, help="P4: gust cases run by the scipy loop")
     p.add_argument("--skip-batch", action="store_true")
+    p.add_argument("--only", choices=("P5",), default=None,
+                   help="P5: only the gradient at the first --nodes, with the configuration P3 matched at N = 10 "
+                        "(rtol 3e-4, atol 1e-6); printed, docs/benchmarks/dynamics.md left as it is")
     args = p.parse_args()
     nodes_list = [int(n) for n in args.nodes.split(",")]
     v = jaxstat.load_vehicle("test-aerostat")
     unit = 0.294
+    if args.only == "P5":
+        print("\n".join(p5_gradient(dyn.make_model(v, nodes=nodes_list[0], tether_unit_mass=unit), CONFIGS[1][1])))
+        return
     wind = dyn.thesis_wind("thesis-sim1")
     lines = ["## Nonlinear dynamics (thesis simulation 1, 350 s)", "",
              f"Machine: {platform.processor() or platform.machine()}, {jax.device_count()} JAX device(s) "
@@ -389,33 +394,7 @@ def main():
 
         # P5 runs the configuration matched at this N in P3.
         kw = matched_kw.get(N, CONFIGS[3][1])
-        label = next((lab for lab, k in CONFIGS if k is kw), str(kw))
-
-        def peak(XC):
-            vv = eqx.tree_at(lambda q: q.XC, model.vehicle, XC)
-            m = eqx.tree_at(lambda q: q.vehicle, model, vv)
-            tr = dyn.simulate(m, dyn.thesis_wind("thesis-sim1"), duration=350.0, save_every=0.5, **kw)
-            return smooth_max(tr.outputs["tension_N"], 5.0)
-
-        g = jax.jit(jax.grad(peak))
-        f = jax.jit(peak)
-        XC = model.vehicle.XC
-        t0 = time.perf_counter()
-        g(XC).block_until_ready()
-        t_gc = time.perf_counter() - t0
-        f(XC).block_until_ready()
-        t_g = t_f = math.inf
-        for _ in range(3):
-            t0 = time.perf_counter()
-            g(XC).block_until_ready()
-            t_g = min(t_g, time.perf_counter() - t0)
-            t0 = time.perf_counter()
-            f(XC).block_until_ready()
-            t_f = min(t_f, time.perf_counter() - t0)
-        lines += ["### P5: gradient through the run", "",
-                  f"Gradient of a smooth peak tension w.r.t. XC through the 350 s run of simulation 1 (N = {N}, "
-                  f"{label}, reverse mode with recursive checkpointing): {t_g:.3f} s vs forward {t_f:.3f} s = "
-                  f"**{t_g / t_f:.1f}x** (compile {t_gc - t_g:.1f} s).", ""]
+        lines += p5_gradient(model, kw)
     lines += ["Targets of issue 6: P3 >= 10x the scipy baseline at N = 10, 50, 100 with compilation under 30 s; "
               "P4 >= 100x throughput; P5 <= 10x.", ""]
     text = "\n".join(lines)
@@ -426,6 +405,46 @@ def main():
     if findings.exists():
         text += "\n" + findings.read_text()
     out.write_text(text + "\n")
+
+
+def p5_gradient(model, kw):
+    """P5: the gradient of a smooth peak tension w.r.t. XC through the 350 s run of simulation 1
+    (reverse mode), its compile time and its run time beside the forward run's (markdown lines)."""
+    import equinox as eqx
+    import jax
+
+    from jaxstat import dynamics as dyn
+    from jaxstat.numerics import smooth_max
+
+    N = model.nodes
+    label = next((lab for lab, k in CONFIGS if k is kw), str(kw))
+
+
+    def peak(XC):
+        vv = eqx.tree_at(lambda q: q.XC, model.vehicle, XC)
+        m = eqx.tree_at(lambda q: q.vehicle, model, vv)
+        tr = dyn.simulate(m, dyn.thesis_wind("thesis-sim1"), duration=350.0, save_every=0.5, **kw)
+        return smooth_max(tr.outputs["tension_N"], 5.0)
+
+    g = jax.jit(jax.grad(peak))
+    f = jax.jit(peak)
+    XC = model.vehicle.XC
+    t0 = time.perf_counter()
+    g(XC).block_until_ready()
+    t_gc = time.perf_counter() - t0
+    f(XC).block_until_ready()
+    t_g = t_f = math.inf
+    for _ in range(3):
+        t0 = time.perf_counter()
+        g(XC).block_until_ready()
+        t_g = min(t_g, time.perf_counter() - t0)
+        t0 = time.perf_counter()
+        f(XC).block_until_ready()
+        t_f = min(t_f, time.perf_counter() - t0)
+    return ["### P5: gradient through the run", "",
+            f"Gradient of a smooth peak tension w.r.t. XC through the 350 s run of simulation 1 (N = {N}, "
+            f"{label}, reverse mode with recursive checkpointing): {t_g:.3f} s vs forward {t_f:.3f} s = "
+            f"**{t_g / t_f:.1f}x** (compile {t_gc - t_g:.1f} s).", ""]
 
 
 def nm_tension(nm, t, y):
