@@ -15,7 +15,11 @@ L-stable, with a dense output of order 3. For non-autonomous f the stages carry 
 
     (I / (h gamma) - J) k_i = f(t0 + c_i h, y0 + sum_j a_ij k_j) + sum_j (C_ij / h) k_j + h d_i f_t,
 
-y1 = y0 + sum_j a_6j k_j + k_6 and the error estimate is k_6.
+y1 = y0 + sum_j a_6j k_j + k_6 and the error estimate is k_6. Stage 1 uses f(t0, y0) from the
+derivative in t; stages 2-6 run in one ``lax.fori_loop`` over the rows of the tableau, so the
+right-hand side and the stage solve appear once in the compiled step, not five times (issue 14:
+a sixth of the stage code to trace and compile; the same numbers to rounding,
+tests/test_dynamics_compile.py).
 
 The linear solve is a small protocol (``AbstractStageSolve``): ``factor(vf, t, y, args, c)``
 returns a state for the matrix (I - c J(t, y)), ``solve(state, b)`` applies its inverse.
