@@ -13,6 +13,7 @@ from __future__ import annotations
 import collections
 
 import diffrax
+import equinox as eqx
 import jax
 import jax.numpy as jnp
 import numpy as np
@@ -56,6 +57,20 @@ def test_solve_has_no_host_callback(case, solver, linear_solver):
     one); its failures come out as result codes."""
     text = _lowered_text(case, solver=solver, linear_solver=linear_solver, rtol=1e-5, atol=1e-5, throw=False)
     assert "callback" not in text
+
+
+def test_error_if_outside_the_solve_still_raises(case):
+    """Tracing a solve leaves equinox's error_if as it was: a check of the same shape as
+    diffrax's (increasing save times) outside the solve still raises at run time."""
+    from equinox import _errors
+
+    before = _errors.branched_error_if_impl_jit
+    _lowered_text(case, rtol=1e-5, atol=1e-5, throw=False)
+    assert _errors.branched_error_if_impl_jit is before
+    _, _, _, ts = case
+    check = jax.jit(lambda t: eqx.error_if(t, t[1:] < t[:-1], "saveat.ts must be increasing or decreasing."))
+    with pytest.raises(Exception, match="increasing"):
+        jax.block_until_ready(check(ts[::-1]))
 
 
 def test_user_traced_simulate_and_equilibrium_have_no_host_callback(case):

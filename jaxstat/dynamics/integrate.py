@@ -366,24 +366,34 @@ def _inputs_checked_on_host():
     sign of t1 - t0; the save times increase and lie in [t0, t1]); with traced times each is a
     host callback in the executable, which keeps it out of JAX's persistent compilation
     cache and out of ``jax.export``. ``simulate`` and ``jaxstat.batch`` check exactly these on
-    the host before the solve (``save_times``, ``SolveConfig``), so inside the solve they are
-    traced as equinox's "nan" mode (a failing check turns its value into NaN: the run then
-    fails loudly through ``Trajectory.result`` / ``check``), never as a callback. Failures of
-    the solve itself are carried out as result codes (``throw=False`` inside; raised on the
-    host by ``simulate``). equinox reads its mode (EQX_ON_ERROR) at trace time from
-    ``equinox._errors``; the previous mode is restored afterwards.
+    the host before the solve (``save_times``, ``SolveConfig``), so inside the solve every
+    ``error_if`` left to equinox's default mode is traced in its "nan" mode (a failing check
+    turns its value into NaN: the run then fails loudly through ``Trajectory.result`` /
+    ``check``), never as a callback; the solve's own failures are carried out as result codes
+    (``throw=False`` inside, raised on the host by ``simulate``).
+
+    equinox routes every ``error_if`` on arrays through one jitted function,
+    ``equinox._errors.branched_error_if_impl_jit``, which reads the mode (EQX_ON_ERROR) when it
+    traces. While the solve is traced that function is replaced by its unjitted body with the
+    mode "nan" (so no trace of either mode is cached for the other; a check that asks for a
+    mode explicitly keeps it), and restored afterwards.
     """
     from equinox import _errors
 
-    previous = getattr(_errors, "EQX_ON_ERROR", None)
-    if previous is None:  # another equinox: its checks stay as they are (the tests see it)
+    impl = getattr(_errors, "branched_error_if_impl", None)
+    jitted = getattr(_errors, "branched_error_if_impl_jit", None)
+    if impl is None or jitted is None:  # another equinox: its checks stay as they are (the tests see it)
         yield
         return
-    _errors.EQX_ON_ERROR = "nan"
+
+    def nan_mode(x, pred, index, msgs, *, on_error):
+        return impl(x, pred, index, msgs, on_error="nan" if on_error == "default" else on_error)
+
+    _errors.branched_error_if_impl_jit = nan_mode
     try:
         yield
     finally:
-        _errors.EQX_ON_ERROR = previous
+        _errors.branched_error_if_impl_jit = jitted
 
 
 @eqx.filter_jit
