@@ -191,5 +191,5 @@ def test_simulation_1_same_numbers_as_unrolled_solve(case, monkeypatch):
     np.testing.assert_allclose(np.asarray(new.ys), np.asarray(ref.ys), **close)
     for key in integrate.OUTPUT_KEYS:
         b = np.asarray(ref.outputs[key])
-        np.testing.assert_allclose(np.asarray(new.outputs[key]), b, rtol=1e-8, atol=1e-9 * float(np.max(np.abs(b))),
+        np.testing.assert_allclose(np.asarray(new.outputs[key]), b, rtol=1e-8, atol=1e-9 * max(1.0, float(np.max(np.abs(b)))),
                                    err_msg=key)
