@@ -162,7 +162,7 @@ def test_stage_loop_step_matches_unrolled_stages(case):
 def test_simulation_1_same_numbers_as_unrolled_solve(case, monkeypatch):
     """20 s of simulation 1 by simulate (the default rodas4, the eager path) against the same
     solve with the unrolled Rodas4 and the right-hand side called as a plain function: the
-    same steps and the same outputs to 1e-8 (relative); and the eager path's executable has no callback."""
+    same steps and the same outputs to rounding (1e-8 relative, 1e-7 absolute); and the eager path's executable has no callback."""
     model, wind, _, ts = case
     lowered = []
     real_solve = integrate.solve
@@ -186,10 +186,10 @@ def test_simulation_1_same_numbers_as_unrolled_solve(case, monkeypatch):
     ref = integrate.solve(model, wind, dyn.initial_state(model), ts, config)
     assert int(new.num_steps) == int(ref.num_steps)
     # the stage loop sums in another order: rounding, which the step controller carries along
-    # (measured: 8e-8 m in the states, 2e-5 N of 7.7 kN in the tension)
+    # (measured: 8e-8 m in the states, 5e-9 m/s in W, 2e-5 N of 7.7 kN in the tension); the
+    # outputs to 1e-8 relative or 1e-7 in their units (m, m/s, deg/s, deg, N)
     close = dict(rtol=1e-8, atol=1e-9 * float(np.max(np.abs(np.asarray(ref.ys)))))
     np.testing.assert_allclose(np.asarray(new.ys), np.asarray(ref.ys), **close)
     for key in integrate.OUTPUT_KEYS:
         b = np.asarray(ref.outputs[key])
-        np.testing.assert_allclose(np.asarray(new.outputs[key]), b, rtol=1e-8, atol=1e-9 * max(1.0, float(np.max(np.abs(b)))),
-                                   err_msg=key)
+        np.testing.assert_allclose(np.asarray(new.outputs[key]), b, rtol=1e-8, atol=1e-7, err_msg=key)
