@@ -14,7 +14,7 @@ import pathlib
 import sys
 
 HERE = pathlib.Path(__file__).parent
-ORDER = ["ch1_ch2_inputs", "ch3_equilibrium", "ch3_tether", "ch4_linear", "ch5_nonlinear", "optimize"]
+ORDER = ["ch1_ch2_inputs", "ch2_design", "ch3_equilibrium", "ch3_tether", "ch4_linear", "ch5_nonlinear", "ch5_flight_trial", "optimize"]
 
 
 def _cell(text):
