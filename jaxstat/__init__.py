@@ -1,12 +1,17 @@
 """jaxstat: differentiable statics and dynamics of tethered aerostats, in JAX.
 
 Importing jaxstat turns on float64 (``jax_enable_x64``): a trim angle or an
-eigenvalue computed in float32 is not trustworthy.
+eigenvalue computed in float32 is not trustworthy. It also turns on the persistent
+compilation cache (``jaxstat.cache``; ``JAXSTAT_CACHE=off`` disables it).
 """
 
 import jax
 
 jax.config.update("jax_enable_x64", True)
+
+from . import cache  # noqa: E402
+
+cache.configure()  # the persistent compilation cache (jaxstat.cache): on unless JAXSTAT_CACHE=off
 
 from . import atmosphere, geometry, apparent_mass, aero, statics  # noqa: E402
 from .atmosphere import (  # noqa: E402

@@ -29,6 +29,7 @@ import jax.numpy as jnp
 import numpy as np
 import optax
 
+from jaxstat.cache import cached
 from jaxstat.errors import InputError
 
 from .problem import DesignProblem
@@ -76,9 +77,11 @@ def projected_gradient(u, g):
 
 
 @eqx.debug.assert_max_traces(max_traces=None)  # counts the traces; no limit
-def _step_body(problem: DesignProblem, opt, method, u, state):
+def _step_body(problem: DesignProblem, method, memory_size, u, state):
     """One iteration at u (inside the box): value, gradient, projected-gradient norm and
-    the next iterate, projected. method is static (a Python string)."""
+    the next iterate, projected. method and memory_size are static (Python values) and name the
+    optax transformation (``optimizer``), so the step can be exported (``jaxstat.cache``)."""
+    opt = optimizer(method, memory_size)
     value, g = jax.value_and_grad(problem.unit_value)(u)
     pg = projected_gradient(u, g)
     pg_norm = jnp.sqrt(jnp.sum(pg**2))
@@ -93,7 +96,7 @@ def _step_body(problem: DesignProblem, opt, method, u, state):
     return u_next, state, value, g, pg_norm
 
 
-_step = eqx.filter_jit(_step_body)
+_step = cached(_step_body, name="optimizer_step", notice="the optimiser step")
 
 
 @dataclasses.dataclass
@@ -139,7 +142,7 @@ def solve(problem: DesignProblem, x0, *, method="lbfgs", learning_rate=0.02, max
     xs, values, pgs = [], [], []
     converged = False
     for k in range(max_steps + 1):
-        u_next, state, value, _, pg_norm = _step(problem, opt, method, u, state)
+        u_next, state, value, _, pg_norm = _step(problem, method, memory_size, u, state)
         value, pg_norm = float(value), float(pg_norm)
         xs.append(np.asarray(problem.from_unit(u)))
         values.append(value)

@@ -32,6 +32,7 @@ import numpy as np
 
 from ..arrays import as_float
 from ..arrays import is_concrete as _concrete
+from ..cache import cached
 from ..errors import InputError, SolveError
 from ..numerics import BlockTridiagonal, DenseStageSolve, Rodas4
 from .model import ENVELOPE_STATES, NODE_STATES, DynamicsModel, body_to_earth, state_size
@@ -339,7 +340,7 @@ def _check(model, sol_result, ts, depth, strain, tension, finite):
     return code, when
 
 
-@eqx.filter_jit
+@cached(name="simulate", notice="simulate")
 def solve(model: DynamicsModel, wind, y0, ts, config: SolveConfig) -> Trajectory:
     """Integrate ``model`` from ``y0`` over the save times ``ts`` in ``wind`` as ``config``
     says (one compiled function; ``simulate`` and ``jaxstat.batch`` call it). The

@@ -17,6 +17,7 @@ import jax.numpy as jnp
 import numpy as np
 
 from ..arrays import is_concrete as _concrete
+from ..cache import cached
 from ..errors import InputError, raise_if_failed
 from ..numerics import smooth_max
 from ..operating import OperatingPointResults, check_operating_condition, operating_point
@@ -188,7 +189,7 @@ def eigenvalue_sweep(vehicle, speeds, *, delta_T=None, elements=CABLE_ELEMENTS, 
     return lg, la, result
 
 
-@eqx.filter_jit
+@cached(name="eigenvalue_sweep", notice="stability")
 def _eigenvalue_sweep(vehicle, speeds, *, delta_T=None, elements=CABLE_ELEMENTS, thesis_lateral_quirk=False):
     speeds = jnp.asarray(speeds, dtype=float)
     speeds = eqx.error_if(speeds, jnp.any(speeds < MIN_SPEED),

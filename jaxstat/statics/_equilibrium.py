@@ -21,6 +21,7 @@ import optimistix as optx
 
 from ..aero import coefficient_slopes, transfer_to_cm
 from ..atmosphere import check_condition, density_and_validity
+from ..cache import cached
 from ..constants import ISA_RHO0
 from ..errors import InputError
 from ..vehicle import Aerostat
@@ -269,7 +270,7 @@ def trim_sweep(vehicle: Aerostat, speeds, delta_Ts, *, approximate=False):
     return _trim_sweep(vehicle, speeds, delta_Ts, approximate=approximate)
 
 
-@eqx.filter_jit
+@cached(name="trim_sweep")
 def _trim_sweep(vehicle: Aerostat, speeds, delta_Ts, *, approximate=False):
     speeds = jnp.asarray(speeds, dtype=float)
     delta_Ts = jnp.asarray(delta_Ts, dtype=float)

@@ -9,6 +9,7 @@ import jax.numpy as jnp
 import numpy as np
 
 from ..atmosphere import purity_from_gross_lift
+from ..cache import cached
 from ..errors import raise_if_failed
 from ..vehicle import Aerostat, with_combined_cg
 from ._equilibrium import TrimResult, TrimResults, trim, trim_condition, trim_sweep
@@ -95,7 +96,7 @@ def sensitivities(vehicle: Aerostat, speeds, *, delta_T=None, throw=True) -> Sen
     return out
 
 
-@eqx.filter_jit
+@cached(name="sensitivities", notice="sensitivities")
 def _sensitivities(vehicle: Aerostat, speeds, *, delta_T=None):
     speeds = jnp.asarray(speeds, dtype=float)
     rho = vehicle.air_density(delta_T=delta_T)

@@ -1,0 +1,434 @@
+"""The compilation cache: compiled programs kept on disk between processes.
+
+Two stores, one directory (``cache_dir()``):
+
+- ``xla/``: JAX's persistent compilation cache (XLA executables), switched on by ``configure``
+  when jaxstat is imported, unless the user already chose a ``jax_compilation_cache_dir``
+  (then theirs is used and left alone).
+- ``export/``: ``jax.export`` artefacts of the entry points wrapped by ``cached`` (the trim
+  and sensitivity sweeps, eigen sweeps, the nonlinear solve, the optimiser step). A warm call
+  deserialises the artefact and runs it: no jaxstat code is traced. An entry is keyed by its
+  name, the jaxstat version and a hash of jaxstat's (and the optimiser's) source files, the
+  JAX-family versions, x64, the backend platform, the input structure, leaf shapes and dtypes
+  and the static (non-array) inputs: a changed program is a miss, never a stale hit.
+
+``JAXSTAT_CACHE_DIR`` moves the directory (default: the platform's cache directory,
+``default_dir``); ``JAXSTAT_CACHE=off`` disables both stores and nothing is written. A corrupt
+or unreadable entry is exported again; a function that cannot be exported (a host callback
+inside it, a static input without a stable ``repr``) runs under ``eqx.filter_jit`` as before.
+Only ``configure`` runs at import: no JAX backend starts, no directory is created.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import functools
+import hashlib
+import importlib
+import json
+import logging
+import os
+import pathlib
+import sys
+import tempfile
+
+import jax
+
+logger = logging.getLogger(__name__)
+
+ENV_DIR = "JAXSTAT_CACHE_DIR"
+ENV_SWITCH = "JAXSTAT_CACHE"
+_OFF = ("off", "0", "false", "no")
+_MAGIC = b"jaxstat-export-1\n"
+_FAMILY = ("jax", "jaxlib", "equinox", "diffrax", "optimistix", "lineax", "optax")
+
+
+def enabled() -> bool:
+    """False when ``JAXSTAT_CACHE`` is ``off`` (or 0/false/no): nothing is read or written."""
+    return os.environ.get(ENV_SWITCH, "").strip().lower() not in _OFF
+
+
+def default_dir() -> pathlib.Path:
+    """The platform's convention: ``%LOCALAPPDATA%\\jaxstat\\Cache`` on Windows,
+    ``~/Library/Caches/jaxstat`` on macOS, ``$XDG_CACHE_HOME/jaxstat`` (``~/.cache/jaxstat``)
+    elsewhere."""
+    home = pathlib.Path.home()
+    if sys.platform.startswith("win"):
+        base = os.environ.get("LOCALAPPDATA")
+        return (pathlib.Path(base) if base else home / "AppData" / "Local") / "jaxstat" / "Cache"
+    if sys.platform == "darwin":
+        return home / "Library" / "Caches" / "jaxstat"
+    xdg = os.environ.get("XDG_CACHE_HOME")
+    return (pathlib.Path(xdg) if xdg and os.path.isabs(xdg) else home / ".cache") / "jaxstat"
+
+
+def cache_dir() -> pathlib.Path:
+    """``JAXSTAT_CACHE_DIR`` if set, else ``default_dir()``."""
+    chosen = os.environ.get(ENV_DIR, "").strip()
+    return pathlib.Path(chosen).expanduser() if chosen else default_dir()
+
+
+def _export_dir() -> pathlib.Path:
+    return cache_dir() / "export"
+
+
+def _xla_dir() -> pathlib.Path:
+    return cache_dir() / "xla"
+
+
+def configure():
+    """Turn JAX's persistent compilation cache on in ``cache_dir()/xla`` (at import of jaxstat).
+
+    Every executable is written (no minimum compile time): a warm statics command then
+    compiles nothing. A ``jax_compilation_cache_dir`` the user set (config or
+    ``JAX_COMPILATION_CACHE_DIR``) is respected. Nothing happens with ``JAXSTAT_CACHE=off``."""
+    if not enabled() or jax.config.jax_compilation_cache_dir:
+        return
+    jax.config.update("jax_compilation_cache_dir", str(_xla_dir()))
+    jax.config.update("jax_persistent_cache_min_compile_time_secs", 0.0)
+    jax.config.update("jax_persistent_cache_min_entry_size_bytes", -1)
+
+
+def cache_info() -> dict:
+    """{"dir": the cache directory, "entries": files in it (compiled executables and exported
+    programs), "bytes": their total size}."""
+    root = cache_dir()
+    entries, size = 0, 0
+    if root.is_dir():
+        for path in root.rglob("*"):
+            if path.is_file() and not path.name.startswith(".tmp-"):
+                entries += 1
+                size += path.stat().st_size
+    return {"dir": str(root), "entries": entries, "bytes": size}
+
+
+def clear_cache():
+    """Remove every entry of both stores (the directory itself stays); returns ``cache_info()``.
+    Programs already loaded in this process keep running."""
+    import shutil
+
+    for sub in (_export_dir(), _xla_dir()):
+        if sub.is_dir():
+            shutil.rmtree(sub)
+    return cache_info()
+
+
+# --- keys -------------------------------------------------------------------------------------
+class _NotExportable(Exception):
+    """The call cannot go through the export store: it runs under ``eqx.filter_jit``."""
+
+
+@functools.lru_cache(maxsize=1)
+def _source_hash() -> str:
+    """sha256 over the Python source of jaxstat and of the optimiser (when present beside it)."""
+    here = pathlib.Path(__file__).resolve().parent
+    digest = hashlib.sha256()
+    for package in (here, here.parent / "optimize"):
+        if not package.is_dir():
+            continue
+        for path in sorted(package.rglob("*.py")):
+            digest.update(str(path.relative_to(here.parent)).encode())
+            digest.update(path.read_bytes())
+    return digest.hexdigest()
+
+
+@functools.lru_cache(maxsize=1)
+def _versions() -> tuple:
+    """(name, version) of jaxstat and of the JAX family, without importing what is not loaded."""
+    from importlib import metadata
+
+    out = [("jaxstat", sys.modules["jaxstat"].__version__)]
+    for name in _FAMILY:
+        module = sys.modules.get(name)
+        version = getattr(module, "__version__", None)
+        if version is None:
+            try:
+                version = metadata.version(name)
+            except metadata.PackageNotFoundError:
+                version = "absent"
+        out.append((name, str(version)))
+    return tuple(out)
+
+
+@functools.lru_cache(maxsize=1)
+def _can_serialize() -> bool:
+    """``jax.export`` serialises with the ``flatbuffers`` package; without it the store is off
+    (the persistent XLA cache still works)."""
+    import importlib.util
+
+    return importlib.util.find_spec("flatbuffers") is not None
+
+
+def _stable_repr(value) -> str:
+    """The repr of a static input, refused where it names an address (a function, an object)."""
+    text = f"{type(value).__module__}.{type(value).__qualname__}:{value!r}"
+    if " at 0x" in text or "object at" in text:
+        raise _NotExportable(f"static input without a stable repr: {text[:80]}")
+    return text
+
+
+def entry_key(name, treedef, leaves, *, versions=None, source_hash=None, platform=None, x64=None) -> str:
+    """The store's key (hex sha256) of a call of entry ``name`` with the flattened inputs
+    (``treedef``, ``leaves``): arrays count by shape, dtype and weak type, other leaves by
+    their repr. The environment's versions, source hash, platform and x64 default to this
+    process's (the arguments are for tests). Raises ``_NotExportable`` for an unstable repr."""
+    import equinox as eqx
+
+    structure = str(treedef)
+    if " at 0x" in structure:
+        raise _NotExportable("the input structure names an address")
+    parts = [
+        name,
+        repr(versions if versions is not None else _versions()),
+        source_hash if source_hash is not None else _source_hash(),
+        platform if platform is not None else jax.default_backend(),
+        repr(bool(jax.config.jax_enable_x64) if x64 is None else x64),
+        structure,
+    ]
+    for leaf in leaves:
+        if eqx.is_array(leaf):
+            weak = bool(getattr(leaf, "weak_type", False))
+            parts.append(f"a{tuple(leaf.shape)}{leaf.dtype}{'w' if weak else ''}")
+        else:
+            parts.append(_stable_repr(leaf))
+    return hashlib.sha256("\x1f".join(parts).encode()).hexdigest()
+
+
+# --- outputs: a spec a fresh process rebuilds without tracing -----------------------------------
+def _qualified(cls) -> str:
+    return f"{cls.__module__}:{cls.__qualname__}"
+
+
+def _resolve_class(text):
+    module, _, qualname = text.partition(":")
+    obj = importlib.import_module(module)
+    for part in qualname.split("."):
+        obj = getattr(obj, part)
+    return obj
+
+
+def _json_constant(value):
+    if value is None or isinstance(value, (bool, int, float, str)):
+        return value
+    if isinstance(value, tuple) and all(v is None or isinstance(v, (bool, int, float, str)) for v in value):
+        return {"tuple": list(value)}
+    raise _NotExportable(f"output leaf {type(value).__name__} is not an array")
+
+
+def _from_constant(value):
+    return tuple(value["tuple"]) if isinstance(value, dict) else value
+
+
+def _encode(out, arrays):
+    """The JSON spec of the output ``out``; its arrays are appended to ``arrays``. Supported:
+    arrays, None, tuples, lists, named tuples, dicts with string keys, equinox Modules (static
+    fields JSON constants) and ``eqx.Enumeration`` items."""
+    import equinox as eqx
+
+    if eqx.is_array(out):
+        arrays.append(out)
+        return {"k": "a"}
+    if isinstance(out, eqx.Module) and isinstance(getattr(out, "_enumeration", None), type):
+        arrays.append(out._value)  # an eqx.Enumeration item: its value and its enumeration
+        return {"k": "enum", "item": _qualified(type(out)), "cls": _qualified(out._enumeration)}
+    if isinstance(out, eqx.Module):
+        fields = []
+        for f in dataclasses.fields(out):
+            value = getattr(out, f.name)
+            if f.metadata.get("static", False):
+                fields.append([f.name, {"k": "c", "v": _json_constant(value)}])
+            else:
+                fields.append([f.name, _encode(value, arrays)])
+        return {"k": "module", "cls": _qualified(type(out)), "fields": fields}
+    if isinstance(out, tuple) and hasattr(out, "_fields"):
+        return {"k": "namedtuple", "cls": _qualified(type(out)), "c": [_encode(v, arrays) for v in out]}
+    if isinstance(out, (tuple, list)):
+        return {"k": type(out).__name__, "c": [_encode(v, arrays) for v in out]}
+    if isinstance(out, dict):
+        if not all(isinstance(k, str) for k in out):
+            raise _NotExportable("output dict with non-string keys")
+        return {"k": "dict", "keys": list(out), "c": [_encode(v, arrays) for v in out.values()]}
+    return {"k": "c", "v": _json_constant(out)}
+
+
+def _decode(spec, arrays):
+    """The output rebuilt from ``spec`` and an iterator over its arrays (``_encode``'s inverse)."""
+    kind = spec["k"]
+    if kind == "a":
+        return next(arrays)
+    if kind == "c":
+        return _from_constant(spec["v"])
+    if kind == "enum":
+        item = object.__new__(_resolve_class(spec["item"]))
+        object.__setattr__(item, "_value", next(arrays))
+        object.__setattr__(item, "_enumeration", _resolve_class(spec["cls"]))
+        return item
+    if kind == "module":
+        obj = object.__new__(_resolve_class(spec["cls"]))
+        for name, sub in spec["fields"]:
+            object.__setattr__(obj, name, _decode(sub, arrays))
+        return obj
+    children = [_decode(s, arrays) for s in spec.get("c", [])]
+    if kind == "namedtuple":
+        return _resolve_class(spec["cls"])(*children)
+    if kind == "tuple":
+        return tuple(children)
+    if kind == "list":
+        return children
+    if kind == "dict":
+        return dict(zip(spec["keys"], children))
+    raise ValueError(f"unknown output spec {kind!r}")
+
+
+# --- entries on disk --------------------------------------------------------------------------
+class _Entry:
+    """A loaded program: the compiled call of the exported artefact and its output spec."""
+
+    def __init__(self, exported, spec):
+        self.call = jax.jit(exported.call)
+        self.spec = spec
+
+    def __call__(self, arrays):
+        return _decode(self.spec, iter(self.call(*arrays)))
+
+
+_FALLBACK = object()
+_MEMO: dict = {}
+
+
+def _path(name, key, suffix):
+    return _export_dir() / f"{name}-{key[:40]}{suffix}"
+
+
+def _write_atomic(path, data: bytes):
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=".tmp-")
+    try:
+        with os.fdopen(fd, "wb") as f:
+            f.write(data)
+        os.replace(tmp, path)
+    except BaseException:
+        if os.path.exists(tmp):
+            os.unlink(tmp)
+        raise
+
+
+def _read(name, key):
+    """The entry stored for ``key``, or None (absent, or unreadable: then it is exported again)."""
+    path = _path(name, key, ".bin")
+    if not path.is_file():
+        return None
+    try:
+        data = path.read_bytes()
+        if not data.startswith(_MAGIC):
+            raise ValueError("bad header")
+        head_len = int.from_bytes(data[len(_MAGIC):len(_MAGIC) + 8], "little")
+        start = len(_MAGIC) + 8
+        head = json.loads(data[start:start + head_len].decode())
+        body = data[start + head_len:]
+        if head["key"] != key or hashlib.sha256(body).hexdigest() != head["sha256"]:
+            raise ValueError("checksum mismatch")
+        return _Entry(jax.export.deserialize(bytearray(body)), head["spec"])
+    except Exception as e:  # a truncated or foreign file: export again, never crash
+        logger.debug("jaxstat cache: unreadable entry %s (%s); exporting again", path, e)
+        return None
+
+
+def _export(fn, name, key, treedef, leaves, array_index):
+    """Trace ``fn`` once, export, write the artefact (atomically) and return its entry."""
+    specs = []
+
+    def flat(*arrays):
+        merged = list(leaves)
+        for i, a in zip(array_index, arrays):
+            merged[i] = a
+        args, kwargs = jax.tree.unflatten(treedef, merged)
+        out = []
+        specs.append(_encode(fn(*args, **kwargs), out))
+        return out
+
+    shapes = [jax.ShapeDtypeStruct(leaves[i].shape, leaves[i].dtype,
+                                   weak_type=bool(getattr(leaves[i], "weak_type", False))) for i in array_index]
+    exported = jax.export.export(jax.jit(flat))(*shapes)
+    body = bytes(exported.serialize())
+    head = json.dumps({"key": key, "name": name, "sha256": hashlib.sha256(body).hexdigest(),
+                       "spec": specs[-1]}).encode()
+    try:
+        _write_atomic(_path(name, key, ".bin"), _MAGIC + len(head).to_bytes(8, "little") + head + body)
+    except OSError as e:  # a read-only cache: run uncached
+        logger.debug("jaxstat cache: could not write %s (%s)", name, e)
+    return _Entry(exported, specs[-1])
+
+
+def _mark_fallback(name, key, reason):
+    try:
+        _write_atomic(_path(name, key, ".jit"), reason.encode())
+    except OSError:
+        pass
+
+
+def _announce(notice, fallback):
+    if fallback:
+        sys.stderr.write(f"compiling {notice}...\n")
+    else:
+        sys.stderr.write(f"compiling {notice} (first run; cached afterwards)...\n")
+    sys.stderr.flush()
+
+
+def cached(fn=None, *, name, notice=None):
+    """``eqx.filter_jit`` with a persistent store of exported programs (decorator).
+
+    Called with concrete inputs, the program for this input structure is taken from this
+    process's memo, else from the export store (deserialised, not traced), else traced,
+    exported and written. Inputs are split as ``eqx.filter_jit`` splits them: arrays are traced,
+    everything else is static (part of the key). Under an outer jit/vmap/grad (a tracer among
+    the inputs), or where the program cannot be exported, it is ``eqx.filter_jit(fn)``.
+
+    name: the entry's name (the file prefix in the store). notice: for a slow compilation, the
+    name in the one line printed on stderr before a miss compiles
+    (``compiling NOTICE (first run; cached afterwards)...``)."""
+    if fn is None:
+        return functools.partial(cached, name=name, notice=notice)
+    import equinox as eqx
+
+    jitted = eqx.filter_jit(fn)
+
+    @functools.wraps(fn)
+    def wrapper(*args, **kwargs):
+        if not (enabled() and _can_serialize()):
+            return jitted(*args, **kwargs)
+        leaves, treedef = jax.tree.flatten((args, kwargs))
+        if any(isinstance(leaf, jax.core.Tracer) for leaf in leaves):
+            return jitted(*args, **kwargs)
+        try:
+            key = entry_key(name, treedef, leaves)
+        except _NotExportable as e:
+            logger.debug("jaxstat cache: %s runs under jit (%s)", name, e)
+            return jitted(*args, **kwargs)
+        entry = _MEMO.get(key)
+        if entry is None:
+            entry = _read(name, key)
+            if entry is None and _path(name, key, ".jit").is_file():
+                entry = _FALLBACK
+                if notice:
+                    _announce(notice, True)
+            if entry is None:
+                if notice:
+                    _announce(notice, False)
+                index = [i for i, leaf in enumerate(leaves) if eqx.is_array(leaf)]
+                try:
+                    entry = _export(fn, name, key, treedef, leaves, index)
+                except Exception as e:  # a host callback, an output that is not arrays, ...
+                    logger.debug("jaxstat cache: %s cannot be exported (%s); it runs under jit", name, e)
+                    _mark_fallback(name, key, f"{type(e).__name__}: {e}"[:2000])
+                    entry = _FALLBACK
+            _MEMO[key] = entry
+        if entry is _FALLBACK:
+            return jitted(*args, **kwargs)
+        return entry([leaf for leaf in leaves if eqx.is_array(leaf)])
+
+    return wrapper
+
+
+__all__ = ["ENV_DIR", "ENV_SWITCH", "cache_dir", "cache_info", "cached", "clear_cache", "configure",
+           "default_dir", "enabled", "entry_key"]
