@@ -2,7 +2,7 @@
 
 One package, one module per chapter: ``statics`` (atmosphere, hull, aero, tension, trim,
 sensitivity, moment), ``tether`` (cable), ``linear`` (stability, response), ``dynamics``
-(simulate, montecarlo). Each registers its subcommands; heavy dependencies (diffrax,
+(simulate, montecarlo), ``maintenance`` (cache info|clear, warm). Each registers its subcommands; heavy dependencies (diffrax,
 matplotlib) are imported inside the handlers, so ``jaxstat --help`` loads neither.
 
 Errors are reported by type (``common.run_command``): ``InputError`` as
@@ -12,7 +12,7 @@ Errors are reported by type (``common.run_command``): ``InputError`` as
 
 from __future__ import annotations
 
-from . import dynamics, linear, statics, tether
+from . import dynamics, linear, maintenance, statics, tether
 from .common import Parser, run_command
 
 PROG = "jaxstat"
@@ -21,7 +21,7 @@ PROG = "jaxstat"
 def build_parser():
     parser = Parser(prog=PROG, description="Differentiable tethered-aerostat analysis (SI units, degrees at the edges).")
     sub = parser.add_subparsers(dest="command", required=True, parser_class=Parser)
-    for module in (statics, tether, linear, dynamics):
+    for module in (statics, tether, linear, dynamics, maintenance):
         module.register(sub)
     return parser
 
