@@ -134,7 +134,8 @@ def _source_hash() -> str:
 
 @functools.lru_cache(maxsize=1)
 def _versions() -> tuple:
-    """(name, version) of jaxstat and of the JAX family, without importing what is not loaded."""
+    """(name, version) of jaxstat and of the JAX family (without importing what is not loaded),
+    and equinox's error mode."""
     from importlib import metadata
 
     out = [("jaxstat", sys.modules["jaxstat"].__version__)]
@@ -147,6 +148,8 @@ def _versions() -> tuple:
             except metadata.PackageNotFoundError:
                 version = "absent"
         out.append((name, str(version)))
+    # equinox's runtime-error mode changes what error_if compiles to
+    out.append(("EQX_ON_ERROR", os.environ.get("EQX_ON_ERROR", "raise")))
     return tuple(out)
 
 
