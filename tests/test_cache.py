@@ -1,0 +1,240 @@
+"""The compilation cache (jaxstat.cache): a cached run gives the numbers of an uncached one, a
+changed program or option misses, a corrupt entry recovers, JAXSTAT_CACHE=off writes nothing,
+`jaxstat cache info|clear`, the first-run notice, and a warm run traces no jaxstat function.
+
+The CLI runs in subprocesses, each with its own temporary JAXSTAT_CACHE_DIR; the commands are
+the cheap ones (a short trim sweep)."""
+
+from __future__ import annotations
+
+import json
+import os
+import subprocess
+import sys
+import textwrap
+
+import numpy as np
+import pytest
+
+from jaxstat import cache
+
+TRIM = ["trim", "--speed", "0:10:5", "--delta-t", "15", "--json"]
+needs_export = pytest.mark.skipif(not cache._can_serialize(), reason="jax.export needs the flatbuffers package")
+
+
+def _env(cache_dir, **extra):
+    env = {k: v for k, v in os.environ.items() if k not in (cache.ENV_DIR, cache.ENV_SWITCH)}
+    env[cache.ENV_DIR] = str(cache_dir)
+    env.update(extra)
+    return env
+
+
+def _run(args, cache_dir, *, module="jaxstat.cli", **extra):
+    proc = subprocess.run([sys.executable, "-m", module, *args], capture_output=True, text=True,
+                          env=_env(cache_dir, **extra), timeout=600)
+    assert proc.returncode == 0, proc.stderr[-3000:]
+    return proc
+
+
+def _python(code, cache_dir, **extra):
+    proc = subprocess.run([sys.executable, "-c", textwrap.dedent(code)], capture_output=True, text=True,
+                          env=_env(cache_dir, **extra), timeout=600)
+    assert proc.returncode == 0, proc.stderr[-3000:]
+    return proc
+
+
+def _assert_same(a, b):
+    a, b = json.loads(a), json.loads(b)
+    assert a.keys() == b.keys()
+    for k in a:
+        x, y = np.array(a[k], dtype=float), np.array(b[k], dtype=float)
+        np.testing.assert_allclose(x, y, rtol=1e-12, atol=1e-12, err_msg=k)
+
+
+def _entries(cache_dir, name):
+    d = cache_dir / "export"
+    return sorted(p for p in d.glob(f"{name}-*.bin")) if d.is_dir() else []
+
+
+# --- the key ----------------------------------------------------------------------------------
+def _key(**overrides):
+    import jax
+
+    args = ((np.zeros(3), 1.5), {"approximate": False})
+    args = overrides.pop("args", args)
+    leaves, treedef = jax.tree.flatten(args)
+    environment = dict(versions=(("jaxstat", "0.1.0"), ("jax", "0.10.2")), source_hash="abc", platform="cpu",
+                       x64=True)
+    environment.update(overrides)
+    return cache.entry_key("probe", treedef, leaves, **environment)
+
+
+def test_key_is_stable_and_misses_on_every_change():
+    base = _key()
+    assert base == _key()
+    changed = [
+        _key(args=((np.zeros(3), 1.5), {"approximate": True})),  # a static option
+        _key(args=((np.zeros(3), 2.5), {"approximate": False})),  # a static number
+        _key(args=((np.zeros(4), 1.5), {"approximate": False})),  # a shape
+        _key(args=((np.zeros(3, np.float32), 1.5), {"approximate": False})),  # a dtype
+        _key(args=((np.zeros(3), 1.5), {"approximate": False, "extra": None})),  # the structure
+        _key(versions=(("jaxstat", "0.1.1"), ("jax", "0.10.2"))),  # jaxstat's version
+        _key(versions=(("jaxstat", "0.1.0"), ("jax", "0.10.3"))),  # JAX's version
+        _key(source_hash="abd"),  # a changed program
+        _key(platform="gpu"),
+        _key(x64=False),
+    ]
+    assert len({base, *changed}) == len(changed) + 1
+
+
+def test_key_refuses_a_static_input_without_a_stable_repr():
+    with pytest.raises(cache._NotExportable):
+        _key(args=((np.zeros(3), object()), {}))
+
+
+def test_source_hash_covers_the_library():
+    assert len(cache._source_hash()) == 64
+    assert cache._source_hash() == cache._source_hash()
+
+
+# --- whole processes ----------------------------------------------------------------------
+@needs_export
+def test_cached_run_matches_uncached_and_corrupt_entries_recover(tmp_path):
+    cold_dir = tmp_path / "cache"
+    plain = _run(TRIM, tmp_path / "unused", JAXSTAT_CACHE="off").stdout
+    cold = _run(TRIM, cold_dir).stdout
+    [entry] = _entries(cold_dir, "trim_sweep")
+    warm = _run(TRIM, cold_dir).stdout
+    _assert_same(plain, cold)
+    _assert_same(plain, warm)
+    assert _entries(cold_dir, "trim_sweep") == [entry]  # a hit writes no new entry
+
+    # every file of both stores: garbage or truncated
+    for i, path in enumerate(p for p in cold_dir.rglob("*") if p.is_file()):
+        data = path.read_bytes()
+        path.write_bytes(data[: len(data) // 2] if i % 2 else b"not a cache entry")
+    _assert_same(plain, _run(TRIM, cold_dir).stdout)
+    assert entry.read_bytes().startswith(cache._MAGIC)  # exported again
+    _assert_same(plain, _run(TRIM, cold_dir).stdout)
+
+
+def test_cache_off_writes_nothing(tmp_path):
+    target = tmp_path / "cache"
+    _run(TRIM, target, JAXSTAT_CACHE="off")
+    assert not target.exists()
+
+
+def test_import_writes_nothing(tmp_path):
+    target = tmp_path / "cache"
+    _python("import jaxstat, jaxstat.cli", target)
+    assert not target.exists()
+
+
+def test_user_compilation_cache_dir_is_respected(tmp_path):
+    theirs = tmp_path / "theirs"
+    out = _python("import jax, jaxstat; print(jax.config.jax_compilation_cache_dir)", tmp_path / "ours",
+                  JAX_COMPILATION_CACHE_DIR=str(theirs)).stdout
+    assert out.strip() == str(theirs)
+
+
+def test_cache_info_and_clear(tmp_path):
+    target = tmp_path / "cache"
+    info = json.loads(_run(["cache", "info", "--json"], target).stdout)
+    assert info == {"dir": str(target), "entries": 0, "bytes": 0}
+    _run(["atmosphere", "--height", "1000", "--json"], target)
+    info = json.loads(_run(["cache", "info", "--json"], target).stdout)
+    assert info["dir"] == str(target) and info["entries"] > 0 and info["bytes"] > 0
+    assert "removed" in _run(["cache", "clear"], target).stdout
+    assert json.loads(_run(["cache", "info", "--json"], target).stdout)["entries"] == 0
+
+
+def test_default_dir_follows_the_platform(monkeypatch, tmp_path):
+    monkeypatch.delenv(cache.ENV_DIR, raising=False)
+    monkeypatch.setattr(sys, "platform", "linux")
+    monkeypatch.setenv("XDG_CACHE_HOME", str(tmp_path))
+    assert cache.cache_dir() == tmp_path / "jaxstat"
+    monkeypatch.delenv("XDG_CACHE_HOME")
+    assert str(cache.cache_dir()).endswith(os.path.join(".cache", "jaxstat"))
+    monkeypatch.setattr(sys, "platform", "darwin")
+    assert str(cache.cache_dir()).endswith(os.path.join("Library", "Caches", "jaxstat"))
+    monkeypatch.setenv(cache.ENV_DIR, str(tmp_path / "elsewhere"))
+    assert cache.cache_dir() == tmp_path / "elsewhere"
+
+
+# A cached entry with a notice, its output an equinox Module with an enumeration item and a dict.
+_PROBE = """
+import sys
+import equinox as eqx
+import jax.numpy as jnp
+import numpy as np
+import jaxstat
+from jaxstat.cache import cached
+from jaxstat.statics import TrimResults
+
+class Out(eqx.Module):
+    values: dict
+    result: object
+    label: str = eqx.field(static=True)
+
+@cached(name="probe", notice="probe")
+def probe(x, scale):
+    r = TrimResults.where(x[0] > 0, TrimResults.successful, TrimResults.no_trim)
+    return Out(values={"twice": x * scale, "sum": jnp.sum(x)}, result=r, label="probe")
+
+out = probe(np.array([1.0, 2.0]), 2.0)
+again = probe(np.array([-3.0, 4.0]), 2.0)
+print(float(out.values["twice"][1]), float(again.values["sum"]), out.label, bool(out.result == TrimResults.successful),
+      TrimResults[again.result])
+"""
+
+
+@needs_export
+def test_first_run_notice_once_and_outputs_rebuilt(tmp_path):
+    from jaxstat.statics import TrimResults
+
+    expected = f"4.0 1.0 probe True {TrimResults[TrimResults.no_trim]}"
+    first = _python(_PROBE, tmp_path)
+    assert first.stdout.strip() == expected
+    assert first.stderr.count("compiling probe (first run; cached afterwards)...") == 1
+    second = _python(_PROBE, tmp_path)
+    assert second.stdout.strip() == expected
+    assert "compiling" not in second.stderr
+    assert len(_entries(tmp_path, "probe")) == 1
+
+
+# The jaxstat functions that run while JAX traces (a profiler hook; the cache's own wrapper aside).
+_TRACES = """
+import contextlib, io, os, sys
+from jax._src import core
+import jaxstat
+from jaxstat.cli import main
+
+root = os.path.dirname(jaxstat.__file__)
+mine = os.path.join(root, "cache.py")
+traced = set()
+
+def hook(frame, event, arg):
+    if event == "call":
+        path = frame.f_code.co_filename
+        if path.startswith(root) and path != mine and not core.trace_state_clean():
+            traced.add(frame.f_code.co_name)
+
+sys.setprofile(hook)
+with contextlib.redirect_stdout(io.StringIO()):
+    code = main(sys.argv[1:])
+sys.setprofile(None)
+assert code == 0
+print(sorted(traced))
+"""
+
+
+@needs_export
+def test_warm_run_traces_no_jaxstat_function(tmp_path):
+    def traced(cache_dir):
+        proc = subprocess.run([sys.executable, "-c", _TRACES, *TRIM], capture_output=True, text=True,
+                              env=_env(cache_dir), timeout=600)
+        assert proc.returncode == 0, proc.stderr[-3000:]
+        return proc.stdout.strip().splitlines()[-1]
+
+    assert traced(tmp_path) != "[]"  # the probe sees jaxstat's functions traced on a cold run
+    assert traced(tmp_path) == "[]"
