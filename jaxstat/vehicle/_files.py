@@ -19,8 +19,13 @@ import numpy as np
 from .. import aero as aero_mod
 from .. import apparent_mass, geometry
 from ..atmosphere import Atmosphere, air_density, check_condition, purity_from_gross_lift
+from ..cache import cached
 from ..errors import InputError
 from ._model import Aerostat, Envelope, MassProperties, Tether, with_combined_cg
+
+# the hull integrals of the apparent masses: one compiled program (kept by jaxstat.cache), not
+# a few hundred eager operations at every load
+_apparent_mass_matrices = cached(apparent_mass.apparent_mass_matrices, name="apparent_mass")
 
 # ----------------------------------------------------------------------------------------
 # Vehicle files
@@ -452,7 +457,7 @@ def build_vehicle(flat, curve_scales=None) -> Aerostat:
     XG, _ = vehicle.centre_of_mass(rho)
     masses = flat["mass.apparent_mass_kg"]
     method = flat["mass.apparent_mass_method"]
-    computed_m, computed_I = apparent_mass.apparent_mass_matrices(hull, rho, Vh, XG, method=method)
+    computed_m, computed_I = _apparent_mass_matrices(hull, rho, Vh, XG, method=method)
     if masses is None:
         masses = computed_m
     elif len(masses) != 3 or any(m < 0 for m in masses):
