@@ -13,7 +13,7 @@ from . import cache  # noqa: E402
 
 cache.configure()  # the persistent compilation cache (jaxstat.cache): on unless JAXSTAT_CACHE=off
 
-from . import atmosphere, geometry, apparent_mass, aero, statics  # noqa: E402
+from . import atmosphere, geometry, apparent_mass, aero  # noqa: E402
 from .atmosphere import (  # noqa: E402
     Atmosphere,
     isa_temperature,
@@ -28,6 +28,18 @@ from .vehicle import Aerostat, load_vehicle, vehicle_names  # noqa: E402
 from .errors import InputError  # noqa: E402
 
 __version__ = "0.1.0"
+
+# The chapters above the vehicle load on first use (``jaxstat.statics`` brings optimistix): a
+# command that needs only the atmosphere or the hull does not pay for them.
+_LAZY = ("statics", "tether", "operating", "linear", "dynamics", "batch", "numerics")
+
+
+def __getattr__(name):
+    if name in _LAZY:
+        import importlib
+
+        return importlib.import_module(f".{name}", __name__)
+    raise AttributeError(f"module 'jaxstat' has no attribute {name!r}")
 
 __all__ = [
     "Aerostat",

@@ -24,7 +24,6 @@ from __future__ import annotations
 import equinox as eqx
 import jax.numpy as jnp
 import numpy as np
-import optimistix as optx
 
 from .constants import (
     EARTH_RADIUS_M,
@@ -209,6 +208,8 @@ def envelope_volume_for_payload(
     V/Dh^3 = 1.4792). Solved by Newton's method (optimistix); differentiable in every
     argument through implicit differentiation.
     """
+    import optimistix as optx  # here: the atmosphere commands need no root finder
+
     rho_a = air_density(height_m, delta_T)  # checks a concrete condition
     rho_g = helium_density(rho_a, purity)
 

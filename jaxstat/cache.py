@@ -250,7 +250,8 @@ def _encode(out, arrays):
     if isinstance(out, dict):
         if not all(isinstance(k, str) for k in out):
             raise _NotExportable("output dict with non-string keys")
-        return {"k": "dict", "keys": list(out), "c": [_encode(v, arrays) for v in out.values()]}
+        keys = sorted(out)  # as jax.jit returns a dict: its keys sorted
+        return {"k": "dict", "keys": keys, "c": [_encode(out[k], arrays) for k in keys]}
     return {"k": "c", "v": _json_constant(out)}
 
 

@@ -13,6 +13,7 @@ from __future__ import annotations
 import ast
 import importlib
 import io
+import os
 import pathlib
 import re
 import subprocess
@@ -129,7 +130,8 @@ def test_import_jaxstat_is_light():
     assert proc.stdout.strip() == "[] False", proc.stdout
 
 
-@pytest.mark.parametrize("argv", [["--help"], ["trim", "--help"]])
+@pytest.mark.parametrize("argv", [["--help"], ["trim", "--help"], ["atmosphere", "--height", "1000", "--json"],
+                                  ["hull", "--json"], ["trim", "--speed", "5", "--json"], ["cache", "info", "--json"]])
 def test_cli_help_imports_no_heavy_package(argv):
     code = (
         "import sys\n"
@@ -140,5 +142,6 @@ def test_cli_help_imports_no_heavy_package(argv):
         "    pass\n"
         "print([m for m in ('matplotlib', 'diffrax', 'optax', 'optimize') if m in sys.modules], file=sys.stderr)\n"
     )
-    proc = subprocess.run([sys.executable, "-c", code], cwd=ROOT, capture_output=True, text=True)
+    env = {**os.environ, "JAXSTAT_CACHE": "off"}  # a statics command runs: nothing written to the user's cache
+    proc = subprocess.run([sys.executable, "-c", code], cwd=ROOT, capture_output=True, text=True, env=env)
     assert proc.stderr.strip().splitlines()[-1] == "[]", proc.stderr

@@ -108,11 +108,14 @@ def _response(args):
     emit(args, payload, lines)
 
 
-def register(subparsers):
-    from ..linear import MIN_SPEED
+# jaxstat.linear is imported by the handlers only (it brings the trim's root finder): the help
+# names its minimum speed, jaxstat.linear.MIN_SPEED, in words.
+_MIN_SPEED_HELP = "at or above the linear cable model's minimum speed, jaxstat.linear.MIN_SPEED"
 
+
+def register(subparsers):
     p = subparsers.add_parser("stability", help="eigenvalues of the linear longitudinal and lateral models")
-    p.add_argument("--speed", default="5,20", help="wind speeds, m/s (>= %g)" % MIN_SPEED)
+    p.add_argument("--speed", default="5,20", help=f"wind speeds, m/s ({_MIN_SPEED_HELP})")
     p.add_argument("--delta-t", type=finite_float, default=None, help="ISA offset, K (default: the vehicle's)")
     p.add_argument("--thesis-lateral-quirk", action="store_true",
                    help="lateral terms at alpha = 0.05 rad with Ixzb = 0, as the thesis's tables")
@@ -122,7 +125,7 @@ def register(subparsers):
 
     p = subparsers.add_parser("response", help="linear response to a Table 4.7/4.8 initial disturbance")
     p.add_argument("--case", default="LO1", help="LO1..LO7 (longitudinal), LA1..LA7 (lateral)")
-    p.add_argument("--speed", default="5", help="wind speed, m/s (>= %g)" % MIN_SPEED)
+    p.add_argument("--speed", default="5", help=f"wind speed, m/s ({_MIN_SPEED_HELP})")
     p.add_argument("--duration", default="100", help="time span, s")
     p.add_argument("--points", default="1001", help="number of output times")
     p.add_argument("--method", choices=["modal", "expm"], default="modal",

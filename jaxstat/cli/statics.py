@@ -6,6 +6,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from ..cache import cached
 from ..errors import InputError, raise_if_failed
 from .common import (
     add_output_options,
@@ -100,6 +101,17 @@ def sensitivity_study(vehicle, delta_T=15.0, speeds=np.linspace(0.0, 25.0, 26), 
 
 
 # --- atmosphere -------------------------------------------------------------------------
+@cached(name="atmosphere_table")
+def _atmosphere_table(h, dT, k):
+    """The atmosphere command's numbers at height h (m), ISA + dT (K), helium purity k: one
+    compiled program (kept by ``jaxstat.cache``) instead of a dozen eager operations."""
+    from .. import atmosphere as atm
+
+    rho = atm.air_density(h, dT)
+    return {"density": rho, "temperature": atm.air_temperature(h, dT), "pressure": atm.isa_pressure(h),
+            "helium": atm.helium_density(rho, k), "line_of_sight": atm.line_of_sight_radius(h)}
+
+
 def _atmosphere(args):
     from .. import atmosphere as atm
 
@@ -114,19 +126,38 @@ def _atmosphere(args):
     k = float(vehicle.purity) if args.purity is None else parse_float(args.purity, "--purity")
     if not (0.0 < k <= 1.0):
         raise InputError(k_name, f"{k}: helium purity must be in (0, 1]")
-    rho = atm.air_density(h, dT)
+    values = _atmosphere_table(*(np.asarray(x, dtype=float) for x in (h, dT, k)))
     payload = {
-        "density_kgm3": float(rho),
-        "temperature_K": float(atm.air_temperature(h, dT)),
-        "pressure_Pa": float(atm.isa_pressure(h)),
-        "helium_density_kgm3": float(atm.helium_density(rho, k)),
+        "density_kgm3": float(values["density"]),
+        "temperature_K": float(values["temperature"]),
+        "pressure_Pa": float(values["pressure"]),
+        "helium_density_kgm3": float(values["helium"]),
         # no horizon from below sea level: null (documented), not NaN
-        "line_of_sight_km": float(atm.line_of_sight_radius(h)) / 1000.0 if h >= 0.0 else None,
+        "line_of_sight_km": float(values["line_of_sight"]) / 1000.0 if h >= 0.0 else None,
     }
     emit(args, payload)
 
 
 # --- hull -------------------------------------------------------------------------------
+HULL_KEYS = ("volume_m3", "cb_from_nose_m", "surface_area_m2", "centre_of_surface_from_nose_m", "length_m",
+             "fineness_ratio_equivalent")
+
+
+@cached(name="hull_table")
+def _hull_table(hull):
+    """The hull command's integrals (eqs 2.8-2.18, 2.26) of ``hull``: one compiled program."""
+    from .. import geometry
+
+    return {
+        "volume_m3": geometry.volume(hull),
+        "cb_from_nose_m": geometry.centre_of_buoyancy(hull),
+        "surface_area_m2": geometry.surface_area(hull),
+        "centre_of_surface_from_nose_m": geometry.centre_of_surface(hull),
+        "length_m": hull.length,
+        "fineness_ratio_equivalent": geometry.equivalent_fineness_ratio(hull),
+    }
+
+
 def _hull(args):
     from .. import geometry
 
@@ -139,15 +170,8 @@ def _hull(args):
         D = parse_float(args.diameter, "--diameter")
     if D <= 0:
         raise InputError("--diameter", f"{D:g}: the maximum hull diameter must be positive (m)")
-    hull = geometry.ThesisHull(D)
-    payload = {
-        "volume_m3": float(geometry.volume(hull)),
-        "cb_from_nose_m": float(geometry.centre_of_buoyancy(hull)),
-        "surface_area_m2": float(geometry.surface_area(hull)),
-        "centre_of_surface_from_nose_m": float(geometry.centre_of_surface(hull)),
-        "length_m": float(hull.length),
-        "fineness_ratio_equivalent": float(geometry.equivalent_fineness_ratio(hull)),
-    }
+    values = _hull_table(geometry.ThesisHull(D))
+    payload = {k: float(values[k]) for k in HULL_KEYS}
     emit(args, payload)
 
 
