@@ -42,10 +42,26 @@ def step_trace_count():
     return eqx.debug.get_num_traces(_step_body)
 
 
-def optimizer(method: str, memory_size: int = 10):
-    """The optax transformation for ``method`` (cached: the same object keeps the same
+class Optimizer(eqx.Module):
+    """The optax transformation of ``method`` and ``memory_size`` (``init``, ``update``), named
+    by them: a pytree without leaves whose repr is stable across processes, so the step that
+    takes it can be exported and kept (``jaxstat.cache``)."""
+
+    method: str = eqx.field(static=True)
+    memory_size: int = eqx.field(static=True)
+
+    def init(self, params):
+        return _optimizer(self.method, self.memory_size).init(params)
+
+    def update(self, *args, **kwargs):
+        return _optimizer(self.method, self.memory_size).update(*args, **kwargs)
+
+
+def optimizer(method: str, memory_size: int = 10) -> Optimizer:
+    """The optax transformation for ``method`` (equal arguments, equal objects: the same
     compiled step). Adam's learning rate lives in its state (``inject_hyperparams``)."""
-    return _optimizer(str(method), int(memory_size))
+    _optimizer(str(method), int(memory_size))  # an unknown method: InputError here
+    return Optimizer(str(method), int(memory_size))
 
 
 @functools.lru_cache(maxsize=None)
@@ -77,11 +93,9 @@ def projected_gradient(u, g):
 
 
 @eqx.debug.assert_max_traces(max_traces=None)  # counts the traces; no limit
-def _step_body(problem: DesignProblem, method, memory_size, u, state):
+def _step_body(problem: DesignProblem, opt, method, u, state):
     """One iteration at u (inside the box): value, gradient, projected-gradient norm and
-    the next iterate, projected. method and memory_size are static (Python values) and name the
-    optax transformation (``optimizer``), so the step can be exported (``jaxstat.cache``)."""
-    opt = optimizer(method, memory_size)
+    the next iterate, projected. method is static (a Python string)."""
     value, g = jax.value_and_grad(problem.unit_value)(u)
     pg = projected_gradient(u, g)
     pg_norm = jnp.sqrt(jnp.sum(pg**2))
@@ -142,7 +156,7 @@ def solve(problem: DesignProblem, x0, *, method="lbfgs", learning_rate=0.02, max
     xs, values, pgs = [], [], []
     converged = False
     for k in range(max_steps + 1):
-        u_next, state, value, _, pg_norm = _step(problem, method, memory_size, u, state)
+        u_next, state, value, _, pg_norm = _step(problem, opt, method, u, state)
         value, pg_norm = float(value), float(pg_norm)
         xs.append(np.asarray(problem.from_unit(u)))
         values.append(value)
