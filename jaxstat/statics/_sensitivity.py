@@ -12,8 +12,8 @@ from ..atmosphere import purity_from_gross_lift
 from ..cache import cached
 from ..errors import checked
 from ..vehicle import Aerostat, with_combined_cg
-from ._equilibrium import TrimResult, TrimResults, trim, trim_condition, trim_sweep
-from ._inputs import check_speed, concrete
+from ._equilibrium import TrimResult, trim, trim_condition, trim_sweep
+from ._inputs import check_speed
 
 
 SENSITIVITY_PARAMETERS = ("XC", "ZC", "XG", "ZG", "XB", "ZB", "CL", "CD", "Cmn", "Bg", "WS")
@@ -105,8 +105,7 @@ def _sensitivities(vehicle: Aerostat, speeds, *, delta_T=None):
         return t.alpha, t.dCmg_dalpha
 
     def one(speed):
-        da = jax.grad(lambda p: outputs(p, speed)[0])(p0)
-        ds = jax.grad(lambda p: outputs(p, speed)[1])(p0)
+        da, ds = jax.jacrev(lambda p: outputs(p, speed))(p0)  # one trim solve for both derivatives
         t = trim(vehicle, speed, rho=rho, throw=False)
         return da, ds, t
 
