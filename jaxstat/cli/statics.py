@@ -176,14 +176,20 @@ def _hull(args):
 
 
 # --- aero -------------------------------------------------------------------------------
-def _aero(args):
+@cached(name="aero_table")
+def _aero_table(model, alpha):
+    """(CL, CD, Cmn) of the aerodynamic ``model`` at each angle of attack (rad)."""
     import jax
 
+    return jax.vmap(model.coefficients)(alpha)
+
+
+def _aero(args):
     alpha_deg = parse_angle_deg(args.alpha, "--alpha")
     if args.plot:
         check_figure_path(args.plot)
     model = vehicle_from_args(args, aero_source=args.method).aero
-    CL, CD, Cmn = jax.vmap(model.coefficients)(np.deg2rad(alpha_deg))
+    CL, CD, Cmn = _aero_table(model, np.deg2rad(alpha_deg))
     payload = {"alpha_deg": tolist(alpha_deg), "CL": tolist(CL), "CD": tolist(CD), "Cmn": tolist(Cmn)}
     check_payload(payload)
     if args.plot:
@@ -273,11 +279,18 @@ def _sensitivity(args):
     emit(args, payload)
 
 
-def _moment(args):
+@cached(name="moment_table")
+def _moment_table(vehicle, alpha, speed, rho, *, approximate):
+    """Cmg (eq 3.19; eq 3.21 with ``approximate``) at each angle of attack (rad)."""
     import jax
-    import jax.numpy as jnp
 
     from ..statics import moment_coefficient
+
+    return jax.vmap(lambda a: moment_coefficient(vehicle, a, speed, rho, approximate=approximate))(alpha)
+
+
+def _moment(args):
+    import jax.numpy as jnp
 
     vehicle = vehicle_from_args(args)
     V = parse_float(args.speed, "--speed", minimum=0.0)
@@ -288,9 +301,7 @@ def _moment(args):
         check_figure_path(args.plot)
     rho = vehicle.air_density(delta_T=args.delta_t)
     speed = jnp.asarray(V, float)  # a JAX number: an overflow is inf (refused below), not a Python OverflowError
-    Cmg = jax.vmap(lambda a: moment_coefficient(vehicle, a, speed, rho, approximate=args.approximate))(
-        np.deg2rad(alpha_deg)
-    )
+    Cmg = _moment_table(vehicle, np.deg2rad(alpha_deg), speed, rho, approximate=bool(args.approximate))
     payload = {"alpha_deg": tolist(alpha_deg), "Cmg": tolist(Cmg)}
     check_payload(payload)
     if args.plot:
