@@ -26,6 +26,7 @@ import numpy as np
 
 from jaxstat.arrays import as_float as _asarray
 from jaxstat.atmosphere import check_condition
+from jaxstat.cache import cached
 from jaxstat.errors import InputError, result_message, succeeded
 from jaxstat.statics import (
     SENSITIVITY_PARAMETERS,
@@ -201,9 +202,9 @@ def project_start(problem: DesignProblem, x0=None):
     return xp, notes
 
 
-@eqx.filter_jit
+@cached(name="design_evaluation")
 def evaluate(problem: DesignProblem, x) -> Evaluation:
-    """``problem.evaluate(x)``, jitted (one compile per problem structure)."""
+    """``problem.evaluate(x)``, jitted (one compile per problem structure, kept by ``jaxstat.cache``)."""
     return problem.evaluate(x)
 
 

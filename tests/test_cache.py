@@ -238,3 +238,14 @@ def test_warm_run_traces_no_jaxstat_function(tmp_path):
 
     assert traced(tmp_path) != "[]"  # the probe sees jaxstat's functions traced on a cold run
     assert traced(tmp_path) == "[]"
+
+
+def test_warm_runs_the_named_commands_and_writes_only_the_cache(tmp_path):
+    target = tmp_path / "cache"
+    proc = _run(["warm", "--commands", "atmosphere,hull"], target)
+    assert [line.split(":")[0] for line in proc.stdout.splitlines()] == ["atmosphere", "hull"]
+    assert all(line.endswith("(ok)") for line in proc.stdout.splitlines())
+    assert json.loads(_run(["cache", "info", "--json"], target).stdout)["entries"] > 0
+    bad = subprocess.run([sys.executable, "-m", "jaxstat.cli", "warm", "--commands", "nonsense"], capture_output=True,
+                         text=True, env=_env(target))
+    assert bad.returncode == 2 and "--commands: nonsense" in bad.stderr
