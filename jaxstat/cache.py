@@ -431,6 +431,7 @@ def cached(fn=None, *, name, notice=None):
             return jitted(*args, **kwargs)
         return entry([leaf for leaf in leaves if eqx.is_array(leaf)])
 
+    wrapper.lower = jitted.lower  # as eqx.filter_jit: lower (trace) without the store
     return wrapper
 
 
