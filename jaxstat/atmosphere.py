@@ -24,7 +24,6 @@ from __future__ import annotations
 import equinox as eqx
 import jax.numpy as jnp
 import numpy as np
-import optimistix as optx
 
 from .constants import (
     EARTH_RADIUS_M,
@@ -220,6 +219,8 @@ def envelope_volume_for_payload(
     volume carries raises ``SolveError`` (``jaxstat.errors.checked``); with ``throw=False`` read
     the result: the function then returns (Vg, ``PayloadResults`` item).
     """
+    import optimistix as optx  # here: the atmosphere commands need no root finder
+
     rho_a = air_density(height_m, delta_T)  # checks a concrete condition
     rho_g = helium_density(rho_a, purity)
 

@@ -29,6 +29,7 @@ import jax.numpy as jnp
 import numpy as np
 import optax
 
+from jaxstat.cache import cached
 from jaxstat.errors import InputError
 
 from .problem import DesignProblem
@@ -41,10 +42,26 @@ def step_trace_count():
     return eqx.debug.get_num_traces(_step_body)
 
 
-def optimizer(method: str, memory_size: int = 10):
-    """The optax transformation for ``method`` (cached: the same object keeps the same
+class Optimizer(eqx.Module):
+    """The optax transformation of ``method`` and ``memory_size`` (``init``, ``update``), named
+    by them: a pytree without leaves whose repr is stable across processes, so the step that
+    takes it can be exported and kept (``jaxstat.cache``)."""
+
+    method: str = eqx.field(static=True)
+    memory_size: int = eqx.field(static=True)
+
+    def init(self, params):
+        return _optimizer(self.method, self.memory_size).init(params)
+
+    def update(self, *args, **kwargs):
+        return _optimizer(self.method, self.memory_size).update(*args, **kwargs)
+
+
+def optimizer(method: str, memory_size: int = 10) -> Optimizer:
+    """The optax transformation for ``method`` (equal arguments, equal objects: the same
     compiled step). Adam's learning rate lives in its state (``inject_hyperparams``)."""
-    return _optimizer(str(method), int(memory_size))
+    _optimizer(str(method), int(memory_size))  # an unknown method: InputError here
+    return Optimizer(str(method), int(memory_size))
 
 
 @functools.lru_cache(maxsize=None)
@@ -93,7 +110,7 @@ def _step_body(problem: DesignProblem, opt, method, u, state):
     return u_next, state, value, g, pg_norm
 
 
-_step = eqx.filter_jit(_step_body)
+_step = cached(_step_body, name="optimizer_step", notice="the optimiser step")
 
 
 @dataclasses.dataclass

@@ -2,9 +2,9 @@
 
 One package, one module per chapter: ``statics`` (atmosphere, hull, aero, tension, trim,
 sensitivity, moment), ``tether`` (cable), ``linear`` (stability, response), ``dynamics``
-(simulate), ``study`` (montecarlo, sweep). Each registers its subcommands; heavy
-dependencies (diffrax, matplotlib) are imported inside the handlers, so ``jaxstat --help``
-loads neither.
+(simulate), ``study`` (montecarlo, sweep), ``design`` (build), ``maintenance`` (cache info|clear,
+warm). Each registers its subcommands; heavy dependencies (diffrax, matplotlib) are imported inside
+the handlers, so ``jaxstat --help`` loads neither.
 
 Errors are reported by type (``common.run_command``): ``InputError`` as
 ``jaxstat CMD: error: <flag>: <message>`` (the library's argument name mapped to the flag by
@@ -13,7 +13,7 @@ Errors are reported by type (``common.run_command``): ``InputError`` as
 
 from __future__ import annotations
 
-from . import design, dynamics, linear, statics, study, tether
+from . import design, dynamics, linear, maintenance, statics, study, tether
 from .common import Parser, run_command
 
 PROG = "jaxstat"
@@ -22,7 +22,7 @@ PROG = "jaxstat"
 def build_parser():
     parser = Parser(prog=PROG, description="Differentiable tethered-aerostat analysis (SI units, degrees at the edges).")
     sub = parser.add_subparsers(dest="command", required=True, parser_class=Parser)
-    for module in (statics, tether, linear, dynamics, study, design):
+    for module in (statics, tether, linear, dynamics, study, design, maintenance):
         module.register(sub)
     return parser
 

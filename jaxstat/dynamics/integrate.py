@@ -33,6 +33,7 @@ import numpy as np
 
 from ..arrays import as_float
 from ..arrays import is_concrete as _concrete
+from ..cache import cached
 from ..errors import InputError, SolveError
 from ..numerics import BlockTridiagonal, DenseStageSolve, Rodas4
 from .model import ENVELOPE_STATES, NODE_STATES, DynamicsModel, body_to_earth, state_size
@@ -178,7 +179,7 @@ def initial_state(model: DynamicsModel, *, height=None, yaw=math.pi):
     return model.join(node_vel, node_pos, env)
 
 
-_initial_state_jit = eqx.filter_jit(initial_state)
+_initial_state_jit = cached(initial_state, name="initial_state")
 
 
 def state_outputs(model: DynamicsModel, t, y, wind):
@@ -396,7 +397,7 @@ def _inputs_checked_on_host():
         _errors.branched_error_if_impl_jit = jitted
 
 
-@eqx.filter_jit
+@cached(name="simulate", notice="simulate")
 def solve(model: DynamicsModel, wind, y0, ts, config: SolveConfig) -> Trajectory:
     """Integrate ``model`` from ``y0`` over the save times ``ts`` in ``wind`` as ``config``
     says (one compiled function; ``simulate`` and ``jaxstat.batch`` call it). The

@@ -14,14 +14,18 @@ import tomllib
 from importlib import resources
 from pathlib import Path
 
-import equinox as eqx
 import numpy as np
 
 from .. import aero as aero_mod
 from .. import apparent_mass, geometry
 from ..atmosphere import Atmosphere, air_density, check_condition, purity_from_gross_lift
+from ..cache import cached
 from ..errors import InputError
 from ._model import Aerostat, Envelope, MassProperties, Tether, with_combined_cg
+
+# the hull integrals of the apparent masses: one compiled program (kept by jaxstat.cache), not
+# a few hundred eager operations at every load
+_apparent_mass_matrices = cached(apparent_mass.apparent_mass_matrices, name="apparent_mass")
 
 # ----------------------------------------------------------------------------------------
 # Vehicle files
@@ -378,11 +382,6 @@ def _build_aero(flat, curve_scales):
         CD_scale=curve_scales.get("CD", 1.0),
         Cmn_scale=curve_scales.get("Cmn", 1.0),
     )
-
-
-# one compiled call instead of some thirty eager operations, each its own executable (the hull's
-# quadratures): loading a vehicle is on every command's path
-_apparent_mass_matrices = eqx.filter_jit(apparent_mass.apparent_mass_matrices)
 
 
 def build_vehicle(flat, curve_scales=None) -> Aerostat:
