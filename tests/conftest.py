@@ -1,7 +1,12 @@
 import os
 import pathlib
 
-import jax
+# The tests' compilation cache (jaxstat.cache) is their own, beside pytest's, shared by the xdist
+# workers and kept between runs (the warm suite), never the user's cache: a test that patches
+# library code switches the store off itself (JAXSTAT_CACHE=off).
+os.environ.setdefault("JAXSTAT_CACHE_DIR", str(pathlib.Path(__file__).resolve().parents[1] / ".pytest_cache" / "jaxstat"))
+
+import jax  # noqa: E402
 
 jax.config.update("jax_enable_x64", True)
 

@@ -179,6 +179,7 @@ def test_simulation_1_same_numbers_as_unrolled_solve(case, monkeypatch):
     def unrolled(self, m):
         return UnrolledRodas4(stage_solve=dyn.TetherStageSolve(m))
 
+    monkeypatch.setenv("JAXSTAT_CACHE", "off")  # a patched solver must not reach the program store
     monkeypatch.setattr(integrate.SolveConfig, "make_solver", unrolled)
     monkeypatch.setattr(integrate, "_model_rhs", lambda m, t, y, w: m.rhs(t, y, w))
     # checkpoints only matter in reverse mode; a value of its own makes this a fresh trace

@@ -210,7 +210,7 @@ def _tension(args):
         raise InputError("--alpha", f"{args.alpha}: give one angle for the table (the plot shows several)")
     if args.plot:
         check_figure_path(args.plot)
-    rho = vehicle.air_density(delta_T=args.delta_t)
+    rho = vehicle.air_density(delta_T=_delta_t(args, vehicle))
     T1, g1 = tension(vehicle, np.deg2rad(alpha[0]), speeds, rho)  # eager: the library checks the speeds
     payload = {"speed_ms": tolist(speeds), "T1_N": tolist(T1), "gamma1_deg": tolist(np.rad2deg(g1))}
     check_payload(payload)
@@ -222,6 +222,11 @@ def _tension(args):
 
 
 # --- trim, sensitivity, moment ----------------------------------------------------------
+def _delta_t(args, vehicle):
+    """--delta-t, or the vehicle file's operating ISA offset when the flag is not given."""
+    return float(vehicle.operating.delta_T) if args.delta_t is None else args.delta_t
+
+
 def _trim(args):
     import jax
 
@@ -231,7 +236,7 @@ def _trim(args):
     speeds = parse_range(args.speed, "--speed", minimum=0.0)
     if args.plot:
         check_figure_path(args.plot)
-    dT = args.delta_t
+    dT = _delta_t(args, vehicle)
     res = trim_sweep(vehicle, speeds, np.array([dT]), approximate=args.approximate)
     res = jax.tree.map(lambda v: np.asarray(v)[0], res)
     raise_if_failed(res.result, "trim", lambda i: f"at {speeds[i]:g} m/s, ISA{dT:+g} K")
@@ -263,7 +268,7 @@ def _sensitivity(args):
     speeds = parse_range(args.speed, "--speed", minimum=0.0)
     if args.plot:
         check_figure_path(args.plot)
-    dalpha, dslope = sensitivities(vehicle, speeds, delta_T=args.delta_t)
+    dalpha, dslope = sensitivities(vehicle, speeds, delta_T=_delta_t(args, vehicle))
     units = {k: f"rad/{u}" if u != "1" else "rad" for k, u in SENSITIVITY_UNITS.items()}
     slope_units = {k: f"1/(rad {u})" if u != "1" else "1/rad" for k, u in SENSITIVITY_UNITS.items()}
     payload = {
@@ -275,7 +280,7 @@ def _sensitivity(args):
     }
     check_payload(payload)
     if args.plot:
-        save_figure(load_plotting().sensitivity_figure(**sensitivity_study(vehicle, args.delta_t)), args.plot)
+        save_figure(load_plotting().sensitivity_figure(**sensitivity_study(vehicle, _delta_t(args, vehicle))), args.plot)
     emit(args, payload)
 
 
@@ -299,8 +304,11 @@ def _moment(args):
     alpha_deg = parse_angle_deg(args.alpha, "--alpha")
     if args.plot:
         check_figure_path(args.plot)
-    rho = vehicle.air_density(delta_T=args.delta_t)
+    rho = vehicle.air_density(delta_T=_delta_t(args, vehicle))
     speed = jnp.asarray(V, float)  # a JAX number: an overflow is inf (refused below), not a Python OverflowError
+    from ..statics import check_moment_inputs
+
+    check_moment_inputs(vehicle, speed, rho)  # the library's checks, on the host (the table is compiled)
     Cmg = _moment_table(vehicle, np.deg2rad(alpha_deg), speed, rho, approximate=bool(args.approximate))
     payload = {"alpha_deg": tolist(alpha_deg), "Cmg": tolist(Cmg)}
     check_payload(payload)
@@ -342,7 +350,7 @@ def register(sub):
 
     p = sub.add_parser("trim", help="trim angle and static stability over speeds")
     p.add_argument("--speed", default="0:25:1", help="wind speeds, m/s")
-    p.add_argument("--delta-t", type=finite_float, default=15.0, help="ISA offset, K")
+    p.add_argument("--delta-t", type=finite_float, default=None, help="ISA offset, K (default: the vehicle's)")
     p.add_argument("--approximate", action="store_true", help="use the approximate eqs 3.20-3.22")
     add_vehicle_options(p)
     add_output_options(p)
@@ -350,7 +358,7 @@ def register(sub):
 
     p = sub.add_parser("sensitivity", help="exact derivatives of trim and slope w.r.t. parameters")
     p.add_argument("--speed", default="25", help="wind speeds, m/s")
-    p.add_argument("--delta-t", type=finite_float, default=15.0, help="ISA offset, K")
+    p.add_argument("--delta-t", type=finite_float, default=None, help="ISA offset, K (default: the vehicle's)")
     add_vehicle_options(p)
     add_output_options(p)
     p.set_defaults(func=_sensitivity)
@@ -358,7 +366,7 @@ def register(sub):
     p = sub.add_parser("moment", help="Cmg vs alpha at one speed")
     p.add_argument("--speed", default="5", help="wind speed, m/s")
     p.add_argument("--alpha", default="-10:10:0.5", help="angles of attack, deg")
-    p.add_argument("--delta-t", type=finite_float, default=15.0, help="ISA offset, K")
+    p.add_argument("--delta-t", type=finite_float, default=None, help="ISA offset, K (default: the vehicle's)")
     p.add_argument("--approximate", action="store_true", help="use the approximate eq 3.21")
     add_vehicle_options(p)
     add_output_options(p)

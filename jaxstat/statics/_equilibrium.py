@@ -82,13 +82,20 @@ def moment_coefficient(vehicle, alpha, speed, rho, *, approximate=False):
     """Cmg = Mg / (q0 S c), eq 3.16 (or eq 3.21 with ``approximate``). Needs a dynamic pressure
     q0 > 0: concrete speeds are checked (``InputError("speed")`` at 0 m/s, or where q0 underflows
     to 0 at a speed that is positive but tiny)."""
+    qSc = check_moment_inputs(vehicle, speed, rho)
+    return moment_about_cg(vehicle, alpha, speed, rho, approximate=approximate) / qSc
+
+
+def check_moment_inputs(vehicle, speed, rho):
+    """The checks of ``moment_coefficient`` (speed, density, q0 > 0 where concrete), for a caller
+    that evaluates Cmg inside its own compiled function; returns q0 S c."""
     check_speed(speed)
     check_density(rho)
     qSc = dynamic_pressure(rho, speed) * vehicle.envelope.reference_area * vehicle.envelope.reference_length
     if concrete(qSc) and not np.all(np.asarray(qSc) > 0.0):
         raise InputError("speed", f"Cmg = Mg / (q0 S c) needs a dynamic pressure q0 > 0; at {np.min(speed):g} m/s "
                          "q0 is 0 (use the dimensional moment Mg at zero wind)")
-    return moment_about_cg(vehicle, alpha, speed, rho, approximate=approximate) / qSc
+    return qSc
 
 
 def moment_slope_closed_form(vehicle, alpha, speed, rho):
