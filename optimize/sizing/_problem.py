@@ -1,0 +1,365 @@
+"""The sizing problem: a design, the design variables free to move (with bounds), the
+requirements (payload, height, speeds, temperatures, free lift, trim band, safety factor,
+blow-by) and the objective (envelope volume, total mass or fabric area).
+
+Every constraint is a differentiable function of the design through ``build``, written as
+g(x) >= 0 on the library's outputs, one entry per condition (``constraint_vector``), each
+scaled to be of order one:
+
+- ``free_lift``: 1 - (WS + W_tether) / Bg at each temperature (eq 1.10 read as a margin:
+  the gross lift, less the fraction FL held as free lift, carries the structure, payload
+  included, and a tether of length Kt * height) >= FL;
+- ``trim_min_deg``, ``trim_max_deg``: the trim angle (``jaxstat.statics.trim``; where the
+  moment does not change sign inside +-30 deg, its continuation past the bracket,
+  ``optimize.problem``) inside the band at every condition;
+- ``static_stability``: dCmg/dalpha (eq 3.17) < 0 at every condition with wind;
+- ``dynamic_stability``: the smooth margin of the linear model (``jaxstat.linear``) >= 0;
+- ``tether_strength``: safety factor * T1 at the top speed <= the tether's breaking strength;
+- ``blowby_m`` (when a limit is given): the PA-2 blow-by at the top speed <= the limit.
+"""
+
+from __future__ import annotations
+
+import math
+
+import equinox as eqx
+import jax
+import jax.numpy as jnp
+import numpy as np
+
+from jaxstat.arrays import as_float
+from jaxstat.atmosphere import Atmosphere, check_condition, envelope_volume_for_payload
+from jaxstat.errors import InputError
+from jaxstat.statics import TRIM_BRACKET, check_speed
+
+from ..objectives import BlowBy, Evaluation, StabilityMargin, TrimBand
+from ..problem import DesignProblem
+from ._standin import Design, breaking_strength, build, fabric_area
+
+OBJECTIVES = ("volume", "mass", "fabric-area")
+OBJECTIVE_UNITS = {"volume": "m3", "mass": "kg", "fabric-area": "m2"}
+
+# name: (getter on the design, unit, default bounds)
+VARIABLES = {
+    "max_diameter": (lambda d: d.max_diameter, "m", (6.0, 20.0)),
+    "fin_scale": (lambda d: d.fin_scale, "", (0.6, 1.6)),
+    "XC": (lambda d: d.XC, "m", (5.0, 20.0)),
+    "ZC": (lambda d: d.ZC, "m", (6.0, 15.0)),
+    "tether_diameter": (lambda d: d.tether_diameter, "m", (0.006, 0.03)),
+}
+
+CONSTRAINTS = ("free_lift", "trim_min_deg", "trim_max_deg", "static_stability", "dynamic_stability",
+               "tether_strength", "blowby_m")
+
+TETHER_LENGTH_FACTOR = 1.1
+"""Kt of eq 1.10: the tether is this many times the operating height (its weight is carried)."""
+
+MARGIN_SCALE = 1e-3
+"""1/s: the stability margin's constraint is margin / MARGIN_SCALE >= 0 (the slowest modes of the
+test aerostat have Re ~ -1.4e-3/s)."""
+
+SLOPE_SCALE = 0.1
+"""1/rad: the static-stability constraint is -dCmg/dalpha / SLOPE_SCALE >= 0."""
+
+LIFT_SCALE = 0.1
+"""The free-lift constraint is (free-lift fraction - FL) / LIFT_SCALE >= 0."""
+
+
+class Requirements(eqx.Module):
+    """What the sized aerostat must do. payload_kg; height_m (pressure height of the
+    confluence point); delta_Ts (K, ISA offsets) and speeds (m/s): every pair is a
+    condition; free_lift (fraction of the gross lift, eq 1.10's FL); trim_band (rad,
+    (low, high)); safety_factor on the tether's breaking strength at the top speed;
+    max_blowby_m (m, inf: no limit)."""
+
+    payload_kg: jnp.ndarray = eqx.field(converter=as_float)
+    height_m: jnp.ndarray = eqx.field(converter=as_float)
+    delta_Ts: jnp.ndarray = eqx.field(converter=as_float)
+    speeds: jnp.ndarray = eqx.field(converter=as_float)
+    free_lift: jnp.ndarray = eqx.field(converter=as_float)
+    trim_band: jnp.ndarray = eqx.field(converter=as_float)
+    safety_factor: jnp.ndarray = eqx.field(converter=as_float)
+    max_blowby_m: jnp.ndarray = eqx.field(converter=as_float)
+
+
+class SizingProblem(eqx.Module):
+    """design: the starting design (the fixed fields keep their values); names (static): the
+    free variables; lower, upper: their bounds; requirements; objective_name (static, one of
+    OBJECTIVES); elements (static): PA-2 elements of the tether in the margin and blow-by;
+    has_blowby (static): whether the blow-by limit is a constraint."""
+
+    design: Design
+    names: tuple = eqx.field(static=True)
+    lower: jnp.ndarray = eqx.field(converter=as_float)
+    upper: jnp.ndarray = eqx.field(converter=as_float)
+    requirements: Requirements
+    objective_name: str = eqx.field(static=True, default="volume")
+    elements: int = eqx.field(static=True, default=40)
+    has_blowby: bool = eqx.field(static=True, default=False)
+
+    # --- variables ------------------------------------------------------------------
+    def to_unit(self, x):
+        return (jnp.asarray(x, dtype=float) - self.lower) / (self.upper - self.lower)
+
+    def from_unit(self, u):
+        return self.lower + u * (self.upper - self.lower)
+
+    def start(self):
+        """The design's own values of the free variables (numpy)."""
+        return np.array([float(VARIABLES[n][0](self.design)) for n in self.names])
+
+    def design_at(self, x) -> Design:
+        x = jnp.asarray(x, dtype=float)
+        getters = [VARIABLES[n][0] for n in self.names]
+        if not getters:
+            return self.design
+        return eqx.tree_at(lambda d: tuple(g(d) for g in getters), self.design, tuple(x[i] for i in range(len(getters))))
+
+    def vehicle(self, x):
+        """The built aerostat with payload, operating height (at the hottest temperature) and a
+        tether of Kt * height."""
+        req = self.requirements
+        d = eqx.tree_at(lambda d: d.payload_kg, self.design_at(x), req.payload_kg)
+        v = build(d)
+        op = Atmosphere(height_m=req.height_m, delta_T=jnp.max(req.delta_Ts))
+        return eqx.tree_at(lambda a: (a.operating, a.tether.length), v, (op, TETHER_LENGTH_FACTOR * req.height_m))
+
+    # --- evaluation -----------------------------------------------------------------
+    def evaluate(self, x) -> Evaluation:
+        """The trims of the built design over every condition (``optimize.problem``)."""
+        req = self.requirements
+        p = DesignProblem(vehicle=self.vehicle(x), names=(), lower=np.zeros(0), upper=np.zeros(0),
+                          speeds=req.speeds, delta_Ts=req.delta_Ts, objective=TrimBand(0.0, 0.0))
+        return p.evaluate(jnp.zeros(0))
+
+    def objective(self, x):
+        """The objective (m^3, kg or m^2) of design x."""
+        if self.objective_name == "volume":
+            return self.vehicle(x).envelope.hull_volume
+        if self.objective_name == "mass":
+            v = self.vehicle(x)
+            return v.total_mass(v.air_density())
+        d = self.design_at(x)
+        return fabric_area(d)
+
+    def measures(self, x):
+        """{name: per-condition values} in physical units, and the evaluation."""
+        req = self.requirements
+        ev = self.evaluate(x)
+        v = ev.vehicle
+        tether_weight = v.tether.unit_weight * v.tether.length
+        lift = 1.0 - (v.mass.structural_weight + tether_weight) / v.gross_lift(ev.rho)
+        windy = ev.speeds > 0.0
+        # double where: the -inf slope at zero wind must not reach the gradient
+        slope = jnp.where(windy[None, :], ev.dCmg_dalpha, -1.0)
+        margin = StabilityMargin(elements=self.elements).margin(ev)
+        top = jnp.argmax(ev.speeds)
+        T1 = ev.T1[:, top]
+        out = {
+            "free_lift": lift,
+            "alpha": ev.alpha,
+            "slope": slope,
+            "windy": jnp.broadcast_to(windy[None, :], ev.alpha.shape),
+            "margin": margin,
+            "T1_top": T1,
+            "breaking": breaking_strength(self.design_at(x)),
+        }
+        if self.has_blowby:
+            blow = BlowBy(elements=self.elements)
+            blow = BlowBy(elements=self.elements)
+            per_T = ("delta_Ts", "rho", "alpha", "trimmed", "dCmg_dalpha", "T1", "gamma1", "result")
+
+            def at(i):  # the Evaluation of temperature i alone: BlowBy takes the mean over temperatures
+                parts = jax.tree.map(lambda a: a[i:i + 1], tuple(getattr(ev, k) for k in per_T))
+                return Evaluation(vehicle=v, speeds=ev.speeds, **dict(zip(per_T, parts)))
+
+            out["blowby"] = jnp.stack([blow(at(i)) for i in range(ev.delta_Ts.shape[0])])
+        return out, ev
+
+    def constraints(self, x):
+        """{name: g (per condition, flattened)}: scaled constraints, feasible where g >= 0."""
+        req = self.requirements
+        m, _ = self.measures(x)
+        lo, hi = req.trim_band[0], req.trim_band[1]
+        width = hi - lo
+        windy = m["windy"].ravel()
+        g = {
+            "free_lift": (m["free_lift"] - req.free_lift) / LIFT_SCALE,
+            "trim_min_deg": ((m["alpha"] - lo) / width).ravel(),
+            "trim_max_deg": ((hi - m["alpha"]) / width).ravel(),
+            # no constraint at zero wind (there is no aerodynamic moment): a satisfied dummy
+            "static_stability": jnp.where(windy, -m["slope"].ravel() / SLOPE_SCALE, 1.0),
+            "dynamic_stability": jnp.atleast_1d(m["margin"] / MARGIN_SCALE),
+            "tether_strength": 1.0 - req.safety_factor * m["T1_top"] / m["breaking"],
+        }
+        if self.has_blowby:
+            g["blowby_m"] = 1.0 - m["blowby"] / req.max_blowby_m
+        return g
+
+    def constraint_vector(self, x):
+        return jnp.concatenate([jnp.atleast_1d(v) for v in self.constraints(x).values()])
+
+    def report(self, x, multipliers=None, *, tol=1e-6):
+        """{name: {"value", "limit", "satisfied", "active"}} in physical units (the worst
+        condition of each), plus "trim_exists". multipliers: the solver's (one per entry of
+        ``constraint_vector``); a constraint is active where a multiplier is positive, or,
+        without multipliers, where its scaled value is within ``tol`` of zero."""
+        req = self.requirements
+        m, ev = jax.device_get(_measures(self, jnp.asarray(x, dtype=float)))
+        g = jax.device_get(_constraints(self, jnp.asarray(x, dtype=float)))
+        lam = {}
+        if multipliers is not None:
+            k = 0
+            for name, gi in g.items():
+                n = np.size(gi)
+                lam[name] = np.asarray(multipliers[k:k + n])
+                k += n
+        lo, hi = np.rad2deg(np.asarray(req.trim_band))
+        alpha = np.rad2deg(np.asarray(m["alpha"]))
+        windy = np.asarray(m["windy"])
+        slope = np.asarray(m["slope"])[windy]
+        rows = {
+            "free_lift": (float(np.min(m["free_lift"])), float(req.free_lift), ">="),
+            "trim_min_deg": (float(alpha.min()), float(lo), ">="),
+            "trim_max_deg": (float(alpha.max()), float(hi), "<="),
+            "static_stability": (float(slope.max()) if slope.size else -math.inf, 0.0, "<"),
+            "dynamic_stability": (float(m["margin"]), 0.0, ">="),
+            "tether_strength": (float(req.safety_factor * np.max(m["T1_top"])), float(m["breaking"]), "<="),
+        }
+        if "blowby" in m:
+            rows["blowby_m"] = (float(np.max(m["blowby"])), float(req.max_blowby_m), "<=")
+        out = {}
+        for name, (value, limit, _) in rows.items():
+            gi = np.asarray(g[name])
+            active = bool(np.any(lam[name] > 0.0)) if name in lam else bool(np.min(gi) <= tol)
+            out[name] = {"value": value, "limit": limit, "satisfied": bool(np.min(gi) >= -tol), "active": active}
+        trimmed = np.asarray(ev.trimmed)
+        out["trim_exists"] = {"value": int(trimmed.sum()), "limit": int(trimmed.size),
+                              "satisfied": bool(trimmed.all()), "active": False}
+        return out
+
+
+@eqx.filter_jit
+def _measures(problem, x):
+    return problem.measures(x)
+
+
+@eqx.filter_jit
+def _constraints(problem, x):
+    return problem.constraints(x)
+
+
+def _finite(name, value, argument):
+    try:
+        v = float(value)
+    except (TypeError, ValueError):
+        raise InputError(argument, f"{name}={value!r}: must be a number") from None
+    if not math.isfinite(v):
+        raise InputError(argument, f"{name}={value!r}: must be a finite number")
+    return v
+
+
+def sizing_problem(design, *, payload_kg, height_m, delta_Ts, speeds, free_lift=0.12, trim_band_deg=(-5.0, 6.0),
+                   safety_factor=3.0, max_blowby_m=None, objective="volume", fix=(), bounds=None,
+                   elements=40) -> SizingProblem:
+    """Check the requirements and build a ``SizingProblem``.
+
+    design: the starting ``Design``; fix: names of VARIABLES held at the design's values;
+    bounds: {name: (low, high)} overriding VARIABLES' defaults. Raises ``InputError`` naming
+    the argument: a non-positive payload, a condition outside the atmosphere model, an empty
+    trim band, a payload the largest hull inside the bounds cannot lift (eq 1.10), ...
+    """
+    if objective not in OBJECTIVES:
+        raise InputError("objective", f"{objective!r}: choose from {', '.join(OBJECTIVES)}")
+    payload_kg = _finite("payload_kg", payload_kg, "payload_kg")
+    if payload_kg < 0.0:
+        raise InputError("payload_kg", f"{payload_kg:g} kg: must be >= 0")
+    height_m = _finite("height_m", height_m, "height_m")
+    if height_m <= 0.0:
+        raise InputError("height_m", f"{height_m:g} m: the operating height must be above sea level (> 0 m)")
+    delta_Ts = np.atleast_1d(np.asarray(delta_Ts, dtype=float))
+    speeds = np.atleast_1d(np.asarray(speeds, dtype=float))
+    if delta_Ts.size == 0:
+        raise InputError("delta_Ts", "give at least one ISA offset (K)")
+    check_condition(height_m, delta_Ts, delta_T_name="delta_Ts")
+    if speeds.size == 0 or not np.any(speeds >= 0.5):
+        raise InputError("speeds", f"{speeds.tolist()}: need at least one wind speed >= 0.5 m/s (the linear model's "
+                         "smallest)")
+    check_speed(speeds, "speeds")
+    free_lift = _finite("free_lift", free_lift, "free_lift")
+    if not 0.0 <= free_lift < 1.0:
+        raise InputError("free_lift", f"{free_lift:g}: the free-lift fraction must be in [0, 1)")
+    lo, hi = (_finite("trim_band_deg", b, "trim_band_deg") for b in trim_band_deg)
+    bracket = math.degrees(float(TRIM_BRACKET))
+    if not (-bracket < lo < hi < bracket):
+        raise InputError("trim_band_deg", f"{lo:g}:{hi:g} deg: need low < high inside the trim search bracket "
+                         f"(+-{bracket:g} deg)")
+    safety_factor = _finite("safety_factor", safety_factor, "safety_factor")
+    if safety_factor < 1.0:
+        raise InputError("safety_factor", f"{safety_factor:g}: must be >= 1")
+    if max_blowby_m is None:
+        max_blowby_m = math.inf
+    else:
+        max_blowby_m = _finite("max_blowby_m", max_blowby_m, "max_blowby_m")
+        if max_blowby_m <= 0.0:
+            raise InputError("max_blowby_m", f"{max_blowby_m:g} m: must be positive")
+    fix = tuple(fix or ())
+    for name in fix:
+        if name not in VARIABLES:
+            raise InputError("fix", f"{name}: not a design variable; choose from {', '.join(VARIABLES)}")
+    bounds = dict(bounds or {})
+    for name in bounds:
+        if name not in VARIABLES:
+            raise InputError("bounds", f"{name}: not a design variable; choose from {', '.join(VARIABLES)}")
+    names = tuple(n for n in VARIABLES if n not in fix)
+    if not names:
+        raise InputError("fix", "every design variable is fixed: nothing to size")
+    lower, upper = [], []
+    for n in names:
+        a, b = (_finite(n, v, "bounds") for v in bounds.get(n, VARIABLES[n][2]))
+        if not a < b:
+            raise InputError("bounds", f"{n}=({a:g}, {b:g}): need low < high")
+        lower.append(a)
+        upper.append(b)
+    req = Requirements(payload_kg=payload_kg, height_m=height_m, delta_Ts=delta_Ts, speeds=speeds,
+                       free_lift=free_lift, trim_band=np.deg2rad([lo, hi]), safety_factor=safety_factor,
+                       max_blowby_m=max_blowby_m)
+    problem = SizingProblem(design=design, names=names, lower=np.array(lower), upper=np.array(upper),
+                            requirements=req, objective_name=objective, elements=elements,
+                            has_blowby=math.isfinite(max_blowby_m))
+    _check_liftable(problem)
+    return problem
+
+
+def _check_liftable(problem: SizingProblem):
+    """A payload the largest envelope inside the bounds cannot lift is a bad request: compare
+    the largest design's gas volume with eq 1.10's volume for the payload at the hottest
+    temperature (``jaxstat.atmosphere.envelope_volume_for_payload``, the thesis's hull shape and
+    the design's fabric)."""
+    req = problem.requirements
+    x_big = np.array([problem.upper[i] if n in SIZE_VARIABLES else problem.start()[i]
+                      for i, n in enumerate(problem.names)])
+    v = problem.vehicle(jnp.asarray(x_big))
+    dT = float(np.max(req.delta_Ts))
+    rho = v.air_density(delta_T=dT)
+    tether_weight = v.tether.unit_weight * v.tether.length
+    carried = float((1.0 - req.free_lift) * v.gross_lift(rho) - v.mass.structural_weight - tether_weight)
+    if carried < 0.0:
+        d = problem.design
+        try:
+            need = float(envelope_volume_for_payload(
+                float(req.payload_kg), float(req.height_m), dT, purity=float(d.purity),
+                free_lift_fraction=float(req.free_lift), tether_length_factor=TETHER_LENGTH_FACTOR,
+                tether_unit_mass_kgm=float(v.tether.unit_mass), fabric_areal_mass_kgm2=float(d.fabric_kgm2),
+                fixed_mass_kg=float(d.fixed_kg), volume_guess_m3=float(v.envelope.gas_volume)))
+            need_text = f"eq 1.10 needs about {need:.0f} m^3 of gas"
+        except RuntimeError:  # eqx.error_if: no volume at all carries it
+            need_text = "no envelope volume carries it (eq 1.10)"
+        raise InputError("payload_kg", f"{float(req.payload_kg):g} kg at {float(req.height_m):g} m, ISA{dT:+g} K with "
+                         f"free lift {float(req.free_lift):g}: the largest envelope inside the bounds "
+                         f"({float(v.envelope.gas_volume):.0f} m^3 of gas) cannot lift it ({need_text}); "
+                         "raise the size bounds or lower the payload")
+
+
+SIZE_VARIABLES = ("max_diameter", "hull_length")
+"""The variables that make the envelope larger at their upper bound."""
