@@ -17,6 +17,7 @@ import numpy as np
 
 from jaxstat.cli.common import (
     Parser,
+    atomic_write,
     add_vehicle_options,
     check_figure_path,
     emit,
@@ -205,12 +206,117 @@ def build_parser():
         p.add_argument("--json", action="store_true", help="print one JSON document on stdout")
         p.add_argument("--plot", metavar="FILE.png", help="write the trim curves before and after")
         p.set_defaults(func=_place)
+    _add_size_parser(sub)
     return parser
 
 
 def main(argv=None):
     args = build_parser().parse_args(argv)
     return run_command(PROG, args.command, args.func, args)
+
+
+# --- size: aerostat sizing (optimize.sizing) ----------------------------------------------
+def _parse_band(text, flag):
+    parts = text.split(":")
+    if len(parts) != 2:
+        raise InputError(flag, f"{text!r}: expected LOW:HIGH in degrees (e.g. -5:6)")
+    return tuple(parse_float(p, flag) for p in parts)
+
+
+def _size(args):
+    from .sizing import constraint_report, load_design, sizing_problem, size, sized_vehicle, vehicle_toml
+
+    payload = parse_float(args.payload_kg, "--payload-kg")
+    height = parse_float(args.height, "--height")
+    delta_Ts = parse_range(args.delta_t, "--delta-t")
+    speeds = parse_range(args.speeds, "--speeds", minimum=0.0)
+    free_lift = parse_float(args.free_lift, "--free-lift")
+    band = _parse_band(args.trim_band_deg, "--trim-band-deg")
+    sf = parse_float(args.safety_factor, "--safety-factor")
+    blowby = None if args.max_blowby_m is None else parse_float(args.max_blowby_m, "--max-blowby-m")
+    if args.plot:
+        check_figure_path(args.plot)
+    if args.out:
+        from jaxstat.cli.common import check_output_path
+
+        check_output_path(args.out, "--out", (".toml",))
+    design = load_design(args.design)
+    problem = sizing_problem(design, payload_kg=payload, height_m=height, delta_Ts=delta_Ts, speeds=speeds,
+                             free_lift=free_lift, trim_band_deg=band, safety_factor=sf, max_blowby_m=blowby,
+                             objective=args.objective, fix=args.fix or ())
+    sol = size(problem)
+    report = constraint_report(problem, sol)
+    feasible = all(r["satisfied"] for r in report.values())
+    converged = bool(sol.converged and feasible)
+    vehicle = sized_vehicle(problem, sol.x)
+    vehicle_file = None
+    if converged and args.out:
+        text = vehicle_toml(vehicle, name="sized-aerostat",
+                            description=f"sized by jaxstat-optimize size for {payload:g} kg at {height:g} m")
+
+        def write(tmp):
+            with open(tmp, "w") as fh:
+                fh.write(text)
+
+        atomic_write(args.out, write, suffix=".toml", flag="--out")
+        vehicle_file = args.out
+    from .sizing import OBJECTIVE_UNITS, VARIABLES
+
+    design_out = {f"{n}_{VARIABLES[n][1]}" if VARIABLES[n][1] else n: float(v) for n, v in sol.as_dict().items()}
+    payload_json = {
+        "design": design_out,
+        "hull_volume_m3": float(vehicle.envelope.hull_volume),
+        "objective": float(sol.objective),
+        "objective_name": args.objective,
+        "objective_unit": OBJECTIVE_UNITS[args.objective],
+        "constraints": report,
+        "converged": converged,
+        "iterations": int(sol.iterations),
+        "vehicle_file": vehicle_file,
+    }
+    if args.plot:
+        from .sizing import sizing_figure_arrays
+
+        figure = load_plotting().sizing_figure(**sizing_figure_arrays(problem, sol))
+        save_figure(figure, args.plot)
+    lines = [f"size: {', '.join(f'{k}={v:.4g}' for k, v in design_out.items())}",
+             f"{args.objective} {sol.objective:.6g} {OBJECTIVE_UNITS[args.objective]}, hull volume "
+             f"{payload_json['hull_volume_m3']:.1f} m^3, {sol.iterations} iterations, "
+             f"{'converged' if converged else 'NOT converged'}"]
+    lines += [f"  {k}: {r['value']:.6g} (limit {r['limit']:.6g}) {'ok' if r['satisfied'] else 'VIOLATED'}"
+              f"{' active' if r['active'] else ''}" for k, r in report.items()]
+    if vehicle_file:
+        lines.append(f"vehicle file: {vehicle_file}")
+    emit(args, payload_json, lines)
+    if not converged:
+        bad = [k for k, r in report.items() if not r["satisfied"]]
+        why = (f"constraint(s) {', '.join(bad)} violated" if bad else
+               f"the KKT conditions are not met (projected-gradient norm {sol.kkt:.3g})")
+        raise SolveError("size", f"no sized design: the augmented Lagrangian did not converge after {sol.outer} "
+                         f"multiplier updates ({why}); no vehicle file written; widen the bounds or relax the "
+                         "requirements")
+
+
+def _add_size_parser(sub):
+    from .sizing import OBJECTIVES, VARIABLES
+
+    p = sub.add_parser("size", help="size an aerostat: the smallest envelope that meets the requirements")
+    p.add_argument("--payload-kg", required=True, help="payload mass, kg")
+    p.add_argument("--height", required=True, help="operating pressure height of the confluence point, m")
+    p.add_argument("--delta-t", default="0:30:15", help="ISA offsets, K (start:stop:step or a,b,c)")
+    p.add_argument("--speeds", default="0:25:5", help="wind speeds, m/s (start:stop:step or a,b,c)")
+    p.add_argument("--free-lift", default="0.12", help="free-lift fraction of the gross lift (eq 1.10)")
+    p.add_argument("--trim-band-deg", default="-5:6", help="trim-angle band LOW:HIGH, deg (write --trim-band-deg=-5:6)")
+    p.add_argument("--safety-factor", default="3", help="tether breaking strength / top-speed tension, at least")
+    p.add_argument("--max-blowby-m", help="largest blow-by at the top speed, m (default: no limit)")
+    p.add_argument("--objective", choices=list(OBJECTIVES), default="volume")
+    p.add_argument("--design", default="test-aerostat-design", help="built-in design name or TOML path (the start)")
+    p.add_argument("--fix", action="extend", nargs="+", choices=list(VARIABLES), metavar="NAME",
+                   help=f"hold a design variable at the design's value ({', '.join(VARIABLES)}); repeatable")
+    p.add_argument("--out", metavar="FILE.toml", help="write the sized aerostat as a vehicle file")
+    p.add_argument("--json", action="store_true", help="print one JSON document on stdout")
+    p.add_argument("--plot", metavar="FILE.png", help="write the constraint report figure")
+    p.set_defaults(func=_size)
 
 
 if __name__ == "__main__":

@@ -78,6 +78,10 @@ COMMAND_FLAGS = {
     # jaxstat-optimize
     "confluence": _OPTIMIZE,
     "cg": _OPTIMIZE,
+    "size": {"payload_kg": "--payload-kg", "height_m": "--height", "delta_Ts": "--delta-t", "speeds": "--speeds",
+             "free_lift": "--free-lift", "trim_band_deg": "--trim-band-deg", "safety_factor": "--safety-factor",
+             "max_blowby_m": "--max-blowby-m", "objective": "--objective", "fix": "--fix", "bounds": "--bounds",
+             "name_or_path": "--design", "design": "--design", "x0": "--design"},
 }
 
 

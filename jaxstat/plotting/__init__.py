@@ -7,6 +7,7 @@ draws: ``jaxstat.cli.common.plotting``)."""
 from ._design import design_trim_figure
 from ._dynamics import trajectory_figure
 from ._linear import damping_frequency_figure, response_figure, root_locus_figure
+from ._sizing import sizing_figure
 from ._statics import (
     SENSITIVITY_GROUPS,
     aero_figure,
@@ -27,6 +28,7 @@ __all__ = [
     "response_figure",
     "root_locus_figure",
     "sensitivity_figure",
+    "sizing_figure",
     "tension_figure",
     "trajectory_figure",
     "trim_figure",

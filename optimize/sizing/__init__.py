@@ -1,12 +1,51 @@
-"""Aerostat sizing: the smallest envelope (or mass, or fabric area) that meets the requirements."""
+"""Aerostat sizing (issue 15 item 4): the smallest envelope (or total mass, or fabric area)
+that meets the requirements, by an augmented Lagrangian on optax with exact forward-mode
+gradients through the design builder, the trim, the tether and the linear model.
+
+    from optimize.sizing import load_design, sizing_problem, size, constraint_report
+    p = sizing_problem(load_design("test-aerostat-design"), payload_kg=300, height_m=1000,
+                       delta_Ts=[0, 15, 30], speeds=[0, 5, 10, 15, 20, 25])
+    sol = size(p)
+    constraint_report(p, sol)
+"""
 
 from ._problem import (
     CONSTRAINTS,
+    OBJECTIVE_UNITS,
     OBJECTIVES,
+    TETHER_LENGTH_FACTOR,
     VARIABLES,
     Requirements,
     SizingProblem,
     sizing_problem,
 )
+from ._report import (
+    REQUIREMENTS,
+    constraint_report,
+    requirement_sensitivities,
+    sized_vehicle,
+    sizing_figure_arrays,
+)
+from ._solver import SizingSolution, size, step_trace_count
+from ._standin import load_design, vehicle_toml
 
-__all__ = ["CONSTRAINTS", "OBJECTIVES", "Requirements", "SizingProblem", "VARIABLES", "sizing_problem"]
+__all__ = [
+    "CONSTRAINTS",
+    "OBJECTIVES",
+    "OBJECTIVE_UNITS",
+    "REQUIREMENTS",
+    "Requirements",
+    "SizingProblem",
+    "SizingSolution",
+    "TETHER_LENGTH_FACTOR",
+    "VARIABLES",
+    "constraint_report",
+    "load_design",
+    "requirement_sensitivities",
+    "size",
+    "sized_vehicle",
+    "sizing_figure_arrays",
+    "sizing_problem",
+    "step_trace_count",
+    "vehicle_toml",
+]

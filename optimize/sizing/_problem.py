@@ -132,15 +132,16 @@ class SizingProblem(eqx.Module):
                           speeds=req.speeds, delta_Ts=req.delta_Ts, objective=TrimBand(0.0, 0.0))
         return p.evaluate(jnp.zeros(0))
 
+    def _objective(self, v, x):
+        if self.objective_name == "volume":
+            return v.envelope.hull_volume
+        if self.objective_name == "mass":
+            return v.total_mass(v.air_density())
+        return fabric_area(self.design_at(x))
+
     def objective(self, x):
         """The objective (m^3, kg or m^2) of design x."""
-        if self.objective_name == "volume":
-            return self.vehicle(x).envelope.hull_volume
-        if self.objective_name == "mass":
-            v = self.vehicle(x)
-            return v.total_mass(v.air_density())
-        d = self.design_at(x)
-        return fabric_area(d)
+        return self._objective(self.vehicle(x), x)
 
     def measures(self, x):
         """{name: per-condition values} in physical units, and the evaluation."""
@@ -166,20 +167,23 @@ class SizingProblem(eqx.Module):
         }
         if self.has_blowby:
             blow = BlowBy(elements=self.elements)
-            blow = BlowBy(elements=self.elements)
             per_T = ("delta_Ts", "rho", "alpha", "trimmed", "dCmg_dalpha", "T1", "gamma1", "result")
 
-            def at(i):  # the Evaluation of temperature i alone: BlowBy takes the mean over temperatures
-                parts = jax.tree.map(lambda a: a[i:i + 1], tuple(getattr(ev, k) for k in per_T))
-                return Evaluation(vehicle=v, speeds=ev.speeds, **dict(zip(per_T, parts)))
+            def one(parts):  # the Evaluation of one temperature: BlowBy takes the mean over temperatures
+                parts = jax.tree.map(lambda a: a[None], parts)
+                return blow(Evaluation(vehicle=v, speeds=ev.speeds, **dict(zip(per_T, parts))))
 
-            out["blowby"] = jnp.stack([blow(at(i)) for i in range(ev.delta_Ts.shape[0])])
+            out["blowby"] = jax.vmap(one)(tuple(getattr(ev, k) for k in per_T))
+        out["objective"] = self._objective(v, x)
         return out, ev
 
     def constraints(self, x):
         """{name: g (per condition, flattened)}: scaled constraints, feasible where g >= 0."""
+        return self.constraints_of(self.measures(x)[0])
+
+    def constraints_of(self, m):
+        """The scaled constraints from ``measures``."""
         req = self.requirements
-        m, _ = self.measures(x)
         lo, hi = req.trim_band[0], req.trim_band[1]
         width = hi - lo
         windy = m["windy"].ravel()
@@ -197,16 +201,17 @@ class SizingProblem(eqx.Module):
         return g
 
     def constraint_vector(self, x):
-        return jnp.concatenate([jnp.atleast_1d(v) for v in self.constraints(x).values()])
+        return flatten(self.constraints(x))
 
-    def report(self, x, multipliers=None, *, tol=1e-6):
+    def report(self, x, multipliers=None, *, tol=1e-4, measured=None):
         """{name: {"value", "limit", "satisfied", "active"}} in physical units (the worst
         condition of each), plus "trim_exists". multipliers: the solver's (one per entry of
         ``constraint_vector``); a constraint is active where a multiplier is positive, or,
-        without multipliers, where its scaled value is within ``tol`` of zero."""
+        without multipliers, where its scaled value is within ``tol`` of zero; satisfied where
+        every scaled entry is >= -tol. measured: ``measures(x)`` when the caller has it."""
         req = self.requirements
-        m, ev = jax.device_get(_measures(self, jnp.asarray(x, dtype=float)))
-        g = jax.device_get(_constraints(self, jnp.asarray(x, dtype=float)))
+        m, ev = jax.device_get(measured if measured is not None else _measures(self, jnp.asarray(x, dtype=float)))
+        g = jax.device_get(self.constraints_of(m))
         lam = {}
         if multipliers is not None:
             k = 0
@@ -244,9 +249,9 @@ def _measures(problem, x):
     return problem.measures(x)
 
 
-@eqx.filter_jit
-def _constraints(problem, x):
-    return problem.constraints(x)
+def flatten(g):
+    """{name: scaled constraint entries} -> one vector (the order of ``constraint_vector``)."""
+    return jnp.concatenate([jnp.atleast_1d(jnp.asarray(v, dtype=float)) for v in g.values()])
 
 
 def _finite(name, value, argument):

@@ -70,3 +70,37 @@ def build(d):
     rho = v.air_density()
     m, I = apparent_mass.apparent_mass_matrices(hull, rho, Vh, v.centre_of_mass(rho)[0])
     return eqx.tree_at(lambda a: (a.mass.apparent_mass, a.mass.apparent_pitch_inertia), v, (m, I[1]))
+
+
+def vehicle_toml(v, *, name, description=""):
+    """The vehicle file of a built aerostat (stand-in: the fit aerodynamics of the base)."""
+    import numpy as np
+
+    f = lambda x: repr(float(x))
+    vec = lambda xs: "[" + ", ".join(f(x) for x in np.ravel(xs)) + "]"
+    st = v.aero.static
+    d = v.aero.derivatives
+    lines = [
+        f'name = "{name}"', f'description = "{description}"', "",
+        "[envelope]", 'hull = "thesis"', f"max_diameter_m = {f(v.envelope.hull.diameter)}",
+        f"hull_volume_m3 = {f(v.envelope.hull_volume)}", f"gas_volume_m3 = {f(v.envelope.gas_volume)}",
+        f"reference_length_m = {f(v.envelope.reference_length)}",
+        f"fin_start_from_nose_m = {f(v.envelope.fin_start)}", "",
+        "[gas]", f"purity = {f(v.purity)}", "",
+        "[mass]", f"structural_weight_N = {f(v.mass.structural_weight)}", f"XS_m = {f(v.mass.XS)}",
+        f"ZS_m = {f(v.mass.ZS)}", f"XB_m = {f(v.mass.XB)}", f"ZB_m = {f(v.mass.ZB)}",
+        *(f"{k} = {f(x)}" for k, x in zip(("Ixx_kgm2", "Iyy_kgm2", "Izz_kgm2", "Ixz_kgm2"), np.ravel(v.mass.inertia))),
+        f"apparent_mass_kg = {vec(v.mass.apparent_mass)}",
+        f"apparent_pitch_inertia_kgm2 = {f(v.mass.apparent_pitch_inertia)}", "",
+        "[confluence]", f"XC_m = {f(v.XC)}", f"ZC_m = {f(v.ZC)}", "",
+        "[aero]", 'source = "fit"', f"CL = {vec(np.asarray(st.CL) * float(v.aero.CL_scale))}",
+        f"CD = {vec(np.asarray(st.CD) * float(v.aero.CD_scale))}",
+        f"Cmn = {vec(np.asarray(st.Cmn) * float(v.aero.Cmn_scale))}", "",
+        "[aero.derivatives]", *(f"{k} = {f(getattr(d, k))}" for k in d.names()), "",
+        "[tether]", f"diameter_m = {f(v.tether.diameter)}", f"unit_mass_kgm = {f(v.tether.unit_mass)}",
+        f"length_m = {f(v.tether.length)}", f"drag_coefficient = {f(v.tether.drag_coefficient)}",
+        f"axial_stiffness_N = {f(v.tether.axial_stiffness)}", f"axial_damping_Ns = {f(v.tether.axial_damping)}",
+        f"lumped_unit_mass_kgm = {f(v.tether.lumped_unit_mass)}", "",
+        "[operating]", f"height_m = {f(v.operating.height_m)}", f"delta_T_K = {f(v.operating.delta_T)}", "",
+    ]
+    return "\n".join(lines)

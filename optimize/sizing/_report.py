@@ -1,0 +1,86 @@
+"""What a sizing run reports: the constraint table, the sized vehicle, the figure's arrays,
+and the sensitivities of the optimum to the requirements (from the multipliers)."""
+
+from __future__ import annotations
+
+import equinox as eqx
+import jax
+import jax.numpy as jnp
+import numpy as np
+
+from ._problem import CONSTRAINTS, SizingProblem, flatten
+from ._solver import SizingSolution
+
+REQUIREMENTS = ("payload_kg", "height_m", "top_speed", "delta_T")
+"""The requirements ``requirement_sensitivities`` differentiates the optimum by: the payload
+(kg), the operating height (m), the top wind speed (m/s; the other speeds stay) and a shift of
+every ISA offset (K)."""
+
+
+def constraint_report(problem: SizingProblem, sol: SizingSolution, *, tol=1e-4):
+    """``SizingProblem.report`` at the solution, active where a multiplier is positive."""
+    return problem.report(sol.x, sol.multipliers, tol=tol, measured=sol.measured)
+
+
+@eqx.filter_jit
+def _vehicle(problem, x):
+    return problem.vehicle(x)
+
+
+def sized_vehicle(problem: SizingProblem, x):
+    """The built ``Aerostat`` of design x with the requirements' payload, height and tether."""
+    return _vehicle(problem, jnp.asarray(x, dtype=float))
+
+
+def _lagrangian(problem, x, lam, f_ref):
+    return problem.objective(x) - f_ref * jnp.dot(lam, problem.constraint_vector(x))
+
+
+@eqx.filter_jit
+def _requirement_gradient(problem, x, lam, f_ref):
+    def at(e):
+        req = problem.requirements
+        top = req.speeds == jnp.max(req.speeds)
+        new = (req.payload_kg + e[0], req.height_m + e[1], jnp.where(top, req.speeds + e[2], req.speeds),
+               req.delta_Ts + e[3])
+        req = eqx.tree_at(lambda r: (r.payload_kg, r.height_m, r.speeds, r.delta_Ts), req, new)
+        return _lagrangian(eqx.tree_at(lambda p: p.requirements, problem, req), x, lam, f_ref)
+
+    return jax.jacfwd(at)(jnp.zeros(len(REQUIREMENTS)))
+
+
+def requirement_sensitivities(problem: SizingProblem, sol: SizingSolution):
+    """{requirement: d(optimum objective)/d(requirement)} (objective units per kg, m, m/s, K):
+    the partial derivative of the Lagrangian f - f_ref lam . g at the optimum (the envelope
+    theorem: valid at a converged KKT point with the same active set, to first order)."""
+    d = _requirement_gradient(problem, jnp.asarray(sol.x), jnp.asarray(sol.multipliers), sol.f_ref)
+    return {k: float(v) for k, v in zip(REQUIREMENTS, np.asarray(d))}
+
+
+def sizing_figure_arrays(problem: SizingProblem, sol: SizingSolution):
+    """The keyword arguments of ``jaxstat.plotting.sizing_figure``: per constraint (in
+    CONSTRAINTS order, those present) its smallest scaled margin g and whether it is active,
+    and the convergence history (objective, largest violation per multiplier update)."""
+    names, margins, active = [], [], []
+    k = 0
+    g = problem.constraints_of(sol.measured[0])
+    for name, gi in g.items():
+        n = int(np.size(gi))
+        names.append(name)
+        margins.append(float(np.min(np.asarray(gi))))
+        active.append(bool(np.any(sol.multipliers[k:k + n] > 0.0)))
+        k += n
+    order = [CONSTRAINTS.index(n) for n in names]
+    names = [names[i] for i in np.argsort(order)]
+    return {
+        "names": names,
+        "margins": np.array([margins[i] for i in np.argsort(order)]),
+        "active": np.array([active[i] for i in np.argsort(order)]),
+        "objective_history": np.array([h["objective"] for h in sol.history]),
+        "violation_history": np.array([h["max_violation"] for h in sol.history]),
+        "objective_label": problem.objective_name,
+    }
+
+
+__all__ = ["REQUIREMENTS", "constraint_report", "requirement_sensitivities", "sized_vehicle",
+           "sizing_figure_arrays"]
