@@ -224,7 +224,9 @@ def _parse_band(text, flag):
 
 
 def _size(args):
-    from .sizing import constraint_report, load_design, sizing_problem, size, sized_vehicle, vehicle_toml
+    from jaxstat.design import load_design
+
+    from .sizing import constraint_report, sizing_problem, size, sized_vehicle, vehicle_toml
 
     payload = parse_float(args.payload_kg, "--payload-kg")
     height = parse_float(args.height, "--height")
@@ -260,11 +262,12 @@ def _size(args):
 
         atomic_write(args.out, write, suffix=".toml", flag="--out")
         vehicle_file = args.out
-    from .sizing import OBJECTIVE_UNITS, VARIABLES
+    from .sizing import OBJECTIVE_UNITS, sized_design_summary
 
-    design_out = {f"{n}_{VARIABLES[n][1]}" if VARIABLES[n][1] else n: float(v) for n, v in sol.as_dict().items()}
+    design_out = sized_design_summary(problem, sol.x)
     payload_json = {
         "design": design_out,
+        "variables": {n: float(v) for n, v in sol.as_dict().items()},
         "hull_volume_m3": float(vehicle.envelope.hull_volume),
         "objective": float(sol.objective),
         "objective_name": args.objective,

@@ -2,7 +2,8 @@
 that meets the requirements, by an augmented Lagrangian on optax with exact forward-mode
 gradients through the design builder, the trim, the tether and the linear model.
 
-    from optimize.sizing import load_design, sizing_problem, size, constraint_report
+    from jaxstat.design import load_design
+    from optimize.sizing import sizing_problem, size, constraint_report
     p = sizing_problem(load_design("test-aerostat-design"), payload_kg=300, height_m=1000,
                        delta_Ts=[0, 15, 30], speeds=[0, 5, 10, 15, 20, 25])
     sol = size(p)
@@ -16,6 +17,7 @@ from ._problem import (
     TETHER_LENGTH_FACTOR,
     VARIABLES,
     Requirements,
+    Variable,
     SizingProblem,
     sizing_problem,
 )
@@ -23,11 +25,12 @@ from ._report import (
     REQUIREMENTS,
     constraint_report,
     requirement_sensitivities,
+    sized_design_summary,
     sized_vehicle,
     sizing_figure_arrays,
 )
 from ._solver import SizingSolution, size, step_trace_count
-from ._standin import load_design, vehicle_toml
+from ._vehicle_file import vehicle_toml
 
 __all__ = [
     "CONSTRAINTS",
@@ -39,10 +42,11 @@ __all__ = [
     "SizingSolution",
     "TETHER_LENGTH_FACTOR",
     "VARIABLES",
+    "Variable",
     "constraint_report",
-    "load_design",
     "requirement_sensitivities",
     "size",
+    "sized_design_summary",
     "sized_vehicle",
     "sizing_figure_arrays",
     "sizing_problem",

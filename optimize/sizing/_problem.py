@@ -34,19 +34,62 @@ from jaxstat.statics import TRIM_BRACKET, check_speed
 
 from ..objectives import BlowBy, Evaluation, StabilityMargin, TrimBand
 from ..problem import DesignProblem
-from ._standin import Design, breaking_strength, build, fabric_area
+from jaxstat.design import Design, PointMasses, derive
 
 OBJECTIVES = ("volume", "mass", "fabric-area")
 OBJECTIVE_UNITS = {"volume": "m3", "mass": "kg", "fabric-area": "m2"}
 
-# name: (getter on the design, unit, default bounds)
+
+def _at(where):
+    return lambda d, value: eqx.tree_at(where, d, value)
+
+
+def _set_root_chord(d, ratio):
+    # the taper ratio stays: the tip chord follows the root chord
+    root = ratio * d.hull.length
+    return eqx.tree_at(lambda d: (d.fins.root_chord, d.fins.tip_chord), d,
+                       (root, root * d.fins.tip_chord / d.fins.root_chord))
+
+
+class Variable(eqx.Module):
+    """A design variable: get(design) -> value, set(design, value) -> design (static
+    callables), its unit and default bounds. Ratios are to the hull's length L or diameter D,
+    so a fin or confluence point keeps its place on a hull that grows or shrinks."""
+
+    get: object = eqx.field(static=True)
+    set: object = eqx.field(static=True)
+    unit: str = eqx.field(static=True)
+    bounds: tuple = eqx.field(static=True)
+    description: str = eqx.field(static=True, default="")
+
+
+# applied in this order (the ratios read the hull's new length and diameter)
 VARIABLES = {
-    "max_diameter": (lambda d: d.max_diameter, "m", (6.0, 20.0)),
-    "fin_scale": (lambda d: d.fin_scale, "", (0.6, 1.6)),
-    "XC": (lambda d: d.XC, "m", (5.0, 20.0)),
-    "ZC": (lambda d: d.ZC, "m", (6.0, 15.0)),
-    "tether_diameter": (lambda d: d.tether_diameter, "m", (0.006, 0.03)),
+    "hull_diameter": Variable(lambda d: d.hull.diameter, _at(lambda d: d.hull.diameter), "m", (4.0, 25.0),
+                              "maximum hull diameter D"),
+    "hull_fineness": Variable(lambda d: d.hull.length / d.hull.diameter,
+                              lambda d, v: eqx.tree_at(lambda d: d.hull.length, d, v * d.hull.diameter), "",
+                              (2.5, 5.0), "hull length / diameter L/D"),
+    "fin_span_ratio": Variable(lambda d: d.fins.span / (0.5 * d.hull.diameter),
+                               lambda d, v: eqx.tree_at(lambda d: d.fins.span, d, v * 0.5 * d.hull.diameter), "",
+                               (1.3, 3.0), "fin span from the axis / hull radius"),
+    "fin_root_chord_ratio": Variable(lambda d: d.fins.root_chord / d.hull.length, _set_root_chord, "", (0.1, 0.35),
+                                     "fin root chord / L (taper ratio held)"),
+    "fin_station_ratio": Variable(lambda d: d.fins.station / d.hull.length,
+                                  lambda d, v: eqx.tree_at(lambda d: d.fins.station, d, v * d.hull.length), "",
+                                  (0.55, 0.8), "fin root leading edge from the nose / L"),
+    "XC_ratio": Variable(lambda d: d.XC / d.hull.length, lambda d, v: eqx.tree_at(lambda d: d.XC, d, v * d.hull.length),
+                         "", (0.1, 0.6), "confluence point XC / L"),
+    "ZC_ratio": Variable(lambda d: d.ZC / d.hull.diameter,
+                         lambda d, v: eqx.tree_at(lambda d: d.ZC, d, v * d.hull.diameter), "", (0.5, 2.0),
+                         "confluence point ZC / D"),
+    "tether_diameter": Variable(lambda d: d.tether.diameter, _at(lambda d: d.tether.diameter), "m", (0.004, 0.04),
+                                "tether diameter (its mass, stiffness and strength follow from the material)"),
 }
+
+PAYLOAD_STATION = (0.57, 0.5)
+"""The payload hangs at (0.57 L, 0.5 D): under the hull at the test aerostat's structural CM
+station (19.28 m of 33.855 m)."""
 
 CONSTRAINTS = ("free_lift", "trim_min_deg", "trim_max_deg", "static_stability", "dynamic_stability",
                "tether_strength", "blowby_m")
@@ -106,47 +149,62 @@ class SizingProblem(eqx.Module):
 
     def start(self):
         """The design's own values of the free variables (numpy)."""
-        return np.array([float(VARIABLES[n][0](self.design)) for n in self.names])
+        return np.array([float(VARIABLES[n].get(self.design)) for n in self.names])
 
     def design_at(self, x) -> Design:
+        """The design with the free variables at x and every fixed one at the start design's
+        value (a fixed ratio stays a ratio), in the order of VARIABLES; the point masses move
+        with the hull (x with L, z with D); the payload is added as a point mass at
+        PAYLOAD_STATION; the operating condition is the requirements' height at the hottest
+        ISA offset and the tether is TETHER_LENGTH_FACTOR times the height."""
         x = jnp.asarray(x, dtype=float)
-        getters = [VARIABLES[n][0] for n in self.names]
-        if not getters:
-            return self.design
-        return eqx.tree_at(lambda d: tuple(g(d) for g in getters), self.design, tuple(x[i] for i in range(len(getters))))
+        d0 = self.design
+        values = {n: VARIABLES[n].get(d0) for n in VARIABLES}
+        values.update({n: x[i] for i, n in enumerate(self.names)})
+        d = d0
+        for n, var in VARIABLES.items():
+            d = var.set(d, values[n])
+        req = self.requirements
+        L, D = d.hull.length, d.hull.diameter
+        pm = d0.point_masses
+        sx, sz = L / d0.hull.length, D / d0.hull.diameter
+        masses = PointMasses(mass=jnp.concatenate([pm.mass, req.payload_kg[None]]),
+                             x=jnp.concatenate([pm.x * sx, (PAYLOAD_STATION[0] * L)[None]]),
+                             z=jnp.concatenate([pm.z * sz, (PAYLOAD_STATION[1] * D)[None]]),
+                             names=tuple(pm.names) + ("payload",))
+        return eqx.tree_at(lambda d: (d.point_masses, d.height_m, d.delta_T, d.tether.length), d,
+                           (masses, req.height_m, jnp.max(req.delta_Ts), TETHER_LENGTH_FACTOR * req.height_m))
+
+    def built(self, x):
+        """(Aerostat, derived properties, design) of x (``jaxstat.design.derive``)."""
+        d = self.design_at(x)
+        v, props = derive(d)
+        return v, props, d
 
     def vehicle(self, x):
-        """The built aerostat with payload, operating height (at the hottest temperature) and a
-        tether of Kt * height."""
-        req = self.requirements
-        d = eqx.tree_at(lambda d: d.payload_kg, self.design_at(x), req.payload_kg)
-        v = build(d)
-        op = Atmosphere(height_m=req.height_m, delta_T=jnp.max(req.delta_Ts))
-        return eqx.tree_at(lambda a: (a.operating, a.tether.length), v, (op, TETHER_LENGTH_FACTOR * req.height_m))
+        """The built aerostat of design x."""
+        return self.built(x)[0]
 
-    # --- evaluation -----------------------------------------------------------------
-    def evaluate(self, x) -> Evaluation:
-        """The trims of the built design over every condition (``optimize.problem``)."""
-        req = self.requirements
-        p = DesignProblem(vehicle=self.vehicle(x), names=(), lower=np.zeros(0), upper=np.zeros(0),
-                          speeds=req.speeds, delta_Ts=req.delta_Ts, objective=TrimBand(0.0, 0.0))
-        return p.evaluate(jnp.zeros(0))
-
-    def _objective(self, v, x):
-        if self.objective_name == "volume":
-            return v.envelope.hull_volume
-        if self.objective_name == "mass":
-            return v.total_mass(v.air_density())
-        return fabric_area(self.design_at(x))
+    def _objective(self, props):
+        return props[{"volume": "hull_volume", "mass": "total_mass", "fabric-area": "fabric_area"}[self.objective_name]]
 
     def objective(self, x):
         """The objective (m^3, kg or m^2) of design x."""
-        return self._objective(self.vehicle(x), x)
+        return self._objective(self.built(x)[1])
+
+    # --- evaluation -----------------------------------------------------------------
+    def evaluate(self, x):
+        """(the trims of the built design over every condition, ``optimize.problem``; the
+        derived properties; the design)."""
+        req = self.requirements
+        v, props, d = self.built(x)
+        p = DesignProblem(vehicle=v, names=(), lower=np.zeros(0), upper=np.zeros(0),
+                          speeds=req.speeds, delta_Ts=req.delta_Ts, objective=TrimBand(0.0, 0.0))
+        return p.evaluate(jnp.zeros(0)), props, d
 
     def measures(self, x):
         """{name: per-condition values} in physical units, and the evaluation."""
-        req = self.requirements
-        ev = self.evaluate(x)
+        ev, props, d = self.evaluate(x)
         v = ev.vehicle
         tether_weight = v.tether.unit_weight * v.tether.length
         lift = 1.0 - (v.mass.structural_weight + tether_weight) / v.gross_lift(ev.rho)
@@ -163,7 +221,7 @@ class SizingProblem(eqx.Module):
             "windy": jnp.broadcast_to(windy[None, :], ev.alpha.shape),
             "margin": margin,
             "T1_top": T1,
-            "breaking": breaking_strength(self.design_at(x)),
+            "breaking": d.tether.breaking_strength,
         }
         if self.has_blowby:
             blow = BlowBy(elements=self.elements)
@@ -174,7 +232,7 @@ class SizingProblem(eqx.Module):
                 return blow(Evaluation(vehicle=v, speeds=ev.speeds, **dict(zip(per_T, parts))))
 
             out["blowby"] = jax.vmap(one)(tuple(getattr(ev, k) for k in per_T))
-        out["objective"] = self._objective(v, x)
+        out["objective"] = self._objective(props)
         return out, ev
 
     def constraints(self, x):
@@ -321,7 +379,7 @@ def sizing_problem(design, *, payload_kg, height_m, delta_Ts, speeds, free_lift=
         raise InputError("fix", "every design variable is fixed: nothing to size")
     lower, upper = [], []
     for n in names:
-        a, b = (_finite(n, v, "bounds") for v in bounds.get(n, VARIABLES[n][2]))
+        a, b = (_finite(n, v, "bounds") for v in bounds.get(n, VARIABLES[n].bounds))
         if not a < b:
             raise InputError("bounds", f"{n}=({a:g}, {b:g}): need low < high")
         lower.append(a)
@@ -337,34 +395,42 @@ def sizing_problem(design, *, payload_kg, height_m, delta_Ts, speeds, free_lift=
 
 
 def _check_liftable(problem: SizingProblem):
-    """A payload the largest envelope inside the bounds cannot lift is a bad request: compare
-    the largest design's gas volume with eq 1.10's volume for the payload at the hottest
-    temperature (``jaxstat.atmosphere.envelope_volume_for_payload``, the thesis's hull shape and
-    the design's fabric)."""
+    """A payload the largest envelope inside the bounds cannot lift is a bad request: the
+    design with every size variable at its upper bound (the others at the start) must carry
+    its structure, the payload and the tether with the free lift to spare at the hottest
+    temperature; the message gives eq 1.10's volume for the payload
+    (``jaxstat.atmosphere.envelope_volume_for_payload``, thesis hull shape, the design's hull
+    fabric and point masses as the fixed mass)."""
     req = problem.requirements
-    x_big = np.array([problem.upper[i] if n in SIZE_VARIABLES else problem.start()[i]
-                      for i, n in enumerate(problem.names)])
-    v = problem.vehicle(jnp.asarray(x_big))
+    start = problem.start()
+    x_big = np.array([problem.upper[i] if n in SIZE_VARIABLES else start[i] for i, n in enumerate(problem.names)])
+    v, props, d = _built(problem, jnp.asarray(x_big))
     dT = float(np.max(req.delta_Ts))
-    rho = v.air_density(delta_T=dT)
-    tether_weight = v.tether.unit_weight * v.tether.length
-    carried = float((1.0 - req.free_lift) * v.gross_lift(rho) - v.mass.structural_weight - tether_weight)
-    if carried < 0.0:
-        d = problem.design
-        try:
-            need = float(envelope_volume_for_payload(
-                float(req.payload_kg), float(req.height_m), dT, purity=float(d.purity),
-                free_lift_fraction=float(req.free_lift), tether_length_factor=TETHER_LENGTH_FACTOR,
-                tether_unit_mass_kgm=float(v.tether.unit_mass), fabric_areal_mass_kgm2=float(d.fabric_kgm2),
-                fixed_mass_kg=float(d.fixed_kg), volume_guess_m3=float(v.envelope.gas_volume)))
-            need_text = f"eq 1.10 needs about {need:.0f} m^3 of gas"
-        except RuntimeError:  # eqx.error_if: no volume at all carries it
-            need_text = "no envelope volume carries it (eq 1.10)"
-        raise InputError("payload_kg", f"{float(req.payload_kg):g} kg at {float(req.height_m):g} m, ISA{dT:+g} K with "
-                         f"free lift {float(req.free_lift):g}: the largest envelope inside the bounds "
-                         f"({float(v.envelope.gas_volume):.0f} m^3 of gas) cannot lift it ({need_text}); "
-                         "raise the size bounds or lower the payload")
+    rho = float(props["air_density"])
+    tether_weight = float(v.tether.unit_weight * v.tether.length)
+    carried = (1.0 - float(req.free_lift)) * float(v.gross_lift(rho)) - float(v.mass.structural_weight) - tether_weight
+    if carried >= 0.0:
+        return
+    try:
+        need = float(envelope_volume_for_payload(
+            float(req.payload_kg), float(req.height_m), dT, purity=float(d.purity),
+            free_lift_fraction=float(req.free_lift), tether_length_factor=TETHER_LENGTH_FACTOR,
+            tether_unit_mass_kgm=float(v.tether.unit_mass), fabric_areal_mass_kgm2=float(d.hull.fabric_areal_density),
+            fixed_mass_kg=float(np.sum(problem.design.point_masses.mass)),
+            volume_guess_m3=float(props["gas_volume"])))
+        need_text = f"eq 1.10 needs about {need:.0f} m^3 of gas"
+    except RuntimeError:  # eqx.error_if: no volume at all carries it
+        need_text = "eq 1.10 finds no envelope volume that carries it"
+    raise InputError("payload_kg", f"{float(req.payload_kg):g} kg at {float(req.height_m):g} m, ISA{dT:+g} K with "
+                     f"free lift {float(req.free_lift):g}: the largest envelope inside the bounds "
+                     f"({float(props['gas_volume']):.0f} m^3 of gas) cannot lift it ({need_text}); "
+                     "raise the size bounds or lower the payload")
 
 
-SIZE_VARIABLES = ("max_diameter", "hull_length")
+@eqx.filter_jit
+def _built(problem, x):
+    return problem.built(x)
+
+
+SIZE_VARIABLES = ("hull_diameter", "hull_fineness")
 """The variables that make the envelope larger at their upper bound."""

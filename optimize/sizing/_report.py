@@ -32,6 +32,24 @@ def sized_vehicle(problem: SizingProblem, x):
     return _vehicle(problem, jnp.asarray(x, dtype=float))
 
 
+def sized_design_summary(problem: SizingProblem, x):
+    """The sized design in physical units: hull length and diameter, fin span (from the axis),
+    root and tip chords, station, confluence point, tether diameter, payload (m, kg)."""
+    d = jax.device_get(_design(problem, jnp.asarray(x, dtype=float)))
+    return {
+        "hull_length_m": float(d.hull.length), "hull_diameter_m": float(d.hull.diameter),
+        "fin_span_m": float(d.fins.span), "fin_root_chord_m": float(d.fins.root_chord),
+        "fin_tip_chord_m": float(d.fins.tip_chord), "fin_station_m": float(d.fins.station),
+        "XC_m": float(d.XC), "ZC_m": float(d.ZC), "tether_diameter_m": float(d.tether.diameter),
+        "payload_kg": float(problem.requirements.payload_kg),
+    }
+
+
+@eqx.filter_jit
+def _design(problem, x):
+    return problem.design_at(x)
+
+
 def _lagrangian(problem, x, lam, f_ref):
     return problem.objective(x) - f_ref * jnp.dot(lam, problem.constraint_vector(x))
 
@@ -82,5 +100,5 @@ def sizing_figure_arrays(problem: SizingProblem, sol: SizingSolution):
     }
 
 
-__all__ = ["REQUIREMENTS", "constraint_report", "requirement_sensitivities", "sized_vehicle",
+__all__ = ["REQUIREMENTS", "constraint_report", "sized_design_summary", "requirement_sensitivities", "sized_vehicle",
            "sizing_figure_arrays"]

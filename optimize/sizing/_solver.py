@@ -10,7 +10,8 @@ already of order one. The augmented Lagrangian
 is minimised over the box by projected L-BFGS: optax's L-BFGS direction
 (``optax.scale_by_lbfgs``) from the reduced gradient (zero in the components pushing against an
 active bound), an Armijo backtracking search along the projected path on the host; then
-lam <- max(0, lam - mu g), and mu grows tenfold when the violation did not fall by 4.
+lam <- max(0, lam - mu g), and mu grows tenfold (up to MU_MAX) while the violation is above
+the tolerance and did not fall by 4.
 
 Gradients are forward mode (``jax.jacfwd``: a handful of design variables against dozens of
 constraint entries, each through an implicit trim). Value, gradient and every measure of the
@@ -155,6 +156,11 @@ class SizingSolution:
         return {n: float(self.x[i]) for i, n in enumerate(self.names)}
 
 
+MU_MAX = 1e4
+"""The largest penalty: a larger one kills the multipliers of the active constraints (their g is
+a rounding error above zero) and makes the inner problem ill-conditioned."""
+
+
 def size(problem: SizingProblem, x0=None, *, max_outer=25, max_inner=40, gtol=1e-4, feas_tol=1e-4, mu0=10.0,
          memory_size=8) -> SizingSolution:
     """Solve the sizing problem from x0 (physical units; default the design's values,
@@ -183,6 +189,7 @@ def size(problem: SizingProblem, x0=None, *, max_outer=25, max_inner=40, gtol=1e
                                                memory_size=memory_size)
         iterations += steps
         g = np.asarray(flatten(problem.constraints_of(aux[0])))
+        lam_before = lam
         lam = np.maximum(0.0, lam - mu * g)
         violation = float(np.max(np.maximum(-g, 0.0)))
         complementarity = float(np.max(lam * np.maximum(g, 0.0)))
@@ -195,8 +202,10 @@ def size(problem: SizingProblem, x0=None, *, max_outer=25, max_inner=40, gtol=1e
         if violation <= feas_tol and complementarity <= feas_tol and kkt <= gtol:
             converged = True
             break
-        if violation > 0.25 * prev_violation:
-            mu = min(mu * 10.0, 1e7)
+        if steps == 0 and violation <= prev_violation and np.allclose(lam, lam_before):
+            break  # stalled: no descent step and nothing changed
+        if violation > feas_tol and violation > 0.25 * prev_violation:
+            mu = min(mu * 10.0, MU_MAX)
         prev_violation = violation
     g = np.asarray(flatten(problem.constraints_of(aux[0])))
     return SizingSolution(names=problem.names, x=np.asarray(problem.from_unit(jnp.asarray(u))), x0=x0,
