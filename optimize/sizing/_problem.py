@@ -259,7 +259,12 @@ class SizingProblem(eqx.Module):
         return g
 
     def constraint_vector(self, x):
+        """The scaled constraints of x as one vector (feasible where every entry >= 0)."""
         return flatten(self.constraints(x))
+
+    def constraint_vector_of(self, m):
+        """``constraint_vector`` from ``measures``."""
+        return flatten(self.constraints_of(m))
 
     def report(self, x, multipliers=None, *, tol=1e-4, measured=None):
         """{name: {"value", "limit", "satisfied", "active"}} in physical units (the worst
