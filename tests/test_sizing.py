@@ -16,7 +16,7 @@ import pytest
 
 from jaxstat.design import load_design
 from optimize.sizing import VARIABLES, constraint_report, size, sizing_problem, step_trace_count
-from optimize.sizing._solver import _Augmented, _evaluate
+from optimize.sizing._solver import _evaluate
 
 from .helpers import run_main
 
@@ -35,37 +35,29 @@ def solution(problem):
     return size(problem)
 
 
-def _groups(problem, u):
-    """{constraint name: (start, stop)} slices of the constraint vector."""
-    g = problem.constraints(problem.from_unit(jnp.asarray(u)))
-    out, k = {}, 0
-    for name, gi in g.items():
-        n = int(np.size(gi))
-        out[name] = (k, k + n)
-        k += n
-    return out, k
-
-
 def test_constraint_gradients_match_central_differences(problem):
-    """The exact (forward-mode) gradient of each constraint group, weighted 1 per entry, against
-    central differences along a random direction of the unit box, through the compiled
-    evaluation the solver uses (mu -> 0 makes L_A = f/f_ref - sum lam g)."""
+    """The exact (forward-mode) Jacobian of the objective and of every constraint entry (each
+    named constraint at every condition), through the compiled evaluation the solver uses,
+    against central differences along two random directions of the unit box."""
     rng = np.random.default_rng(0)
     u = np.clip(np.asarray(problem.to_unit(problem.start())), 0.05, 0.95)
-    groups, n_g = _groups(problem, u)
+    names = {}
+    k = 0
+    for name, gi in problem.constraints(problem.from_unit(jnp.asarray(u))).items():
+        names.update({k + i: name for i in range(int(np.size(gi)))})
+        k += int(np.size(gi))
+    _, _, df, J, _ = _evaluate(problem, jnp.asarray(u))
     h = 1e-5
-    for name, (a, b) in groups.items():
-        lam = np.zeros(n_g)
-        lam[a:b] = 1.0
-        aug = _Augmented(problem=problem, lam=jnp.asarray(lam), mu=jnp.asarray(1e-9), f_ref=jnp.asarray(1e3))
+    for _ in range(2):
         direction = rng.normal(size=u.size)
         direction /= np.linalg.norm(direction)
-        _, grad, _ = _evaluate(aug, jnp.asarray(u))
-        up = float(_evaluate(aug, jnp.asarray(u + h * direction))[0])
-        down = float(_evaluate(aug, jnp.asarray(u - h * direction))[0])
-        fd = (up - down) / (2 * h)
-        exact = float(np.asarray(grad) @ direction)
-        assert exact == pytest.approx(fd, rel=2e-4, abs=2e-6), name
+        f_up, g_up = _evaluate(problem, jnp.asarray(u + h * direction))[:2]
+        f_dn, g_dn = _evaluate(problem, jnp.asarray(u - h * direction))[:2]
+        assert float(np.asarray(df) @ direction) == pytest.approx(float(f_up - f_dn) / (2 * h), rel=1e-6)
+        fd = (np.asarray(g_up) - np.asarray(g_dn)) / (2 * h)
+        exact = np.asarray(J) @ direction
+        for i in range(fd.size):
+            assert exact[i] == pytest.approx(fd[i], rel=2e-4, abs=2e-6), (names[i], i)
 
 
 def test_size_converges_to_a_feasible_design(problem, solution):
@@ -98,15 +90,12 @@ def test_optimum_is_a_minimum_of_a_derivative_free_search_in_two_variables(probl
 
     i, j = problem.names.index("hull_diameter"), problem.names.index("hull_fineness")
     u_opt = np.asarray(problem.to_unit(solution.x))
-    aug = _Augmented(problem=problem, lam=jnp.zeros(solution.constraints.size), mu=jnp.asarray(1.0),
-                     f_ref=jnp.asarray(1.0))
 
     def penalised(w):
         u = u_opt.copy()
         u[[i, j]] = np.clip(w, 0.0, 1.0)
-        _, _, aux = _evaluate(aug, jnp.asarray(u))
-        g = np.asarray(problem.constraint_vector_of(aux[0]))
-        return float(aux[0]["objective"]) / solution.objective + 100.0 * float(np.sum(np.maximum(-g, 0.0)))
+        f, g = _evaluate(problem, jnp.asarray(u))[:2]
+        return float(f) / solution.objective + 100.0 * float(np.sum(np.maximum(-np.asarray(g), 0.0)))
 
     start = u_opt[[i, j]] + np.array([0.08, -0.08])
     res = minimize(penalised, start, method="Nelder-Mead", options={"xatol": 1e-4, "fatol": 1e-7, "maxfev": 150})
