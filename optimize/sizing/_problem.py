@@ -13,7 +13,10 @@ scaled to be of order one:
   moment does not change sign inside +-30 deg, its continuation past the bracket,
   ``optimize.problem``) inside the band at every condition;
 - ``static_stability``: dCmg/dalpha (eq 3.17) < 0 at every condition with wind;
-- ``dynamic_stability``: the smooth margin of the linear model (``jaxstat.linear``) >= 0;
+- ``dynamic_stability``: every eigenvalue of the linear model (``jaxstat.linear``: AG, AT) at every
+  condition with wind has a real part below -MIN_MARGIN, as the Routh-Hurwitz determinants of
+  the shifted matrices (``_hurwitz``: smooth where eigenvalues meet, unlike the real parts);
+  reported as the margin -max Re (1/s);
 - ``tether_strength``: safety factor * T1 at the top speed <= the tether's breaking strength;
 - ``blowby_m`` (when a limit is given): the PA-2 blow-by at the top speed <= the limit.
 """
@@ -29,12 +32,15 @@ import numpy as np
 
 from jaxstat.arrays import as_float
 from jaxstat.atmosphere import Atmosphere, check_condition, envelope_volume_for_payload
+from jaxstat.design import Design, PointMasses, derive
 from jaxstat.errors import InputError
+from jaxstat.linear import MIN_SPEED, lateral_matrix, longitudinal_matrix, margin_of_points
+from jaxstat.operating import OperatingPointResults, operating_point
 from jaxstat.statics import TRIM_BRACKET, check_speed
 
-from ..objectives import BlowBy, Evaluation, StabilityMargin, TrimBand
+from ..objectives import BlowBy, Evaluation, TrimBand
 from ..problem import DesignProblem
-from jaxstat.design import Design, PointMasses, derive
+from ._hurwitz import stability_constraints
 
 OBJECTIVES = ("volume", "mass", "fabric-area")
 OBJECTIVE_UNITS = {"volume": "m3", "mass": "kg", "fabric-area": "m2"}
@@ -97,9 +103,10 @@ CONSTRAINTS = ("free_lift", "trim_min_deg", "trim_max_deg", "static_stability", 
 TETHER_LENGTH_FACTOR = 1.1
 """Kt of eq 1.10: the tether is this many times the operating height (its weight is carried)."""
 
-MARGIN_SCALE = 1e-3
-"""1/s: the stability margin's constraint is margin / MARGIN_SCALE >= 0 (the slowest modes of the
-test aerostat have Re ~ -1.4e-3/s)."""
+MIN_MARGIN = 5e-4
+"""1/s: every eigenvalue of AG and AT at every condition with wind >= MIN_SPEED must have a real
+part below -MIN_MARGIN (the slowest modes of the test aerostat have Re ~ -1.4e-3/s at 1 m/s):
+a strict margin, so that the sized design is stable, not on the boundary."""
 
 SLOPE_SCALE = 0.1
 """1/rad: the static-stability constraint is -dCmg/dalpha / SLOPE_SCALE >= 0."""
@@ -211,7 +218,18 @@ class SizingProblem(eqx.Module):
         windy = ev.speeds > 0.0
         # double where: the -inf slope at zero wind must not reach the gradient
         slope = jnp.where(windy[None, :], ev.dCmg_dalpha, -1.0)
-        margin = StabilityMargin(elements=self.elements).margin(ev)
+        # the linear model at the Evaluation's alpha, every condition (as optimize.StabilityMargin)
+        dT = jnp.broadcast_to(ev.delta_Ts[:, None], ev.alpha.shape).ravel()
+        sp = jnp.broadcast_to(ev.speeds[None, :], ev.alpha.shape).ravel()
+        ops = jax.vmap(lambda V, a, t: operating_point(v, V, delta_T=t, alpha=a, elements=self.elements,
+                                                       throw=False))(sp, ev.alpha.ravel(), dT)
+        # reported: the margin -max Re (a vanishing smoothing width); constrained: the Hurwitz test
+        margin = margin_of_points(v, ops, temperature=1e-9)
+        hurwitz = jax.vmap(lambda op: jnp.concatenate([stability_constraints(longitudinal_matrix(v, op), MIN_MARGIN),
+                                                       stability_constraints(lateral_matrix(v, op), MIN_MARGIN)]))(ops)
+        ok = ops.result == OperatingPointResults.successful
+        linear = ops.speed >= MIN_SPEED
+        hurwitz = jnp.where(ok[:, None], hurwitz, jnp.where(linear[:, None], -1.0, 1.0))
         top = jnp.argmax(ev.speeds)
         T1 = ev.T1[:, top]
         out = {
@@ -220,6 +238,7 @@ class SizingProblem(eqx.Module):
             "slope": slope,
             "windy": jnp.broadcast_to(windy[None, :], ev.alpha.shape),
             "margin": margin,
+            "hurwitz": hurwitz,
             "T1_top": T1,
             "breaking": d.tether.breaking_strength,
         }
@@ -251,7 +270,7 @@ class SizingProblem(eqx.Module):
             "trim_max_deg": ((hi - m["alpha"]) / width).ravel(),
             # no constraint at zero wind (there is no aerodynamic moment): a satisfied dummy
             "static_stability": jnp.where(windy, -m["slope"].ravel() / SLOPE_SCALE, 1.0),
-            "dynamic_stability": jnp.atleast_1d(m["margin"] / MARGIN_SCALE),
+            "dynamic_stability": m["hurwitz"].ravel(),
             "tether_strength": 1.0 - req.safety_factor * m["T1_top"] / m["breaking"],
         }
         if self.has_blowby:
@@ -291,7 +310,7 @@ class SizingProblem(eqx.Module):
             "trim_min_deg": (float(alpha.min()), float(lo), ">="),
             "trim_max_deg": (float(alpha.max()), float(hi), "<="),
             "static_stability": (float(slope.max()) if slope.size else -math.inf, 0.0, "<"),
-            "dynamic_stability": (float(m["margin"]), 0.0, ">="),
+            "dynamic_stability": (float(m["margin"]), MIN_MARGIN, ">="),
             "tether_strength": (float(req.safety_factor * np.max(m["T1_top"])), float(m["breaking"]), "<="),
         }
         if "blowby" in m:

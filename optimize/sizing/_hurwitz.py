@@ -1,0 +1,58 @@
+"""A smooth test of linear stability for the optimiser: the Routh-Hurwitz determinants of a
+system matrix's characteristic polynomial.
+
+The smallest real part of the eigenvalues is not a smooth function of the design where two
+eigenvalues meet (a complex pair splitting into two real roots: Re goes like a square root),
+and an optimum that sits on the stability boundary tends to sit exactly there, where no KKT
+point exists. The Hurwitz determinants of the characteristic polynomial are polynomials in
+the matrix entries, smooth everywhere, and all positive exactly when every eigenvalue has a
+negative real part. Shifting the matrix by sigma I asks for real parts below -sigma.
+"""
+
+from __future__ import annotations
+
+import jax.numpy as jnp
+
+HURWITZ_SCALE = 1e-6
+"""The determinants enter the constraint as asinh(det / HURWITZ_SCALE) / asinh(1 / HURWITZ_SCALE):
+sign-preserving, linear below the scale, logarithmic above it (the determinants of a
+normalised matrix span many orders of magnitude)."""
+
+
+def characteristic_polynomial(A):
+    """Coefficients (1, c1, ..., cn) of det(s I - A) = s^n + c1 s^(n-1) + ... + cn, by the
+    Faddeev-LeVerrier recursion (matrix products only: smooth in A)."""
+    n = A.shape[0]
+    eye = jnp.eye(n, dtype=A.dtype)
+    M = jnp.zeros_like(A)
+    c = [jnp.ones((), dtype=A.dtype)]
+    for k in range(1, n + 1):
+        M = A @ M + c[-1] * eye
+        c.append(-jnp.trace(A @ M) / k)
+    return jnp.stack(c)
+
+
+def hurwitz_determinants(a):
+    """The leading principal minors Delta_1..Delta_n of the Hurwitz matrix of the polynomial
+    with descending coefficients a (a[0] > 0): h_ij = a[2j - i + 1] (0-based), 0 outside."""
+    n = a.shape[0] - 1
+    rows = []
+    for i in range(n):
+        row = []
+        for j in range(n):
+            k = 2 * j - i + 1
+            row.append(a[k] if 0 <= k <= n else jnp.zeros((), dtype=a.dtype))
+        rows.append(jnp.stack(row))
+    H = jnp.stack(rows)
+    return jnp.stack([jnp.linalg.det(H[:k, :k]) for k in range(1, n + 1)])
+
+
+def stability_constraints(A, shift):
+    """g (n,) >= 0 exactly when every eigenvalue of A has a real part <= -shift: the Hurwitz
+    determinants of (A + shift I) / w, w the RMS entry of A + shift I (so the coefficients are
+    of order one), through HURWITZ_SCALE's asinh."""
+    n = A.shape[0]
+    As = A + shift * jnp.eye(n, dtype=A.dtype)
+    w = jnp.sqrt(jnp.sum(As**2) / n)
+    d = hurwitz_determinants(characteristic_polynomial(As / w))
+    return jnp.arcsinh(d / HURWITZ_SCALE) / jnp.arcsinh(1.0 / HURWITZ_SCALE)
