@@ -29,7 +29,6 @@ sys.path.insert(0, str(ROOT))
 
 import equinox as eqx  # noqa: E402
 import matplotlib.pyplot as plt  # noqa: E402
-import numpy as np  # noqa: E402
 
 from jaxstat.design import load_design  # noqa: E402
 from jaxstat.plotting import sizing_figure  # noqa: E402

@@ -31,7 +31,7 @@ import jax.numpy as jnp
 import numpy as np
 
 from jaxstat.arrays import as_float
-from jaxstat.atmosphere import Atmosphere, check_condition, envelope_volume_for_payload
+from jaxstat.atmosphere import check_condition, envelope_volume_for_payload
 from jaxstat.design import Design, PointMasses, derive
 from jaxstat.errors import InputError
 from jaxstat.linear import MIN_SPEED, lateral_matrix, longitudinal_matrix, margin_of_points

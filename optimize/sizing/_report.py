@@ -8,7 +8,7 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
-from ._problem import CONSTRAINTS, SizingProblem, flatten
+from ._problem import CONSTRAINTS, SizingProblem
 from ._solver import SizingSolution
 
 REQUIREMENTS = ("payload_kg", "height_m", "top_speed", "delta_T")
