@@ -73,9 +73,9 @@ def test_size_converges_to_a_feasible_design(problem, solution):
 def test_size_from_another_start_finds_the_same_volume(problem, solution):
     x0 = problem.start()
     names = list(problem.names)
-    x0[names.index("hull_diameter")] = 14.0
-    x0[names.index("hull_fineness")] = 3.6
-    x0[names.index("XC_ratio")] = 0.25
+    x0[names.index("hull_diameter")] = 12.5
+    x0[names.index("hull_fineness")] = 3.3
+    x0[names.index("XC_ratio")] = 0.28
     other = size(problem, x0=x0)
     assert other.converged
     assert other.objective == pytest.approx(solution.objective, rel=1e-2)

@@ -13,7 +13,7 @@ from __future__ import annotations
 
 import jax.numpy as jnp
 
-HURWITZ_SCALE = 1e-6
+HURWITZ_SCALE = 1e-12
 """The determinants enter the constraint as asinh(det / HURWITZ_SCALE) / asinh(1 / HURWITZ_SCALE):
 sign-preserving, linear below the scale, logarithmic above it (the determinants of a
 normalised matrix span many orders of magnitude)."""
