@@ -226,7 +226,9 @@ def _parse_band(text, flag):
 def _size(args):
     from jaxstat.design import load_design
 
-    from .sizing import constraint_report, sizing_problem, size, sized_vehicle, vehicle_toml
+    from jaxstat.vehicle import vehicle_toml
+
+    from .sizing import constraint_report, sizing_problem, size, sized_vehicle
 
     payload = parse_float(args.payload_kg, "--payload-kg")
     height = parse_float(args.height, "--height")
@@ -253,7 +255,9 @@ def _size(args):
     vehicle = sized_vehicle(problem, sol.x)
     vehicle_file = None
     if converged and args.out:
-        text = vehicle_toml(vehicle, name="sized-aerostat",
+        import dataclasses
+
+        text = vehicle_toml(dataclasses.replace(vehicle, name="sized-aerostat"),
                             description=f"sized by jaxstat-optimize size for {payload:g} kg at {height:g} m")
 
         def write(tmp):

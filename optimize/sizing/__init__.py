@@ -30,7 +30,6 @@ from ._report import (
     sizing_figure_arrays,
 )
 from ._solver import SizingSolution, size, step_trace_count
-from ._vehicle_file import vehicle_toml
 
 __all__ = [
     "CONSTRAINTS",
@@ -51,5 +50,4 @@ __all__ = [
     "sizing_figure_arrays",
     "sizing_problem",
     "step_trace_count",
-    "vehicle_toml",
 ]
