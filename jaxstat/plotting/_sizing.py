@@ -8,7 +8,7 @@ import numpy as np
 
 def sizing_figure(names, margins, active, objective_history, violation_history, *, objective_label="objective"):
     """Left: each constraint's smallest scaled margin g (>= 0 is satisfied; order one by
-    construction), active constraints (positive multiplier) filled. Right: the objective and the
+    construction), active constraints (at their limit) in red. Right: the objective and the
     largest violation after each multiplier update."""
     import matplotlib.pyplot as plt
 

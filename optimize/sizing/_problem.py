@@ -111,6 +111,10 @@ a strict margin, so that the sized design is stable, not on the boundary."""
 SLOPE_SCALE = 0.1
 """1/rad: the static-stability constraint is -dCmg/dalpha / SLOPE_SCALE >= 0."""
 
+ACTIVE_RTOL = 1e-3
+"""A constraint is reported active when its worst value is within ACTIVE_RTOL * max(|limit|, 1)
+of the limit (in its physical unit)."""
+
 LIFT_SCALE = 0.1
 """The free-lift constraint is (free-lift fraction - FL) / LIFT_SCALE >= 0."""
 
@@ -287,20 +291,12 @@ class SizingProblem(eqx.Module):
 
     def report(self, x, multipliers=None, *, tol=1e-4, measured=None):
         """{name: {"value", "limit", "satisfied", "active"}} in physical units (the worst
-        condition of each), plus "trim_exists". multipliers: the solver's (one per entry of
-        ``constraint_vector``); a constraint is active where a multiplier is positive, or,
-        without multipliers, where its scaled value is within ``tol`` of zero; satisfied where
-        every scaled entry is >= -tol. measured: ``measures(x)`` when the caller has it."""
+        condition of each), plus "trim_exists". Satisfied where every scaled entry is >= -tol;
+        active where the worst value is at its limit (ACTIVE_RTOL). multipliers: unused (kept
+        for the callers' signature). measured: ``measures(x)`` when the caller has it."""
         req = self.requirements
         m, ev = jax.device_get(measured if measured is not None else _measures(self, jnp.asarray(x, dtype=float)))
         g = jax.device_get(self.constraints_of(m))
-        lam = {}
-        if multipliers is not None:
-            k = 0
-            for name, gi in g.items():
-                n = np.size(gi)
-                lam[name] = np.asarray(multipliers[k:k + n])
-                k += n
         lo, hi = np.rad2deg(np.asarray(req.trim_band))
         alpha = np.rad2deg(np.asarray(m["alpha"]))
         windy = np.asarray(m["windy"])
@@ -318,7 +314,10 @@ class SizingProblem(eqx.Module):
         out = {}
         for name, (value, limit, _) in rows.items():
             gi = np.asarray(g[name])
-            active = bool(np.any(lam[name] > 0.0)) if name in lam else bool(np.min(gi) <= tol)
+            # binding: the worst value at its limit (to ACTIVE_RTOL of the limit, or of 1 where the
+            # limit is smaller); the multipliers are not used here: the Hurwitz entries can share
+            # a multiplier with the constraint that really binds
+            active = abs(value - limit) <= ACTIVE_RTOL * max(abs(limit), 1.0)
             out[name] = {"value": value, "limit": limit, "satisfied": bool(np.min(gi) >= -tol), "active": active}
         trimmed = np.asarray(ev.trimmed)
         out["trim_exists"] = {"value": int(trimmed.sum()), "limit": int(trimmed.size),

@@ -18,7 +18,7 @@ every ISA offset (K)."""
 
 
 def constraint_report(problem: SizingProblem, sol: SizingSolution, *, tol=1e-4):
-    """``SizingProblem.report`` at the solution, active where a multiplier is positive."""
+    """``SizingProblem.report`` at the solution."""
     return problem.report(sol.x, sol.multipliers, tol=tol, measured=sol.measured)
 
 
@@ -77,17 +77,16 @@ def requirement_sensitivities(problem: SizingProblem, sol: SizingSolution):
 
 def sizing_figure_arrays(problem: SizingProblem, sol: SizingSolution):
     """The keyword arguments of ``jaxstat.plotting.sizing_figure``: per constraint (in
-    CONSTRAINTS order, those present) its smallest scaled margin g and whether it is active,
+    CONSTRAINTS order, those present) its smallest scaled margin g and whether it is active
+    (``constraint_report``),
     and the convergence history (objective, largest violation per multiplier update)."""
     names, margins, active = [], [], []
-    k = 0
     g = problem.constraints_of(sol.measured[0])
+    report = constraint_report(problem, sol)
     for name, gi in g.items():
-        n = int(np.size(gi))
         names.append(name)
         margins.append(float(np.min(np.asarray(gi))))
-        active.append(bool(np.any(sol.multipliers[k:k + n] > 0.0)))
-        k += n
+        active.append(report[name]["active"])
     order = [CONSTRAINTS.index(n) for n in names]
     names = [names[i] for i in np.argsort(order)]
     return {
