@@ -1,6 +1,7 @@
 """Aerostat sizing (issue 15 item 4): the smallest envelope (or total mass, or fabric area)
-that meets the requirements, by an augmented Lagrangian on optax with exact forward-mode
-gradients through the design builder, the trim, the tether and the linear model.
+that meets the requirements, by an augmented Lagrangian (projected Gauss-Newton/BFGS inner
+solves; ``_solver`` says why not optax's L-BFGS) with exact forward-mode derivatives through
+the design builder (``jaxstat.design``), the trim, the tether and the linear model.
 
     from jaxstat.design import load_design
     from optimize.sizing import sizing_problem, size, constraint_report

@@ -289,11 +289,12 @@ class SizingProblem(eqx.Module):
         """``constraint_vector`` from ``measures``."""
         return flatten(self.constraints_of(m))
 
-    def report(self, x, multipliers=None, *, tol=1e-4, measured=None):
+    def report(self, x, *, tol=1e-4, measured=None):
         """{name: {"value", "limit", "satisfied", "active"}} in physical units (the worst
         condition of each), plus "trim_exists". Satisfied where every scaled entry is >= -tol;
-        active where the worst value is at its limit (ACTIVE_RTOL). multipliers: unused (kept
-        for the callers' signature). measured: ``measures(x)`` when the caller has it."""
+        active where the worst value is at its limit (ACTIVE_RTOL; not from the multipliers: the
+        Hurwitz entries can share one with the constraint that really binds). measured:
+        ``measures(x)`` when the caller has it."""
         req = self.requirements
         m, ev = jax.device_get(measured if measured is not None else _measures(self, jnp.asarray(x, dtype=float)))
         g = jax.device_get(self.constraints_of(m))
@@ -314,9 +315,6 @@ class SizingProblem(eqx.Module):
         out = {}
         for name, (value, limit, _) in rows.items():
             gi = np.asarray(g[name])
-            # binding: the worst value at its limit (to ACTIVE_RTOL of the limit, or of 1 where the
-            # limit is smaller); the multipliers are not used here: the Hurwitz entries can share
-            # a multiplier with the constraint that really binds
             active = abs(value - limit) <= ACTIVE_RTOL * max(abs(limit), 1.0)
             out[name] = {"value": value, "limit": limit, "satisfied": bool(np.min(gi) >= -tol), "active": active}
         trimmed = np.asarray(ev.trimmed)

@@ -19,7 +19,7 @@ every ISA offset (K)."""
 
 def constraint_report(problem: SizingProblem, sol: SizingSolution, *, tol=1e-4):
     """``SizingProblem.report`` at the solution."""
-    return problem.report(sol.x, sol.multipliers, tol=tol, measured=sol.measured)
+    return problem.report(sol.x, tol=tol, measured=sol.measured)
 
 
 @eqx.filter_jit
