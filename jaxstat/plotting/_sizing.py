@@ -7,8 +7,8 @@ import numpy as np
 
 
 def sizing_figure(names, margins, active, objective_history, violation_history, *, objective_label="objective"):
-    """Left: each constraint's smallest scaled margin g (>= 0 is satisfied; order one by
-    construction), active constraints (at their limit) in red. Right: the objective and the
+    """Left: each constraint's relative margin to its limit (>= 0 satisfied, 0 at the limit),
+    active constraints (at their limit) in red. Right: the objective and the
     largest violation after each multiplier update."""
     import matplotlib.pyplot as plt
 
@@ -20,7 +20,7 @@ def sizing_figure(names, margins, active, objective_history, violation_history, 
     ax.barh(y, margins, color=colours, alpha=0.8)
     ax.axvline(0.0, color="k", lw=0.8)
     ax.set_yticks(y, [f"{n}{' (active)' if a else ''}" for n, a in zip(names, active)], fontsize=8)
-    ax.set_xlabel("smallest scaled margin g (>= 0 satisfied)")
+    ax.set_xlabel("relative margin to the limit (>= 0 satisfied)")
     ax.grid(alpha=0.3, axis="x")
     k = np.arange(1, len(objective_history) + 1)
     bx.plot(k, objective_history, "o-", color="tab:blue", label=objective_label)

@@ -111,6 +111,10 @@ a strict margin, so that the sized design is stable, not on the boundary."""
 SLOPE_SCALE = 0.1
 """1/rad: the static-stability constraint is -dCmg/dalpha / SLOPE_SCALE >= 0."""
 
+SENSE = {"free_lift": 1.0, "trim_min_deg": 1.0, "trim_max_deg": -1.0, "static_stability": -1.0,
+         "dynamic_stability": 1.0, "tether_strength": -1.0, "blowby_m": -1.0}
+"""+1 where a constraint asks value >= limit, -1 where value <= limit."""
+
 ACTIVE_RTOL = 1e-3
 """A constraint is reported active when its worst value is within ACTIVE_RTOL * max(|limit|, 1)
 of the limit (in its physical unit)."""

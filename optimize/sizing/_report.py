@@ -8,7 +8,7 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
-from ._problem import CONSTRAINTS, SizingProblem
+from ._problem import CONSTRAINTS, SENSE, SizingProblem
 from ._solver import SizingSolution
 
 REQUIREMENTS = ("payload_kg", "height_m", "top_speed", "delta_T")
@@ -77,16 +77,17 @@ def requirement_sensitivities(problem: SizingProblem, sol: SizingSolution):
 
 def sizing_figure_arrays(problem: SizingProblem, sol: SizingSolution):
     """The keyword arguments of ``jaxstat.plotting.sizing_figure``: per constraint (in
-    CONSTRAINTS order, those present) its smallest scaled margin g and whether it is active
-    (``constraint_report``),
+    CONSTRAINTS order, those present) its relative margin, +-(value - limit) / max(|limit|, |value|)
+    (positive: satisfied; 0: at the limit) and whether it is active (``constraint_report``),
     and the convergence history (objective, largest violation per multiplier update)."""
     names, margins, active = [], [], []
-    g = problem.constraints_of(sol.measured[0])
-    report = constraint_report(problem, sol)
-    for name, gi in g.items():
+    for name, row in constraint_report(problem, sol).items():
+        if name not in SENSE:
+            continue
+        value, limit = row["value"], row["limit"]
         names.append(name)
-        margins.append(float(np.min(np.asarray(gi))))
-        active.append(report[name]["active"])
+        margins.append(SENSE[name] * (value - limit) / max(abs(limit), abs(value), 1e-300))
+        active.append(row["active"])
     order = [CONSTRAINTS.index(n) for n in names]
     names = [names[i] for i in np.argsort(order)]
     return {
