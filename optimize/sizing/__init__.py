@@ -1,0 +1,54 @@
+"""Aerostat sizing (issue 15 item 4): the smallest envelope (or total mass, or fabric area)
+that meets the requirements, by an augmented Lagrangian (projected Gauss-Newton/BFGS inner
+solves; ``_solver`` says why not optax's L-BFGS) with exact forward-mode derivatives through
+the design builder (``jaxstat.design``), the trim, the tether and the linear model.
+
+    from jaxstat.design import load_design
+    from optimize.sizing import sizing_problem, size, constraint_report
+    p = sizing_problem(load_design("test-aerostat-design"), payload_kg=300, height_m=1000,
+                       delta_Ts=[0, 15, 30], speeds=[0, 5, 10, 15, 20, 25])
+    sol = size(p)
+    constraint_report(p, sol)
+"""
+
+from ._problem import (
+    CONSTRAINTS,
+    OBJECTIVE_UNITS,
+    OBJECTIVES,
+    TETHER_LENGTH_FACTOR,
+    VARIABLES,
+    Requirements,
+    Variable,
+    SizingProblem,
+    sizing_problem,
+)
+from ._report import (
+    REQUIREMENTS,
+    constraint_report,
+    requirement_sensitivities,
+    sized_design_summary,
+    sized_vehicle,
+    sizing_figure_arrays,
+)
+from ._solver import SizingSolution, size, step_trace_count
+
+__all__ = [
+    "CONSTRAINTS",
+    "OBJECTIVES",
+    "OBJECTIVE_UNITS",
+    "REQUIREMENTS",
+    "Requirements",
+    "SizingProblem",
+    "SizingSolution",
+    "TETHER_LENGTH_FACTOR",
+    "VARIABLES",
+    "Variable",
+    "constraint_report",
+    "requirement_sensitivities",
+    "size",
+    "sized_design_summary",
+    "sized_vehicle",
+    "sizing_figure_arrays",
+    "sizing_problem",
+    "step_trace_count",
+]
