@@ -6,13 +6,7 @@ import jax.numpy as jnp
 def as_float(x):
     """Converter for physical fields: a float64 array, not weakly typed, so that swapping in
     another float64 array of the same shape never retraces a jitted function."""
-    import jax
-    import numpy as np
-
-    if isinstance(x, jax.core.Tracer):
-        return jnp.asarray(x, dtype=float)
-    # on the host: numpy converts, so loading a vehicle compiles no conversion program per field
-    return jnp.asarray(np.asarray(x, dtype=float))
+    return jnp.asarray(x, dtype=float)
 
 
 def is_concrete(*values) -> bool:

@@ -22,7 +22,6 @@ substitute density).
 from __future__ import annotations
 
 import equinox as eqx
-import jax
 import jax.numpy as jnp
 import numpy as np
 
@@ -83,12 +82,10 @@ def valid_condition(height_m, delta_T):
             & (t >= DELTA_T_RANGE_K[0]) & (t <= DELTA_T_RANGE_K[1]))
 
 
-@jax.jit  # one compiled program, not one per operation, when called on the host
 def _isa_temperature(h):
     return ISA_T0 - ISA_LAPSE * jnp.asarray(h)
 
 
-@jax.jit  # one compiled program, not one per operation, when called on the host
 def _air_density(h, delta_T):
     Th = _isa_temperature(h)
     return ISA_RHO0 * (Th / ISA_T0) ** _DENSITY_EXPONENT * Th / (Th + delta_T)
@@ -145,7 +142,6 @@ def air_temperature(height_m, delta_T=0.0):
     return _isa_temperature(height_m) + delta_T
 
 
-@jax.jit  # one compiled program, not one per operation, when called on the host
 def helium_density(rho_air, purity):
     """Density of impure helium (kg/m^3) in air of density rho_air, eqs 1.8-1.9.
 
@@ -155,7 +151,6 @@ def helium_density(rho_air, purity):
     return rho_g0 * rho_air / ISA_RHO0
 
 
-@jax.jit  # one compiled program, not one per operation, when called on the host
 def purity_from_gross_lift(gross_lift_N, gas_volume_m3, rho_air):
     """Inverse of eqs 1.3, 1.8, 1.9: the purity k that gives gross lift Bg at rho_air."""
     rho_g = rho_air - gross_lift_N / (gas_volume_m3 * G)
