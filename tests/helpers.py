@@ -2,6 +2,7 @@
 
 import json
 import pathlib
+import re
 from importlib import resources
 
 import numpy as np
@@ -83,3 +84,12 @@ def run_cli(*argv):
     from jaxstat import cli
 
     return run_main(cli.main, argv)
+
+
+# The one line a slow first compilation prints before it starts (jaxstat.cache); not an error line.
+_NOTICE = re.compile(r"^compiling .+\.\.\.$")
+
+
+def error_lines(err):
+    """stderr's lines without the first-run compilation notice."""
+    return [line for line in err.strip().splitlines() if not _NOTICE.match(line)]

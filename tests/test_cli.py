@@ -17,7 +17,7 @@ from jaxstat.cli._flags import flag_for
 from jaxstat.cli.common import parse_float, parse_int, parse_range, run_command
 from jaxstat.errors import InputError, SolveError
 
-from .helpers import run_cli, run_main
+from .helpers import error_lines, run_cli, run_main
 
 ROOT = pathlib.Path(__file__).resolve().parents[1]
 
@@ -26,9 +26,9 @@ ROOT = pathlib.Path(__file__).resolve().parents[1]
 
 def one_line_error(rc, err, prefix):
     assert rc == 2, err
-    assert len(err.strip().splitlines()) == 1, err
+    assert len(error_lines(err)) == 1, err
     assert "Traceback" not in err and "JIT" not in err, err
-    assert err.startswith(prefix), err
+    assert error_lines(err)[0].startswith(prefix), err
 
 
 # --- the flag table -----------------------------------------------------------------------

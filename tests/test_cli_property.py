@@ -32,7 +32,7 @@ from hypothesis import strategies as st
 
 from jaxstat import cli
 
-from .helpers import run_main
+from .helpers import error_lines, run_main
 
 COLLECT = os.environ.get("JAXSTAT_PROPERTY_COLLECT")
 
@@ -249,7 +249,7 @@ def check(argv):
         return f"traceback: {err.strip().splitlines()[-1]}"
     if "Traceback" in err or "JIT" in err:
         return f"traceback text on stderr: {err[-300:]}"
-    lines = [line for line in err.strip().splitlines() if ": note: " not in line]
+    lines = [line for line in error_lines(err) if ": note: " not in line]
     if rc == 0:
         if lines:
             return f"exit 0 with stderr {lines}"

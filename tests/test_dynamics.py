@@ -28,7 +28,7 @@ from jaxstat.dynamics import tether as tether_mod
 from jaxstat.statics import tension as static_tension
 from jaxstat.statics import trim
 
-from tests.helpers import thesis_results, thesis_tables
+from tests.helpers import error_lines, thesis_results, thesis_tables
 
 RTOL = 1e-5  # the CLI default: the runs below agree with rtol 1e-6 to the printed digits
 
@@ -289,4 +289,4 @@ def test_cli_bad_input_one_line():
     assert lines[1].startswith("jaxstat simulate: error: --out: x.txt")
     assert lines[2].startswith("jaxstat montecarlo: error: --devices: ") and "at least 1" in lines[2]
     r = _cli("simulate", "--scenario", "thesis-sim9")
-    assert r.returncode == 2 and len(r.stderr.strip().splitlines()) == 1
+    assert r.returncode == 2 and len(error_lines(r.stderr)) == 1

@@ -20,7 +20,7 @@ from jaxstat.operating import OperatingPointResults, operating_point
 from jaxstat.statics import TrimResults
 from jaxstat.vehicle import SYMBOLS
 
-from .helpers import run_cli
+from .helpers import error_lines, run_cli
 
 
 
@@ -28,9 +28,9 @@ from .helpers import run_cli
 def one_line_error(argv, prefix, *needles):
     rc, out, err = run_cli(*argv)
     assert rc == 2, (argv, rc, err)
-    assert len(err.strip().splitlines()) == 1, err
+    assert len(error_lines(err)) == 1, err
     assert "Traceback" not in err and "JIT" not in err, err
-    assert err.startswith(prefix), err
+    assert error_lines(err)[0].startswith(prefix), err
     for n in needles:
         assert n in err, (n, err)
     assert out == ""

@@ -16,16 +16,16 @@ import sys
 import numpy as np
 import pytest
 
-from tests.helpers import run_cli
+from tests.helpers import error_lines, run_cli
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 
 
 def one_line_error(rc, err, prefix):
     assert rc == 2, err
-    assert len(err.strip().splitlines()) == 1, err
+    assert len(error_lines(err)) == 1, err
     assert "Traceback" not in err, err
-    assert err.startswith(prefix), err
+    assert error_lines(err)[0].startswith(prefix), err
 
 
 # --- the split ---------------------------------------------------------------------------

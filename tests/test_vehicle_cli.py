@@ -13,7 +13,7 @@ import jaxstat
 from jaxstat.errors import InputError
 from jaxstat.vehicle import build_vehicle, validate
 
-from .helpers import run_cli, thesis_tables
+from .helpers import error_lines, run_cli, thesis_tables
 
 BUILTIN = {n: tomllib.loads(resources.files("jaxstat").joinpath("vehicles", f"{n}.toml").read_text())
            for n in jaxstat.vehicle_names()}
@@ -199,7 +199,7 @@ def test_cli_trim_sensitivity_moment_contracts(tmp_path):
 )
 def test_cli_bad_input_one_line_exit_2(argv, needle):
     rc, out, err = run_cli(*argv)
-    assert rc == 2 and needle in err and len(err.strip().splitlines()) == 1 and "Traceback" not in err
+    assert rc == 2 and needle in err and len(error_lines(err)) == 1 and "Traceback" not in err
 
 
 def test_plot_written_whole_or_not_at_all(tmp_path):
