@@ -21,6 +21,7 @@ import pathlib
 import platform
 import subprocess
 import sys
+import tempfile
 import time
 
 import numpy as np
@@ -48,8 +49,13 @@ print(f"{t1 - t0} {t2 - t1} {t3 - t2} {time.perf_counter() - t3}")
 """
 
 
+# one compilation cache for the benchmark's processes, empty at the start: the first run of each
+# configuration compiles (cold), the timed ones after it find their programs (warm)
+CACHE = tempfile.mkdtemp(prefix="jaxstat-bench-study-")
+
+
 def _study(runs, chunk, duration, extra):
-    env = dict(os.environ, JAX_PLATFORMS="cpu", PYTHONPATH=str(ROOT))
+    env = dict(os.environ, JAX_PLATFORMS="cpu", PYTHONPATH=str(ROOT), JAXSTAT_CACHE_DIR=CACHE)
     cmd = [sys.executable, "-m", "jaxstat.cli", "montecarlo", "--scenario", "gust", "--runs", str(runs), "--chunk",
            str(chunk), "--duration", str(duration), "--nodes", str(NODES), "--tether-unit-mass", str(UNIT_MASS),
            "--rtol", str(RTOL), "--atol", str(ATOL), "--gust-amplitude", str(MAX_GUST), "--json", "--no-progress",
@@ -105,6 +111,7 @@ def main():
     rows, stats, steady_of, fixed_of = [], {}, {}, {}
     for label, procs, extra in configs:
         small = args.chunk * procs
+        t_cold, _ = _study(small, args.chunk, args.duration, extra)  # compiles; fills the cache
         t_small, _ = _study(small, args.chunk, args.duration, extra)
         t_all, out = _study(args.runs, args.chunk, args.duration, extra)
         # a machine busy with other jobs can make the small run the slower one: no steady rate then
@@ -113,7 +120,7 @@ def main():
         steady_of[label], fixed_of[label] = steady, t_small
         rate = "-" if steady != steady else f"{steady:.1f}"
         ratio = "-" if steady != steady else f"**{steady / thr_sp:.1f}x**"
-        rows.append(f"| {label} | {t_all:.1f} | {args.runs / t_all:.2f} | {t_small:.1f} | {rate} | "
+        rows.append(f"| {label} | {t_all:.1f} | {args.runs / t_all:.2f} | {t_cold:.1f} | {t_small:.1f} | {rate} | "
                     f"{out['failed_runs']} | {ratio} |")
         print(rows[-1], flush=True)
     spread = max(abs(s["mean"] - stats[configs[0][0]]["mean"]) for s in stats.values())
@@ -123,10 +130,12 @@ def main():
              f"m/s, {args.duration:g} s, rodas4 rtol {RTOL:g} atol {ATOL:g}, chunks of {args.chunk})", "",
              f"Machine: {platform.processor() or platform.machine()}, {cores} cores. Each row is the command a user "
              "runs, in a fresh process, timed with all the runs and with one chunk per process (the fixed cost: "
-             "start-up, the distributed runtime, compilation); steady = the other runs over the time they added. "
+             "start-up, the distributed runtime, loading the cached programs), both with a warm compilation cache; "
+             "cold = the first one-chunk run on an empty cache (compilation included); steady = the other runs over "
+             "the time they added. "
              f"scipy loop ({args.scipy_cases} cases, one process): {thr_sp:.2f} cases/s.", "",
-             "| configuration | all runs (s) | cases/s overall | one chunk per process (s) | steady cases/s | failed "
-             "| steady vs the scipy loop |", "|---|---|---|---|---|---|---|", *rows, "",
+             "| configuration | all runs, warm (s) | cases/s overall | one chunk per process, cold (s) | one chunk per "
+             "process, warm (s) | steady cases/s | failed | steady vs the scipy loop |", "|---|---|---|---|---|---|---|---|", *rows, "",
              f"The mean peak tension differs between the configurations by at most {spread:.2g} N.", "",
              f"Distributed runtime (2 processes on this machine): joining (`jax.distributed.initialize`, the "
              f"coordination service) {join:.2f} s, a barrier and a first gloo gather {collect:.2f} s, leaving "
