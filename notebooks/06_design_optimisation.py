@@ -223,7 +223,8 @@ print(f"{len(margin_front) - 1} solves in {time.time() - t:.1f} s (one compilati
 print(" m_req (1/s)  XC (m)   ZC (m)  tracking (deg^2)  margin (1/s)  converged  iterations")
 for m_req, a, b, track, marg, conv, it in margin_front:
     print(f"{m_req:9.4f} {a:9.4f} {b:8.4f} {track:12.4f} {marg:15.5f}   {conv!s:>8} {it:6d}")
-assert optimize.step_trace_count() == traces_margin + 1, "a new required margin recompiled the step"
+# one trace of the step for the six solves at most (none when the compiled step comes from jaxstat's cache)
+assert optimize.step_trace_count() <= traces_margin + 1, "a new required margin recompiled the step"
 print(f"the thesis's point: tracking {terms(p_track, x0)['trim_tracking']:.4f} deg^2, margin {m_thesis:.5f} 1/s")
 
 mf = np.array([f[:5] for f in margin_front], dtype=float)
