@@ -31,7 +31,7 @@ from .common import (
 
 # --- handlers ---------------------------------------------------------------------------
 def _check_speeds(speeds, min_speed):
-    # eigenvalue_sweep checks this inside jit only; say it here, before the sweep, in one line
+    # a traced low speed is eigenvalue_sweep's result below_min_speed; say it here, before the sweep, with the flag
     low = speeds[speeds < min_speed]
     if low.size:
         raise InputError(

@@ -56,8 +56,8 @@ def _cable(args):
                         lambda _: f"at {V:g} m/s, ISA{float(dT):+g} K; give --alpha to fix the angle of attack")
         T1, gamma1 = res.T1, res.gamma1
     T1, gamma1 = float(T1), float(gamma1)
-    # The cable models check their top inside jit (equinox.error_if); the CLI asks the
-    # library's predicate on the host first, so the user gets one line, not a JAX traceback.
+    # The cable models report a bad top as a result code; the CLI asks the library's predicate
+    # on the host first, so the message names the trim's top angle and tension.
     if not bool(valid_top(T1, gamma1)):
         raise SolveError("tether top", f"top angle gamma1 = {np.rad2deg(gamma1):.3f} deg, T1 = {T1:.1f} N: the "
                          "tether angle at the confluence point must be in (0, 90] deg and the tension positive (the "
