@@ -281,6 +281,13 @@ def _size(args):
         "iterations": int(sol.iterations),
         "vehicle_file": vehicle_file,
     }
+    if not converged:
+        bad = [k for k, r in report.items() if not r["satisfied"]]
+        why = (f"constraint(s) {', '.join(bad)} violated" if bad else
+               f"the KKT conditions are not met (projected-gradient norm {sol.kkt:.3g})")
+        raise SolveError("size", f"no sized design: the augmented Lagrangian did not converge after {sol.outer} "
+                         f"multiplier updates ({why}); no vehicle file written; widen the bounds or relax the "
+                         "requirements")
     if args.plot:
         from .sizing import sizing_figure_arrays
 
@@ -295,13 +302,6 @@ def _size(args):
     if vehicle_file:
         lines.append(f"vehicle file: {vehicle_file}")
     emit(args, payload_json, lines)
-    if not converged:
-        bad = [k for k, r in report.items() if not r["satisfied"]]
-        why = (f"constraint(s) {', '.join(bad)} violated" if bad else
-               f"the KKT conditions are not met (projected-gradient norm {sol.kkt:.3g})")
-        raise SolveError("size", f"no sized design: the augmented Lagrangian did not converge after {sol.outer} "
-                         f"multiplier updates ({why}); no vehicle file written; widen the bounds or relax the "
-                         "requirements")
 
 
 def _add_size_parser(sub):
