@@ -57,6 +57,8 @@ COMMANDS = [
     ("montecarlo", ["jaxstat", "montecarlo", "--scenario", "gust", "--runs", "20", "--chunk", "20", "--json"], None, []),
     ("confluence", ["jaxstat-optimize", "confluence", "--speeds", "0:25:5", "--target-trim-deg", "3",
                     "--bounds", "XC=5:25", "--bounds", "ZC=6:15", "--json"], "confluence", [("warm", "jax", 2.0)]),
+    # P5's gradient through the 350 s run (benchmarks/p5_gradient.py): the whole process bounds its compile
+    ("p5-gradient", ["p5_gradient.py"], None, [("cold", "s", 20.0), ("warm", "s", 3.0)]),
 ]
 QUICK = ("atmosphere", "trim", "simulate")
 MODULES = {"jaxstat": "jaxstat.cli", "jaxstat-optimize": "optimize.cli"}
@@ -121,8 +123,15 @@ def cache_size(path):
     return len(files), sum(p.stat().st_size for p in files)
 
 
+def command(argv):
+    """The whole process of a row: a console command from this checkout, or a benchmark script."""
+    if argv[0] in MODULES:
+        return [sys.executable, "-m", MODULES[argv[0]], *argv[1:]]
+    return [sys.executable, str(ROOT / "benchmarks" / argv[0]), *argv[1:]]
+
+
 def measure(name, argv, plain, inputs, repeats, work):
-    cmd = [sys.executable, "-m", MODULES[argv[0]], *argv[1:]]
+    cmd = command(argv)
     cold, cache = math.inf, None
     for _ in range(repeats):
         if cache is not None:
@@ -143,6 +152,10 @@ def measure(name, argv, plain, inputs, repeats, work):
 def verdict(row, targets, bare):
     text, met = [], []
     for which, base, factor in targets:
+        if base == "s":  # an absolute bound, in seconds
+            text.append(f"{which} < {factor:g} s")
+            met.append(row[which] < factor)
+            continue
         ref = row["plain"] if base == "plain" else bare
         label = "plain" if base == "plain" else "import jax"
         text.append(f"{which} <= {factor:g}x {label}")
@@ -201,7 +214,9 @@ def table(rows, bare, repeats):
              "on the same directory. Plain: the same job as a numpy/scipy script (`benchmarks/plain/`, the models of "
              "the other benchmarks, without JAX; '-' where there is none). A bare "
              f"`python -c \"import jax; jax.numpy.ones(1)\"` took **{bare:.2f} s**: the statics targets are "
-             "multiples of it. Commands as in the README with `--json` (no figures); montecarlo with 20 runs.", "",
+             "multiples of it. Commands as in the README with `--json` (no figures); montecarlo with 20 runs; "
+             "`p5_gradient.py`: P5's reverse-mode gradient through the 350 s run (benchmarks/p5_gradient.py), its "
+             "whole process bounding the gradient's compile time.", "",
              "| command | cold (s) | warm (s) | plain (s) | warm/plain | cold/plain | warm/import jax | cache files | "
              "target | met? |",
              "| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |"]

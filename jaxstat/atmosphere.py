@@ -37,6 +37,7 @@ from .constants import (
 )
 
 from .arrays import as_float, first_bad, is_concrete
+from .cache import cached
 from .errors import InputError, checked
 from .numerics.implicit import implicit_root, no_gradient
 
@@ -90,6 +91,8 @@ def _air_density(h, delta_T):
     Th = _isa_temperature(h)
     return ISA_RHO0 * (Th / ISA_T0) ** _DENSITY_EXPONENT * Th / (Th + delta_T)
 
+_air_density_program = cached(_air_density, name="air_density")
+
 _PRESSURE_EXPONENT = G / (R_AIR * ISA_LAPSE)  # 5.2577; printed "5.3" in eq 1.6
 _DENSITY_EXPONENT = _PRESSURE_EXPONENT - 1.0  # 4.2577; printed "4.3" in eq 1.5
 
@@ -121,6 +124,8 @@ def air_density(height_m, delta_T=0.0):
     ``density_and_validity``).
     """
     check_condition(height_m, delta_T)
+    if is_concrete(height_m, delta_T):  # on the host: one cached program, not five dispatched operations
+        return _air_density_program(np.asarray(height_m, dtype=float), np.asarray(delta_T, dtype=float))
     return _air_density(height_m, delta_T)
 
 

@@ -5,18 +5,27 @@ Two stores, one directory (``cache_dir()``):
 - ``xla/``: JAX's persistent compilation cache (XLA executables), switched on by ``configure``
   when jaxstat is imported, unless the user already chose a ``jax_compilation_cache_dir``
   (then theirs is used and left alone).
-- ``export/``: ``jax.export`` artefacts of the entry points wrapped by ``cached`` (the trim
-  and sensitivity sweeps, eigen sweeps, the nonlinear solve, the optimiser step). A warm call
-  deserialises the artefact and runs it: no jaxstat code is traced. An entry is keyed by its
-  name, the jaxstat version and a hash of jaxstat's (and the optimiser's) source files, the
-  JAX-family versions, x64, the backend platform, the input structure, leaf shapes and dtypes
-  and the static (non-array) inputs: a changed program is a miss, never a stale hit.
+- ``export/``: the entry points wrapped by ``cached`` (the trim and sensitivity sweeps, eigen
+  sweeps, the nonlinear solve, the optimiser step), each twice: its ``jax.export`` artefact
+  (``.bin``, portable StableHLO) and the executable compiled from it for this machine
+  (``.exe``, ``jax.experimental.serialize_executable``). A warm call loads the executable and
+  runs it: nothing is traced, lowered or compiled. Where the executable is missing or does not
+  load, the artefact is compiled again (and its executable rewritten); where that is missing
+  too, the function is traced and exported. An entry is keyed by its name, the jaxstat version
+  and a hash of jaxstat's (and the optimiser's) source files, the JAX-family versions, x64, the
+  backend platform, the input structure, leaf shapes and dtypes and the static (non-array)
+  inputs: a changed program is a miss, never a stale hit. An executable is keyed as well by the
+  machine it was compiled on (CPU model and instruction-set flags, device kind and count), so a
+  cache directory shared by unlike machines never runs code built for another.
 
 ``JAXSTAT_CACHE_DIR`` moves the directory (default: the platform's cache directory,
 ``default_dir``); ``JAXSTAT_CACHE=off`` disables both stores and nothing is written. A corrupt
 or unreadable entry is exported again; a function that cannot be exported (a host callback
 inside it, a static input without a stable ``repr``) runs under ``eqx.filter_jit`` as before.
 Only ``configure`` runs at import: no JAX backend starts, no directory is created.
+
+An executable is a pickle (as JAX's own ``serialize_executable`` writes it): like any compiled
+cache it is trusted code, so the directory must be the user's own (the default is).
 """
 
 from __future__ import annotations
@@ -40,6 +49,7 @@ ENV_DIR = "JAXSTAT_CACHE_DIR"
 ENV_SWITCH = "JAXSTAT_CACHE"
 _OFF = ("off", "0", "false", "no")
 _MAGIC = b"jaxstat-export-1\n"
+_EXE_MAGIC = b"jaxstat-executable-1\n"
 _FAMILY = ("jax", "jaxlib", "equinox", "diffrax", "optimistix", "lineax", "optax")
 
 
@@ -160,6 +170,29 @@ def _can_serialize() -> bool:
     import importlib.util
 
     return importlib.util.find_spec("flatbuffers") is not None
+
+
+@functools.lru_cache(maxsize=1)
+def _machine() -> str:
+    """What an executable compiled here depends on beyond the entry key: the CPU (model name and
+    instruction-set flags, where /proc/cpuinfo tells them), the device kind and device count."""
+    import platform
+
+    parts = [platform.machine(), platform.processor()]
+    try:
+        with open("/proc/cpuinfo") as f:
+            for line in f:
+                field = line.split(":", 1)[0].strip()
+                if field in ("model name", "flags", "Features", "CPU part"):
+                    parts.append(line.strip())
+                elif not line.strip() and len(parts) > 2:
+                    break  # the first processor's block is enough
+    except OSError:
+        pass
+    devices = jax.devices()
+    parts += [devices[0].platform, getattr(devices[0], "device_kind", ""), str(len(devices)),
+              str(jax.process_count()), getattr(devices[0].client, "platform_version", "")]
+    return hashlib.sha256("\x1f".join(parts).encode()).hexdigest()
 
 
 def _stable_repr(value) -> str:
@@ -286,11 +319,19 @@ def _decode(spec, arrays):
 
 # --- entries on disk --------------------------------------------------------------------------
 class _Entry:
-    """A loaded program: the compiled call of the exported artefact and its output spec."""
+    """A loaded program: its call (a compiled executable, or the exported artefact under
+    ``jax.jit``) and its output spec."""
 
-    def __init__(self, exported, spec):
-        self.call = jax.jit(exported.call)
+    def __init__(self, call, spec, exported=None, compiled=False, from_disk=False):
+        self.call = call
         self.spec = spec
+        self.exported = exported  # the artefact, where this process loaded or made it
+        self.compiled = compiled  # call is an executable for jax.devices()[0]
+        self.proven = not from_disk  # it has run in this process (or was compiled here)
+
+    @classmethod
+    def of_exported(cls, exported, spec):
+        return cls(jax.jit(exported.call), spec, exported)
 
     def __call__(self, arrays):
         return _decode(self.spec, iter(self.call(*arrays)))
@@ -332,7 +373,7 @@ def _read(name, key):
         body = data[start + head_len:]
         if head["key"] != key or hashlib.sha256(body).hexdigest() != head["sha256"]:
             raise ValueError("checksum mismatch")
-        return _Entry(jax.export.deserialize(bytearray(body)), head["spec"])
+        return _Entry.of_exported(jax.export.deserialize(bytearray(body)), head["spec"])
     except Exception as e:  # a truncated or foreign file: export again, never crash
         logger.debug("jaxstat cache: unreadable entry %s (%s); exporting again", path, e)
         return None
@@ -361,7 +402,107 @@ def _export(fn, name, key, treedef, leaves, array_index):
         _write_atomic(_path(name, key, ".bin"), _MAGIC + len(head).to_bytes(8, "little") + head + body)
     except OSError as e:  # a read-only cache: run uncached
         logger.debug("jaxstat cache: could not write %s (%s)", name, e)
-    return _Entry(exported, specs[-1])
+    return _Entry.of_exported(exported, specs[-1])
+
+
+def _exe_path(name, key):
+    return _export_dir() / f"{name}-{key[:40]}-{_machine()[:16]}.exe"
+
+
+def _on_default_device(arrays) -> bool:
+    """True in a process with one device where every input array is on host memory or on that
+    device: what an executable compiled for it accepts. With several devices (or processes) the
+    exported path is taken: a loaded executable's outputs are committed to its device, and a
+    committed scalar would then refuse to meet a sharded batch."""
+    if jax.device_count() != 1:
+        return False
+    device = jax.devices()[0]
+    for a in arrays:
+        sharding = getattr(a, "sharding", None)
+        if sharding is not None and sharding.device_set != {device}:
+            return False
+    return True
+
+
+def _initialize_runtime():
+    """Register the CPU LAPACK kernels an executable may call, as ``jax.export`` does before it
+    lowers an artefact (a private JAX function; without it a LAPACK custom call has no target)."""
+    from jax._src.lax import linalg
+
+    linalg.initialize_lapack()
+
+
+def _fresh_compile(lowered):
+    """``lowered.compile()`` with JAX's persistent cache off for the call. An XLA:CPU executable
+    that was itself loaded from that cache serialises without its compiled functions (jax 0.10:
+    the reloaded copy fails with "Function ... not found"), so the executable store keeps only
+    fresh compilations."""
+    from jax.experimental.compilation_cache import compilation_cache
+
+    before = jax.config.jax_enable_compilation_cache
+    jax.config.update("jax_enable_compilation_cache", False)
+    compilation_cache.reset_cache()
+    try:
+        return lowered.compile()
+    finally:
+        jax.config.update("jax_enable_compilation_cache", before)
+        compilation_cache.reset_cache()
+
+
+def _read_executable(name, key):
+    """The executable stored for ``key`` on this machine, or None (absent or unreadable: the
+    artefact is compiled again and the file rewritten)."""
+    path = _exe_path(name, key)
+    if not path.is_file():
+        return None
+    try:
+        import pickle
+
+        from jax.experimental import serialize_executable
+
+        data = path.read_bytes()
+        if not data.startswith(_EXE_MAGIC):
+            raise ValueError("bad header")
+        head_len = int.from_bytes(data[len(_EXE_MAGIC):len(_EXE_MAGIC) + 8], "little")
+        start = len(_EXE_MAGIC) + 8
+        head = json.loads(data[start:start + head_len].decode())
+        body = data[start + head_len:]
+        if (head["key"] != key or head["machine"] != _machine()
+                or hashlib.sha256(body).hexdigest() != head["sha256"]):
+            raise ValueError("checksum mismatch")
+        if head["custom_calls"]:
+            _initialize_runtime()
+        payload, in_tree, out_tree = pickle.loads(body)
+        compiled = serialize_executable.deserialize_and_load(payload, in_tree, out_tree,
+                                                             execution_devices=jax.devices()[:1])
+        return _Entry(compiled, head["spec"], compiled=True, from_disk=True)
+    except Exception as e:  # a truncated or foreign file: compile the artefact again
+        logger.debug("jaxstat cache: unreadable executable %s (%s); compiling again", path, e)
+        return None
+
+
+def _compile(entry, name, key, arrays):
+    """Compile the artefact of ``entry`` for jax.devices()[0] and write its executable
+    (atomically); returns the compiled entry, or ``entry`` itself where the executable cannot be
+    made or kept (then the artefact runs under jax.jit)."""
+    try:
+        import pickle
+
+        from jax.experimental import serialize_executable
+
+        compiled = _fresh_compile(entry.call.lower(*arrays))
+        payload, in_tree, out_tree = serialize_executable.serialize(compiled)
+        body = pickle.dumps((payload, in_tree, out_tree), protocol=pickle.HIGHEST_PROTOCOL)
+    except Exception as e:  # an executable this backend cannot serialise
+        logger.debug("jaxstat cache: %s keeps no executable (%s)", name, e)
+        return entry
+    head = json.dumps({"key": key, "name": name, "machine": _machine(), "sha256": hashlib.sha256(body).hexdigest(),
+                       "custom_calls": "custom_call_target" in compiled.as_text(), "spec": entry.spec}).encode()
+    try:
+        _write_atomic(_exe_path(name, key), _EXE_MAGIC + len(head).to_bytes(8, "little") + head + body)
+    except OSError as e:  # a read-only cache: run uncached
+        logger.debug("jaxstat cache: could not write %s (%s)", name, e)
+    return _Entry(compiled, entry.spec, entry.exported, compiled=True)
 
 
 def _mark_fallback(name, key, reason):
@@ -390,7 +531,11 @@ def cached(fn=None, *, name, notice=None):
 
     name: the entry's name (the file prefix in the store). notice: for a slow compilation, the
     name in the one line printed on stderr before a miss compiles
-    (``compiling NOTICE (first run; cached afterwards)...``)."""
+    (``compiling NOTICE (first run; cached afterwards)...``).
+
+    The key covers jaxstat's (and the optimiser's) source, not the caller's: a function defined
+    outside them (a script's objective) must carry its own version in ``name`` (a hash of its
+    file, as benchmarks/p5_gradient.py does), or an edit of it would be a stale hit."""
     if fn is None:
         return functools.partial(cached, name=name, notice=notice)
     import equinox as eqx
@@ -409,30 +554,108 @@ def cached(fn=None, *, name, notice=None):
         except _NotExportable as e:
             logger.debug("jaxstat cache: %s runs under jit (%s)", name, e)
             return jitted(*args, **kwargs)
-        entry = _MEMO.get(key)
-        if entry is None:
-            entry = _read(name, key)
-            if entry is None and _path(name, key, ".jit").is_file():
-                entry = _FALLBACK
-                if notice:
-                    _announce(notice, True)
-            if entry is None:
-                if notice:
-                    _announce(notice, False)
-                index = [i for i, leaf in enumerate(leaves) if eqx.is_array(leaf)]
-                try:
-                    entry = _export(fn, name, key, treedef, leaves, index)
-                except Exception as e:  # a host callback, an output that is not arrays, ...
-                    logger.debug("jaxstat cache: %s cannot be exported (%s); it runs under jit", name, e)
-                    _mark_fallback(name, key, f"{type(e).__name__}: {e}"[:2000])
-                    entry = _FALLBACK
-            _MEMO[key] = entry
-        if entry is _FALLBACK:
-            return jitted(*args, **kwargs)
-        return entry([leaf for leaf in leaves if eqx.is_array(leaf)])
+        arrays = [leaf for leaf in leaves if eqx.is_array(leaf)]
+        program = _Program(fn, jitted, name, notice, key, treedef, leaves)
+        if _on_default_device(arrays):
+            return program.run_executable(arrays)
+        out = program.run_exported(arrays)
+        if not any(getattr(a, "committed", False) for a in arrays):
+            # several devices and no input placed on one: neither are the outputs (as under jit),
+            # so that they can meet a sharded batch later
+            out = jax.tree.map(_uncommitted, out)
+        return out
 
     wrapper.lower = jitted.lower  # as eqx.filter_jit: lower (trace) without the store
     return wrapper
+
+
+def _uncommitted(x):
+    """x on the default device without a placement of its own (as a jit of unplaced inputs gives)."""
+    import numpy as np
+
+    return jax.device_put(np.asarray(x)) if isinstance(x, jax.Array) and x.committed else x
+
+
+@dataclasses.dataclass
+class _Program:
+    """One call of a ``cached`` entry: finds (memo, store) or makes its program and runs it."""
+
+    fn: object
+    jitted: object
+    name: str
+    notice: object
+    key: str
+    treedef: object
+    leaves: list
+
+    def _index(self):
+        import equinox as eqx
+
+        return [i for i, leaf in enumerate(self.leaves) if eqx.is_array(leaf)]
+
+    def _fallback(self):
+        args, kwargs = jax.tree.unflatten(self.treedef, self.leaves)
+        return self.jitted(*args, **kwargs)
+
+    def _exported_entry(self):
+        """The artefact's entry: from the store, else traced and exported (None: it cannot be)."""
+        name, key = self.name, self.key
+        entry = _read(name, key)
+        if entry is not None:
+            return entry
+        fallback = _path(name, key, ".jit").is_file()
+        if self.notice:
+            _announce(self.notice, fallback)
+        if fallback:
+            return None
+        try:
+            return _export(self.fn, name, key, self.treedef, self.leaves, self._index())
+        except Exception as e:  # a host callback, an output that is not arrays, ...
+            logger.debug("jaxstat cache: %s cannot be exported (%s); it runs under jit", name, e)
+            _mark_fallback(name, key, f"{type(e).__name__}: {e}"[:2000])
+            return None
+
+    def run_exported(self, arrays):
+        """Run the artefact under jax.jit (inputs on several devices)."""
+        entry = _MEMO.get(self.key)
+        if entry is None or (entry is not _FALLBACK and entry.exported is None):
+            made = self._exported_entry()
+            if made is None:
+                entry = _FALLBACK
+            elif entry is None:
+                entry = made
+            else:
+                entry.exported = made.exported
+            _MEMO[self.key] = entry
+        if entry is _FALLBACK:
+            return self._fallback()
+        return _Entry.of_exported(entry.exported, entry.spec)(arrays)
+
+    def run_executable(self, arrays):
+        """Run the executable compiled for this device: from the memo, else the store, else
+        compiled from the artefact (and written)."""
+        entry = _MEMO.get(self.key)
+        if entry is None or (entry is not _FALLBACK and not entry.compiled):
+            entry = _read_executable(self.name, self.key)
+            if entry is None:
+                made = self._exported_entry()
+                entry = _FALLBACK if made is None else _compile(made, self.name, self.key, arrays)
+            _MEMO[self.key] = entry
+        if entry is _FALLBACK:
+            return self._fallback()
+        if entry.proven:
+            return entry(arrays)
+        try:  # an executable from disk, on its first call in this process
+            out = entry(arrays)
+        except jax.errors.JaxRuntimeError as e:  # it loaded but does not run: build it again
+            logger.debug("jaxstat cache: executable of %s does not run (%s); compiling again", self.name, e)
+            _exe_path(self.name, self.key).unlink(missing_ok=True)
+            made = self._exported_entry()
+            entry = _FALLBACK if made is None else _compile(made, self.name, self.key, arrays)
+            _MEMO[self.key] = entry
+            return self._fallback() if entry is _FALLBACK else entry(arrays)
+        entry.proven = True
+        return out
 
 
 __all__ = ["ENV_DIR", "ENV_SWITCH", "cache_dir", "cache_info", "cached", "clear_cache", "configure",

@@ -46,11 +46,19 @@ class SolveError(RuntimeError):
         super().__init__(f"{what}: {message}")
 
 
+def matches(result, item) -> np.ndarray:
+    """Host-side: a numpy bool array, True where the concrete ``result`` (an Enumeration item,
+    scalar or batched) is ``item`` of the same enumeration. Compared by numpy: no JAX operation
+    to compile in a fresh process."""
+    if result._enumeration is not item._enumeration:
+        raise ValueError("can only compare results of the same enumeration")
+    return np.asarray(result._value) == np.asarray(item._value)
+
+
 def succeeded(result) -> np.ndarray:
     """Host-side: a numpy bool array, True where the concrete ``result`` (an Enumeration item,
     scalar or batched) is its enumeration's ``successful``."""
-    enum = result._enumeration
-    return np.asarray(result == enum.successful)
+    return matches(result, result._enumeration.successful)
 
 
 def result_message(result, index=None) -> str:
@@ -94,4 +102,4 @@ def checked(value, result, what: str, *, throw=True, describe=None):
     return first.error_if(value, jnp.any(bad))
 
 
-__all__ = ["InputError", "SolveError", "checked", "raise_if_failed", "result_message", "succeeded"]
+__all__ = ["InputError", "SolveError", "checked", "matches", "raise_if_failed", "result_message", "succeeded"]

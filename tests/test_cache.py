@@ -202,6 +202,61 @@ def test_first_run_notice_once_and_outputs_rebuilt(tmp_path):
     assert len(_entries(tmp_path, "probe")) == 1
 
 
+def _executables(cache_dir, name):
+    d = cache_dir / "export"
+    return sorted(d.glob(f"{name}-*.exe")) if d.is_dir() else []
+
+
+@needs_export
+def test_executable_store_is_read_warm_and_refused_from_another_machine(tmp_path):
+    """A cold run writes the artefact and this machine's executable; a warm run loads that
+    executable (it compiles nothing: the XLA cache gains no entry). An executable whose header
+    names another machine (or whose body was altered) is not run: the artefact is compiled
+    again and the executable rewritten, with the same numbers."""
+    first = _python(_PROBE, tmp_path)
+    [exe] = _executables(tmp_path, "probe")
+    assert cache._machine()[:16] in exe.name
+    xla_before = sorted(p.name for p in (tmp_path / "xla").rglob("*") if p.is_file())
+    second = _python(_PROBE, tmp_path)
+    assert second.stdout == first.stdout
+    assert sorted(p.name for p in (tmp_path / "xla").rglob("*") if p.is_file()) == xla_before
+
+    data = exe.read_bytes()
+    n = len(cache._EXE_MAGIC)
+    head_len = int.from_bytes(data[n:n + 8], "little")
+    head = json.loads(data[n + 8:n + 8 + head_len])
+    assert head["machine"] == cache._machine() and head["custom_calls"] is False
+    head["machine"] = "0" * 64  # compiled elsewhere
+    other = json.dumps(head).encode()
+    exe.write_bytes(cache._EXE_MAGIC + len(other).to_bytes(8, "little") + other + data[n + 8 + head_len:])
+    assert _python(_PROBE, tmp_path).stdout == first.stdout
+    data = exe.read_bytes()
+    assert json.loads(data[n + 8:n + 8 + int.from_bytes(data[n:n + 8], "little")])["machine"] == cache._machine()
+
+    body = bytearray(exe.read_bytes())
+    body[-100] ^= 0xFF  # a flipped bit in the executable: its checksum fails
+    exe.write_bytes(bytes(body))
+    assert _python(_PROBE, tmp_path).stdout == first.stdout
+    assert exe.read_bytes() != bytes(body)
+
+
+def test_outputs_are_not_placed_on_a_device_in_a_process_with_several(tmp_path):
+    """With several devices a cached program's outputs carry no placement of their own (as
+    under jit), so that they can meet an array sharded over the devices."""
+    proc = _python("""
+        import jax
+        jax.config.update("jax_num_cpu_devices", 2)
+        import numpy as np
+        import jaxstat
+        from jaxstat.atmosphere import air_density
+        rho = air_density(1000.0, 15.0)
+        mesh = jax.sharding.Mesh(np.array(jax.devices()), ("b",))
+        batch = jax.device_put(np.ones(2), jax.sharding.NamedSharding(mesh, jax.sharding.PartitionSpec("b")))
+        print(rho.committed, float(jax.jit(lambda r, b: r * b)(rho, batch)[0]) == float(rho))
+        """, tmp_path)
+    assert proc.stdout.split() == ["False", "True"]
+
+
 # The jaxstat functions that run while JAX traces (a profiler hook; the cache's own wrapper aside).
 _TRACES = """
 import contextlib, io, os, sys

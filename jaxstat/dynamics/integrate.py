@@ -34,7 +34,7 @@ import numpy as np
 from ..arrays import as_float
 from ..arrays import is_concrete as _concrete
 from ..cache import cached
-from ..errors import InputError, SolveError
+from ..errors import InputError, SolveError, succeeded
 from ..numerics import BlockTridiagonal, DenseStageSolve, Rodas4
 from .model import ENVELOPE_STATES, NODE_STATES, DynamicsModel, body_to_earth, state_size
 from .stage_solve import TetherStageSolve
@@ -142,7 +142,7 @@ class Trajectory(eqx.Module):
 
     def raise_if_failed(self, what="simulate"):
         """Host-side: raise ``SolveError(what, message)`` if the run (any member) failed."""
-        ok = np.asarray(self.ok)
+        ok = succeeded(self.result) & succeeded(self.check)  # ``ok``, compared by numpy
         if np.all(ok):
             return
         index = None if ok.ndim == 0 else np.unravel_index(int(np.flatnonzero(~ok.reshape(-1))[0]), ok.shape)
@@ -482,7 +482,7 @@ def simulate(model: DynamicsModel, wind, *, duration=350.0, save_every=0.5, y0=N
     [0, duration] ("wind"); an explicit solver on a tether too stiff for it at the tolerances
     asked ("solver", ``check_stiffness``).
     """
-    ts = jnp.asarray(save_times(duration, save_every))
+    ts = np.asarray(save_times(duration, save_every), dtype=float)
     traced = any(isinstance(x, jax.core.Tracer) for x in jax.tree.leaves((model, wind, y0)))
     # Concrete inputs: the run's failure is raised here, on the host, as a SolveError; traced
     # ones (simulate inside the caller's jit/vmap) raise inside the compiled solve.

@@ -29,6 +29,7 @@ import jax.numpy as jnp
 import numpy as np
 
 from ..arrays import as_float
+from ..cache import cached
 from ..aero import transfer_to_cm
 from ..constants import G
 from ..errors import InputError
@@ -291,6 +292,20 @@ def _positive_finite(argument, value, what):
         raise InputError(argument, f"{what} must be a positive finite number, got {value}")
 
 
+_EXTENT_STATIONS = 401  # stations along the hull at which check_centre_of_mass finds its largest radius
+
+
+def _centre_of_mass_and_extent(vehicle: Aerostat, rho):
+    """(XG, ZG, hull length, largest radius): what ``check_centre_of_mass`` compares."""
+    XG, ZG = vehicle.centre_of_mass(rho)
+    hull = vehicle.envelope.hull
+    xs = jnp.linspace(0.0, 1.0, _EXTENT_STATIONS) * hull.length
+    return XG, ZG, hull.length, jnp.max(jnp.sqrt(jnp.maximum(hull.radius_squared(xs), 0.0)))
+
+
+_extent_program = cached(_centre_of_mass_and_extent, name="centre_of_mass_extent")
+
+
 def check_centre_of_mass(vehicle: Aerostat, rho):
     """Refuse (InputError) a vehicle whose combined CM (XG, ZG) at air density rho lies outside
     the hull's bounding box: 0 <= XG <= the hull's length and |ZG| <= its largest radius
@@ -299,16 +314,17 @@ def check_centre_of_mass(vehicle: Aerostat, rho):
     leaves = jax.tree.leaves((vehicle, rho))
     if any(isinstance(x, jax.core.Tracer) for x in leaves):
         return
-    XG, ZG = (np.asarray(v, dtype=float) for v in vehicle.centre_of_mass(rho))
-    if XG.ndim or ZG.ndim:  # a stack of vehicles: checked member by member
-        XG, ZG = XG.reshape(-1), ZG.reshape(-1)
-    hull = vehicle.envelope.hull
-    try:
-        length = np.asarray(hull.length, dtype=float)
-        xs = np.linspace(0.0, 1.0, 401) * (length.reshape(-1)[:, None] if length.ndim else length)
-        radius = np.max(np.sqrt(np.maximum(np.asarray(hull.radius_squared(jnp.asarray(xs))), 0.0)), axis=-1)
-    except Exception:  # a stacked or unusual hull: skip the radius, keep the length  # noqa: BLE001
-        radius = np.inf
+    if all(np.ndim(x) == 0 for x in (vehicle.mass.XS, vehicle.mass.ZS, rho)):  # one vehicle: one cached program
+        XG, ZG, length, radius = (np.asarray(v) for v in _extent_program(vehicle, np.asarray(rho, dtype=float)))
+    else:  # a stack of vehicles: checked member by member
+        XG, ZG = (np.asarray(v, dtype=float).reshape(-1) for v in vehicle.centre_of_mass(rho))
+        hull = vehicle.envelope.hull
+        try:
+            length = np.asarray(hull.length, dtype=float)
+            xs = np.linspace(0.0, 1.0, _EXTENT_STATIONS) * (length.reshape(-1)[:, None] if length.ndim else length)
+            radius = np.max(np.sqrt(np.maximum(np.asarray(hull.radius_squared(jnp.asarray(xs))), 0.0)), axis=-1)
+        except Exception:  # a stacked or unusual hull: skip the radius, keep the length  # noqa: BLE001
+            radius = np.inf
     if not np.all(np.isfinite(XG) & np.isfinite(ZG)):
         raise InputError("mass.XS_m", f"the centre of mass (XG, ZG) = ({XG}, {ZG}) m must be finite")
     if np.any((XG < 0) | (XG > length)):

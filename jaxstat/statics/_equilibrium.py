@@ -17,7 +17,6 @@ import equinox as eqx
 import jax
 import jax.numpy as jnp
 import numpy as np
-import optimistix as optx
 
 from ..aero import coefficient_slopes, transfer_to_cm
 from ..atmosphere import check_condition, density_and_validity
@@ -185,6 +184,8 @@ def trim_alpha(vehicle: Aerostat, speed, rho, *, approximate=False, bracket=TRIM
     f_lo, f_hi = _residual(lo, args), _residual(hi, args)
     bracketed = (f_lo > 0.0) & (f_hi < 0.0)
     y0 = _bracketing_start(args, jnp.asarray(lo, float), jnp.asarray(hi, float))
+    import optimistix as optx  # on demand: a warm process runs the cached program without it
+
     solver = optx.Newton(rtol=1e-13, atol=1e-13)
     sol = optx.root_find(_residual, solver, y0, args=no_gradient(args), throw=False, max_steps=32)
     alpha = implicit_root(_residual, sol.value, args)

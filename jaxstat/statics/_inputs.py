@@ -12,6 +12,7 @@ import numpy as np
 
 from ..arrays import first_bad
 from ..arrays import is_concrete as concrete
+from ..cache import cached
 from ..errors import InputError
 
 MAX_SPEED = 100.0
@@ -70,13 +71,20 @@ def net_static_lift(vehicle, rho):
     return vehicle.gross_lift(rho) - vehicle.mass.structural_weight
 
 
+def _gross_lift_of(vehicle, rho):
+    return vehicle.gross_lift(rho)
+
+
+_gross_lift = cached(_gross_lift_of, name="gross_lift")  # the host check's program (warm: from the cache)
+
+
 def check_lift(vehicle, rho, argument, condition):
     """Host-side: where the vehicle and rho are concrete, the gross lift at rho must exceed the
     structural weight; otherwise InputError naming ``argument`` (``delta_T``, ``rho``, ...), the
     ``condition`` (text, e.g. "at ISA+40 K, 1000 m") and the deficit in N."""
     if not concrete(vehicle, rho):
         return
-    Bg, WS = vehicle.gross_lift(rho), vehicle.mass.structural_weight
+    Bg, WS = _gross_lift(vehicle, np.asarray(rho, dtype=float)), vehicle.mass.structural_weight
     if not concrete(Bg, WS):  # inside jit even constant arithmetic is staged: checked by the result code
         return
     Bg, WS = np.asarray(Bg, dtype=float), float(WS)

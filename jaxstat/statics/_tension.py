@@ -7,6 +7,7 @@ import math
 import jax.numpy as jnp
 import numpy as np
 
+from ..cache import cached
 from ..errors import InputError
 from ._inputs import check_density, check_finite, check_speed, concrete
 
@@ -38,6 +39,8 @@ def tension(vehicle, alpha, speed, rho):
             raise InputError("alpha", f"|alpha| must be below 90 deg (pi/2 rad), got {largest:g} rad")
     check_speed(speed)
     check_density(rho)
+    if concrete(vehicle, alpha, speed, rho):  # on the host: one cached program
+        return _tension_program(vehicle, *(np.asarray(x, dtype=float) for x in (alpha, speed, rho)))
     return tension_of(vehicle, alpha, speed, rho)
 
 
@@ -48,3 +51,6 @@ def tension_of(vehicle, alpha, speed, rho):
     T1 = jnp.sqrt(D**2 + vertical**2)
     gamma1 = jnp.arctan2(vertical, D)
     return T1, gamma1
+
+
+_tension_program = cached(tension_of, name="tension")

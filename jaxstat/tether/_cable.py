@@ -3,18 +3,22 @@ the tether's solution (``cable``)."""
 
 from __future__ import annotations
 
+import functools
+
 import equinox as eqx
 import jax
 import jax.numpy as jnp
-import optimistix as optx
+import numpy as np
 
-from ..errors import InputError
+from ..cache import cached
+from ..errors import InputError, matches
 from ..numerics.implicit import implicit_root, no_gradient
 from ._common import (
     CableResults,
     check_elements,
     check_number,
     check_profile,
+    check_top_or_anchor,
     check_tether,
     check_top_host,
     finish,
@@ -73,8 +77,8 @@ def cable(
     the confluence point, SolveError("cable") for a tether that folds back below -90 deg or a
     non-finite number; under jit an error_if. With ``throw=False`` read ``result``.
     """
-    top_and_anchor(0.0, top_altitude, anchor_altitude)  # exactly one of them, before any solve
-    solver = method_solver(method)
+    check_top_or_anchor(top_altitude, anchor_altitude)  # before any solve
+    method_solver(method)  # a known method (InputError otherwise)
     check_elements(elements)
     check_top_host(T1, gamma1)
     check_tether(length, unit_weight, diameter, drag_coefficient)
@@ -84,48 +88,54 @@ def cable(
                               ("anchor_altitude", anchor_altitude, "the altitude of the anchor")):
         if value is not None:
             check_number(name, value, what=what, unit="m MSL")
+
+    def as_input(x):  # host numbers as numpy arrays: traced in the cached program, not keys of it
+        return x if x is None or isinstance(x, jax.core.Tracer) else np.asarray(x, dtype=float)
+
+    inputs = tuple(as_input(x) for x in (T1, gamma1, length, unit_weight, diameter, drag_coefficient))
+    inputs += (wind, density, as_input(top_altitude), as_input(anchor_altitude))
+    solution, h = _cable_program(inputs, method=method, elements=elements)
+    if throw and not solution.result.is_traced() and np.any(matches(solution.result, CableResults.outside_profile)):
+        _solve(h, inputs, method_solver(method), elements, throw=True)  # the method's own host error
+    return finish(solution, throw)
+
+
+def _solve(h, inputs, solver, elements, throw=False):
+    """The tether by ``solver`` with the profiles anchored so that the confluence point is h
+    above the anchor."""
+    T1, gamma1, length, unit_weight, diameter, drag_coefficient, wind, density, top_altitude, anchor_altitude = inputs
+    top, anchor = top_and_anchor(h, top_altitude, anchor_altitude)
+    return solver(T1, gamma1, length=length, unit_weight=unit_weight, diameter=diameter,
+                  drag_coefficient=drag_coefficient, wind=wind.anchored(anchor, h), density=density.anchored(anchor, h),
+                  top_altitude=top, elements=elements, throw=throw)
+
+
+@functools.partial(cached, name="cable")
+def _cable_program(inputs, *, method, elements):
+    """The solve of ``cable`` after its host checks, without ``throw``: (solution, h), h the
+    height of the confluence point above the anchor. Every input of the root is an argument
+    (no closure), so that it is differentiated implicitly."""
+    T1, gamma1, length, unit_weight, diameter, drag_coefficient, wind, density, top_altitude, anchor_altitude = inputs
+    solver = method_solver(method)
     uniform = isinstance(wind, ConstantProfile) and isinstance(density, ConstantProfile)
     needs_root = wind.needs_anchor or density.needs_anchor or (anchor_altitude is not None and not uniform)
-    T1 = jnp.asarray(T1, float)
-    gamma1 = jnp.asarray(gamma1, float)
-
-    # every input of the root as an argument (no closure), so that it is differentiated implicitly
-    inputs = (T1, gamma1, length, unit_weight, diameter, drag_coefficient, wind, density, top_altitude,
-              anchor_altitude)
-
-    def solve(h, inputs, throw=False):
-        T1, gamma1, length, unit_weight, diameter, drag_coefficient, wind, density, top_altitude, anchor_altitude = (
-            inputs)
-        top, anchor = top_and_anchor(h, top_altitude, anchor_altitude)
-        return solver(
-            T1,
-            gamma1,
-            length=length,
-            unit_weight=unit_weight,
-            diameter=diameter,
-            drag_coefficient=drag_coefficient,
-            wind=wind.anchored(anchor, h),
-            density=density.anchored(anchor, h),
-            top_altitude=top,
-            elements=elements,
-            throw=throw,
-        )
-
+    T1, gamma1 = jnp.asarray(T1, float), jnp.asarray(gamma1, float)
+    inputs = (T1, gamma1, *inputs[2:])
     h_guess = jnp.asarray(length, float) * jnp.sin(gamma1)
     if not needs_root:
-        return solve(h_guess, inputs, throw)
+        return _solve(h_guess, inputs, solver, elements), h_guess
 
     def residual(h, inputs):
-        return solve(h, inputs).height - h
+        return _solve(h, inputs, solver, elements).height - h
 
-    h0 = jax.lax.stop_gradient(solve(h_guess, inputs).height)
+    import optimistix as optx  # on demand: a warm process runs the cached program without it
+
+    h0 = jax.lax.stop_gradient(_solve(h_guess, inputs, solver, elements).height)
     sol = optx.root_find(residual, optx.Newton(rtol=1e-12, atol=1e-9), h0, args=no_gradient(inputs), max_steps=50,
                          throw=False)
     h = implicit_root(residual, sol.value, inputs)
-    solution = solve(h, inputs)
+    solution = _solve(h, inputs, solver, elements)
     C = CableResults
     converged = (sol.result == optx.RESULTS.successful) | (solution.result != C.successful)
     solution = eqx.tree_at(lambda s: s.result, solution, C.where(converged, solution.result, C.anchor_not_converged))
-    if throw and not solution.result.is_traced() and bool(solution.result == C.outside_profile):
-        solve(h, inputs, throw)  # the method's own host error (InputError for a table that does not cover it)
-    return finish(solution, throw)
+    return solution, h

@@ -10,7 +10,7 @@ import jax.numpy as jnp
 import numpy as np
 
 from ..arrays import is_concrete
-from ..errors import InputError, checked
+from ..errors import InputError, checked, matches
 from .profiles import (
     AbstractProfile,
     ConstantProfile,
@@ -128,14 +128,19 @@ def check_uniform(wind, density):
                          "by altitude")
 
 
+def check_top_or_anchor(top_altitude=None, anchor_altitude=None):
+    """Exactly one of ``top_altitude`` and ``anchor_altitude`` is given (InputError otherwise)."""
+    if (top_altitude is None) == (anchor_altitude is None):
+        which = "both" if top_altitude is not None else "neither"
+        raise InputError("top_altitude", f"give exactly one of top_altitude and anchor_altitude (m MSL), got {which}")
+
+
 def top_and_anchor(height, top_altitude=None, anchor_altitude=None):
     """(top, anchor) altitudes MSL (m) of the confluence point and the anchor, ``height`` (m)
     apart: given ``top_altitude`` the anchor is ``height`` below it; given
     ``anchor_altitude`` the confluence point is ``height`` above it. Exactly one of the two
     must be given (InputError otherwise)."""
-    if (top_altitude is None) == (anchor_altitude is None):
-        which = "both" if top_altitude is not None else "neither"
-        raise InputError("top_altitude", f"give exactly one of top_altitude and anchor_altitude (m MSL), got {which}")
+    check_top_or_anchor(top_altitude, anchor_altitude)
     if top_altitude is not None:
         top = jnp.asarray(top_altitude, float)
         return top, top - height
@@ -292,8 +297,7 @@ def finish(solution, throw, what="cable", coverage=None):
     solution) with the result's message. Without ``throw`` the solution is returned as it is
     (read ``solution.result``)."""
     result = solution.result
-    if throw and coverage is not None and not result.is_traced() and np.any(
-            np.asarray(result == CableResults.outside_profile)):
+    if throw and coverage is not None and not result.is_traced() and np.any(matches(result, CableResults.outside_profile)):
         error = coverage()
         if error is not None:
             raise error

@@ -27,7 +27,6 @@ import equinox as eqx
 import jax
 import jax.numpy as jnp
 import numpy as np
-import optimistix as optx
 
 from ._common import (
     CableResults,
@@ -86,6 +85,8 @@ def _angle_at(s, gamma1, K, p):
         return K * _integrals(g, gamma1, p)[0] - s
 
     args = (s, gamma1, K, p)
+    import optimistix as optx  # on demand: a warm process runs the cached program without it
+
     s0, gamma10, K0, p0 = no_gradient(args)
     sol = optx.root_find(
         residual,

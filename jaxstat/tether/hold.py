@@ -13,7 +13,6 @@ from __future__ import annotations
 import equinox as eqx
 import jax
 import jax.numpy as jnp
-import optimistix as optx
 
 from ..errors import checked
 from ..numerics.implicit import implicit_root, no_gradient
@@ -128,6 +127,8 @@ def hold_height(
 
     def residual(length, inputs):
         return height_of(length, inputs) - inputs[5]
+
+    import optimistix as optx  # on demand: a warm process runs the cached program without it
 
     l0 = jax.lax.stop_gradient(H / jnp.sin(gamma1))
     sol = optx.root_find(residual, optx.Newton(rtol=1e-12, atol=1e-9), l0, args=no_gradient(inputs), max_steps=60,

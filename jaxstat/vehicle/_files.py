@@ -27,6 +27,37 @@ from ._model import Aerostat, Envelope, MassProperties, Tether, with_combined_cg
 # a few hundred eager operations at every load
 _apparent_mass_matrices = cached(apparent_mass.apparent_mass_matrices, name="apparent_mass")
 
+
+def _operating_numbers(vehicle: Aerostat, gross_lift_N=None):
+    """What the host checks of a vehicle read, at its operating condition, as one program (a
+    warm process runs it from the cache instead of dispatching each operation): the air density,
+    the purity (from ``gross_lift_N`` where given, else the vehicle's), the gross lift, the
+    combined CM, the hull length and whether every number of the vehicle and these is finite."""
+    import jax
+    import jax.numpy as jnp
+
+    rho = air_density(vehicle.operating.height_m, vehicle.operating.delta_T)
+    if gross_lift_N is not None:
+        vehicle = dataclasses.replace(vehicle, purity=purity_from_gross_lift(gross_lift_N, vehicle.envelope.gas_volume,
+                                                                             rho))
+    XG, ZG = vehicle.centre_of_mass(rho)
+    numbers = {"rho": rho, "purity": vehicle.purity, "Bg": vehicle.gross_lift(rho), "XG": XG, "ZG": ZG,
+               "length": vehicle.envelope.hull.length}
+    leaves = [x for x in jax.tree.leaves(vehicle) + list(numbers.values())
+              if hasattr(x, "dtype") and jnp.issubdtype(x.dtype, jnp.number)]
+    numbers["finite"] = jnp.all(jnp.stack([jnp.all(jnp.isfinite(x)) for x in leaves]))
+    return numbers
+
+
+_operating = cached(_operating_numbers, name="vehicle_operating")
+
+
+def operating_numbers(vehicle: Aerostat, gross_lift_N=None) -> dict:
+    """Host-side ``_operating_numbers`` of a concrete vehicle, as Python floats (``finite`` a bool)."""
+    gross = None if gross_lift_N is None else np.asarray(gross_lift_N, dtype=float)
+    numbers = _operating(vehicle, gross)
+    return {k: (bool(v) if k == "finite" else float(v)) for k, v in numbers.items()}
+
 # ----------------------------------------------------------------------------------------
 # Vehicle files
 # ----------------------------------------------------------------------------------------
@@ -317,8 +348,8 @@ def load_vehicle(name_or_path="test-aerostat", *, set=None, scale=None, aero_sou
                              f"physical meaning), got {factor:g}")
     vehicle = build_vehicle(flat, curve_scales=curve)
     if late_set or late_scale:
-        rho = vehicle.air_density()
-        XG, ZG = (float(v) for v in vehicle.centre_of_mass(rho))
+        numbers = operating_numbers(vehicle)
+        XG, ZG = numbers["XG"], numbers["ZG"]
         target = {"XG": late_set.get("XG", XG), "ZG": late_set.get("ZG", ZG)}
         target = {k: v * late_scale.get(k, 1.0) for k, v in target.items()}
         vehicle = with_combined_cg(vehicle, target["XG"], target["ZG"])
@@ -329,17 +360,17 @@ def load_vehicle(name_or_path="test-aerostat", *, set=None, scale=None, aero_sou
                              f"{k}: the combined CM ({target['XG']:g}, {target['ZG']:g}) m puts the structural CM "
                              f"at ({XS:g}, {ZS:g}) m: not a finite position")
         k = next(iter({**late_set, **late_scale}))
-        _check_inside_hull(vehicle, rho, flat["envelope.max_diameter_m"], "scale" if k in late_scale else "set",
-                           f"({', '.join(sorted({**late_set, **late_scale}))} asked)")
+        _check_inside_hull(operating_numbers(vehicle), flat["envelope.max_diameter_m"],
+                           "scale" if k in late_scale else "set", f"({', '.join(sorted({**late_set, **late_scale}))} asked)")
     _check_finite_vehicle(vehicle, [*set, *scale], set_keys=tuple(set))
     return vehicle
 
 
-def _check_inside_hull(vehicle, rho, max_diameter, argument, what):
-    """The combined CM at air density rho must lie inside the hull's box: 0 <= XG <= length,
-    |ZG| <= max radius (a CM outside the envelope is a typing error, not a design)."""
-    XG, ZG = (float(x) for x in vehicle.centre_of_mass(rho))
-    L, R = float(vehicle.envelope.hull.length), 0.5 * float(max_diameter)
+def _check_inside_hull(numbers, max_diameter, argument, what):
+    """The combined CM at the operating condition (``operating_numbers``) must lie inside the
+    hull's box: 0 <= XG <= length, |ZG| <= max radius (a CM outside the envelope is a typing
+    error, not a design)."""
+    XG, ZG, L, R = numbers["XG"], numbers["ZG"], numbers["length"], 0.5 * float(max_diameter)
     if not (0.0 <= XG <= L and abs(ZG) <= R):
         raise InputError(argument, f"the combined CM (XG, ZG) = ({XG:g}, {ZG:g}) m {what} is outside the hull "
                          f"(0 <= XG <= {L:g} m, |ZG| <= {R:g} m: its length and envelope.max_diameter_m / 2)")
@@ -348,12 +379,7 @@ def _check_inside_hull(vehicle, rho, max_diameter, argument, what):
 def _check_finite_vehicle(vehicle, changed, set_keys=()):
     """Every number of the built vehicle (and its gross lift and combined CM at the operating
     condition) must be finite: a value that is finite itself can still overflow a derived one."""
-    import jax
-
-    rho = vehicle.air_density()
-    derived = [vehicle.gross_lift(rho), *vehicle.centre_of_mass(rho)]
-    leaves = [np.asarray(x) for x in jax.tree.leaves(vehicle) + derived if hasattr(x, "dtype")]
-    if all(np.all(np.isfinite(x)) for x in leaves if np.issubdtype(x.dtype, np.number)):
+    if operating_numbers(vehicle)["finite"]:
         return
     if changed:
         raise InputError("set" if changed[0] in set_keys else "scale", f"{', '.join(changed)}: the vehicle built with these values has a non-finite "
@@ -408,18 +434,8 @@ def build_vehicle(flat, curve_scales=None) -> Aerostat:
                         reference_length=cbar, fin_start=lh)
 
     operating = Atmosphere(height_m=float(flat["operating.height_m"]), delta_T=float(flat["operating.delta_T_K"]))
-    rho = air_density(operating.height_m, operating.delta_T)
-    if flat["gas.purity"] is not None:
-        purity = flat["gas.purity"]
-    else:
-        purity = float(purity_from_gross_lift(flat["gas.gross_lift_N"], envelope.gas_volume, rho))
-        if not (0.0 < purity <= 1.0):
-            raise InputError(
-                "gas.gross_lift_N",
-                f"{flat['gas.gross_lift_N']} N implies helium purity {purity:.3f}, outside (0, 1], with "
-                f"envelope.gas_volume_m3 = {flat['envelope.gas_volume_m3']} at operating.height_m = "
-                f"{flat['operating.height_m']}, operating.delta_T_K = {flat['operating.delta_T_K']}",
-            )
+    check_condition(operating.height_m, operating.delta_T, height_name="operating.height_m",
+                    delta_T_name="operating.delta_T_K")
     WS = flat["mass.structural_weight_N"]
     inertia = [flat["mass.Ixx_kgm2"], flat["mass.Iyy_kgm2"], flat["mass.Izz_kgm2"], flat["mass.Ixz_kgm2"]]
     # The apparent masses depend on the combined CM, which the Aerostat computes: build it
@@ -435,29 +451,43 @@ def build_vehicle(flat, curve_scales=None) -> Aerostat:
         lumped_unit_mass=(flat["tether.unit_mass_kgm"] if flat["tether.lumped_unit_mass_kgm"] is None
                           else flat["tether.lumped_unit_mass_kgm"]),
     )
+    given_purity = flat["gas.purity"] is not None
     vehicle = Aerostat(
-        envelope=envelope, mass=mass, purity=purity, XC=flat["confluence.XC_m"], ZC=flat["confluence.ZC_m"],
-        aero=_build_aero(flat, curve_scales), tether=tether, operating=operating, name=flat["name"],
+        envelope=envelope, mass=mass, purity=flat["gas.purity"] if given_purity else 1.0, XC=flat["confluence.XC_m"],
+        ZC=flat["confluence.ZC_m"], aero=_build_aero(flat, curve_scales), tether=tether, operating=operating,
+        name=flat["name"],
     )
-    Bg = float(vehicle.gross_lift(rho))
+    numbers = operating_numbers(vehicle, None if given_purity else flat["gas.gross_lift_N"])
+    rho, purity = numbers["rho"], numbers["purity"]
+    if not given_purity:
+        if not (0.0 < purity <= 1.0):
+            raise InputError(
+                "gas.gross_lift_N",
+                f"{flat['gas.gross_lift_N']} N implies helium purity {purity:.3f}, outside (0, 1], with "
+                f"envelope.gas_volume_m3 = {flat['envelope.gas_volume_m3']} at operating.height_m = "
+                f"{flat['operating.height_m']}, operating.delta_T_K = {flat['operating.delta_T_K']}",
+            )
+        vehicle = dataclasses.replace(vehicle, purity=purity)
+    Bg = numbers["Bg"]
     if not Bg > WS:
-        lift_key = "gas.purity" if flat["gas.purity"] is not None else "gas.gross_lift_N"
+        lift_key = "gas.purity" if given_purity else "gas.gross_lift_N"
         raise InputError(
             "mass.structural_weight_N",
             f"{WS} N is at or above the gross lift {Bg:.1f} N at the operating condition "
             f"({lift_key}, envelope.gas_volume_m3, operating.height_m, operating.delta_T_K): "
             "the aerostat cannot fly (lower the weight or raise the gas volume or purity)",
         )
-    _check_inside_hull(vehicle, rho, float(flat["envelope.max_diameter_m"]), "mass.XS_m",
+    _check_inside_hull(numbers, float(flat["envelope.max_diameter_m"]), "mass.XS_m",
                        "(from mass.XS_m, mass.ZS_m, mass.XB_m, mass.ZB_m and the gas weight)")
-    XB, ZB, L, R = float(vehicle.mass.XB), float(vehicle.mass.ZB), float(hull.length), 0.5 * flat["envelope.max_diameter_m"]
+    XB, ZB, L, R = flat["mass.XB_m"], flat["mass.ZB_m"], numbers["length"], 0.5 * flat["envelope.max_diameter_m"]
     if not (0.0 <= XB <= L and abs(ZB) <= R):
         raise InputError("mass.XB_m", f"the centre of buoyancy (mass.XB_m, mass.ZB_m) = ({XB:g}, {ZB:g}) m is outside "
                          f"the hull (0 <= X <= {L:g} m, |Z| <= {R:g} m: its length and envelope.max_diameter_m / 2)")
-    XG, _ = vehicle.centre_of_mass(rho)
+    XG = numbers["XG"]
     masses = flat["mass.apparent_mass_kg"]
     method = flat["mass.apparent_mass_method"]
-    computed_m, computed_I = _apparent_mass_matrices(hull, rho, Vh, XG, method=method)
+    computed_m, computed_I = _apparent_mass_matrices(hull, np.asarray(rho), np.asarray(Vh, dtype=float), np.asarray(XG),
+                                                      method=method)
     if masses is None:
         masses = computed_m
     elif len(masses) != 3 or any(m < 0 for m in masses):

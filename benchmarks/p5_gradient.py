@@ -1,0 +1,62 @@
+"""P5's gradient as a user meets it, one whole process: d(smooth peak tension)/dXC through the
+350 s run of simulation 1 (N = 10, Rodas4 rtol 3e-4 atol 1e-6 as P5 in bench_dynamics, reverse
+mode with recursive checkpointing), compiled through ``jaxstat.cache.cached``: the first process
+traces, exports and compiles it; a later one loads the compiled gradient from the cache.
+
+    python benchmarks/p5_gradient.py      # prints {"peak_N", "dpeak_dXC_N_per_m", "first_call_s", "call_s"}
+
+bench_cli.py times it cold and warm. The entry's name carries a hash of this file, so that an
+edit here is a cache miss (the store's key covers jaxstat's sources, not the benchmarks').
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import pathlib
+import time
+
+import equinox as eqx
+import jax
+import numpy as np
+
+import jaxstat
+from jaxstat import dynamics as dyn
+from jaxstat.cache import cached
+from jaxstat.numerics import smooth_max
+
+CONFIG = dict(rtol=3e-4, atol=1e-6)  # P5's configuration (bench_dynamics.CONFIGS[1])
+
+
+def peak_tension(model, wind, XC):
+    """(smooth peak tension (N), run ok) of simulation 1 with the confluence point at XC."""
+    vehicle = eqx.tree_at(lambda q: q.XC, model.vehicle, XC)
+    run = dyn.simulate(eqx.tree_at(lambda q: q.vehicle, model, vehicle), wind, duration=350.0, save_every=0.5,
+                       throw=False, **CONFIG)
+    return smooth_max(run.outputs["tension_N"], 5.0), run.ok
+
+
+_NAME = "bench_p5_" + hashlib.sha256(pathlib.Path(__file__).read_bytes()).hexdigest()[:12]
+gradient = cached(jax.value_and_grad(peak_tension, argnums=2, has_aux=True), name=_NAME,
+                  notice="the P5 gradient")
+
+
+def main():
+    vehicle = jaxstat.load_vehicle("test-aerostat")
+    model = dyn.make_model(vehicle, nodes=10)
+    wind = dyn.thesis_wind("thesis-sim1")
+    t0 = time.perf_counter()
+    (peak, ok), grad = gradient(model, wind, vehicle.XC)
+    grad.block_until_ready()
+    first = time.perf_counter() - t0
+    t0 = time.perf_counter()
+    gradient(model, wind, vehicle.XC)[1].block_until_ready()
+    again = time.perf_counter() - t0
+    if not bool(ok):
+        raise SystemExit("p5_gradient: the run of simulation 1 failed")
+    print(json.dumps({"peak_N": float(peak), "dpeak_dXC_N_per_m": float(np.asarray(grad)),
+                      "first_call_s": first, "call_s": again}))
+
+
+if __name__ == "__main__":
+    main()
