@@ -74,14 +74,11 @@ def integrate(hull: AbstractHull, integrand: Callable, upper=None):
     """
     bp = hull.breakpoints
     upper = bp[-1] if upper is None else jnp.asarray(upper)
-    total = 0.0
-    for i in range(bp.shape[0] - 1):
-        a = bp[i]
-        b = jnp.clip(upper, bp[i], bp[i + 1])
-        x, w = _piece_nodes(a, b)
-        values = jax.vmap(lambda s: integrand(hull, s))(x)
-        total = total + jnp.sum(w * values)
-    return total
+    # every piece at once (pieces x nodes): one vectorised evaluation, so that a tabulated hull's
+    # hundreds of pieces stay one operation in the program instead of one copy each
+    x, w = _piece_nodes(bp[:-1, None], jnp.clip(upper, bp[:-1], bp[1:])[:, None])
+    values = jax.vmap(lambda s: integrand(hull, s))(x.reshape(-1)).reshape(x.shape)
+    return jnp.sum(w * values)
 
 
 def _surface_element(hull, xi):

@@ -7,6 +7,7 @@
 # All cases start from T1, gamma1 at alpha = 5 deg (Table 3.3).
 
 # %%
+import functools
 import pathlib
 
 import equinox as eqx
@@ -15,6 +16,7 @@ import matplotlib.pyplot as plt
 import numpy as np
 
 import jaxstat
+from jaxstat.errors import raise_if_failed
 from jaxstat.statics import tension
 from jaxstat.tether import ConstantProfile, ISADensityProfile
 from jaxstat.tether import cable, hold_height, neumark, neumark_ends, pa1, pa2
@@ -25,7 +27,25 @@ FIG.mkdir(parents=True, exist_ok=True)
 ALPHA = np.deg2rad(5.0)
 small = jaxstat.load_vehicle("small-aerostat")
 test = jaxstat.load_vehicle("test-aerostat")
-jcable, jneumark, jends, jhold = (eqx.filter_jit(f) for f in (cable, neumark, neumark_ends, hold_height))
+
+
+def compiled(fn):
+    """``fn`` under ``eqx.filter_jit`` with ``throw=False``, its result code checked on the host: a
+    program without an in-program error check (a host callback) is one the persistent compilation
+    cache keeps, so a second run of this notebook compiles none of them."""
+    run = eqx.filter_jit(functools.partial(fn, throw=False))
+
+    def checked(*args, **kwargs):
+        out = run(*args, **kwargs)
+        raise_if_failed(out.result, fn.__name__)
+        return out
+
+    return checked
+
+
+# cable() compiles and caches its own solve; the methods themselves are compiled here
+jcable = cable
+jneumark, jends, jhold, jpa1, jpa2 = (compiled(f) for f in (neumark, neumark_ends, hold_height, pa1, pa2))
 
 
 def tkw(v):
@@ -74,10 +94,10 @@ Ns = np.array([2, 3, 5, 7, 10, 15, 20, 30, 40, 50])
 ends = jends(T1, g1, wind_speed=V, density=rho, length=L, **tkw(small))
 exact = np.array([float(ends.x1), float(ends.z1), float(ends.T0), float(ends.gamma0)])
 errors = {}
-for name, fn in (("pa1", pa1), ("pa2", pa2)):
+for name, fn in (("pa1", jpa1), ("pa2", jpa2)):
     e = []
     for N in Ns:
-        s = eqx.filter_jit(fn)(T1, g1, elements=int(N), **uniform)
+        s = fn(T1, g1, elements=int(N), **uniform)
         got = np.array([float(s.blowby), float(s.height), float(s.T0), float(s.gamma0)])
         e.append(100 * np.abs(got / exact - 1.0))
     errors[name] = np.array(e)

@@ -78,7 +78,7 @@ fig.tight_layout()
 fig.savefig(FIG / "05_linear_lateral_quirk.png", dpi=100)
 
 # %% Responses to initial disturbances at 5 m/s (Figs 4.13, 4.17, 4.20, 4.26)
-AG, AT = eqx.filter_jit(L.system_matrices)(v, 5.0)
+AG, AT = L.system_matrices(v, 5.0)  # eager: host checks, then the compiled operating point
 t = jnp.linspace(0.0, 100.0, 1001)
 modal, expm = jax.jit(L.modal_response), jax.jit(L.expm_response)
 for case in ("LO1", "LO5", "LA1", "LA7"):
