@@ -180,7 +180,8 @@ def main():
     inputs = plain_inputs()
     work = pathlib.Path(tempfile.mkdtemp(prefix="bench-cli-"))
     try:
-        bare = min(timed(BARE_JAX, _env(work / "none")) for _ in range(repeats))
+        timed(BARE_JAX, _env(work / "none"))  # untimed: the first process after a while reads its files from disk
+        bare = min(timed(BARE_JAX, _env(work / "none")) for _ in range(max(5, repeats)))
         print(f"bare import jax: {bare:.2f} s", flush=True)
         rows = []
         for name, argv, plain, targets in COMMANDS:
@@ -198,7 +199,11 @@ def main():
     print("\n".join(lines))
     if not args.quick:
         out = ROOT / "docs" / "benchmarks" / "cli.md"
-        out.write_text("\n".join(lines) + "\n")
+        notes = ROOT / "docs" / "benchmarks" / "notes" / "cli.md"  # hand-written findings, kept across runs
+        text = "\n".join(lines) + "\n"
+        if notes.exists():
+            text += "\n" + notes.read_text()
+        out.write_text(text)
         print("wrote", out)
 
 
@@ -213,7 +218,8 @@ def table(rows, bare, repeats):
              f"best of {repeats} whole processes each. Cold: a fresh empty `JAXSTAT_CACHE_DIR`; warm: the second run "
              "on the same directory. Plain: the same job as a numpy/scipy script (`benchmarks/plain/`, the models of "
              "the other benchmarks, without JAX; '-' where there is none). A bare "
-             f"`python -c \"import jax; jax.numpy.ones(1)\"` took **{bare:.2f} s**: the statics targets are "
+             f"`python -c \"import jax; jax.numpy.ones(1)\"` took **{bare:.2f} s** (best of 5 after one untimed run): "
+             "the statics targets are "
              "multiples of it. Commands as in the README with `--json` (no figures); montecarlo with 20 runs; "
              "`p5_gradient.py`: P5's reverse-mode gradient through the 350 s run (benchmarks/p5_gradient.py), its "
              "whole process bounding the gradient's compile time.", "",

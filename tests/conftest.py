@@ -46,14 +46,16 @@ os.environ.setdefault("MPLBACKEND", "Agg")
 # together: SECONDS holds each unit's time in seconds on the 2-core machine (``--durations``),
 # rounded; an unlisted file (a new one) counts as short. Refresh it when a file's time changes a lot.
 SPREAD = {"test_notebooks.py"}
-SECONDS = {  # 2026-12-15, the full suite under -n 2 on a loaded machine, scaled to its CPU time
-    "test_dynamics_batch.py": 230, "test_reliability_statics.py": 140, "test_optimize.py": 130,
-    "test_equilibrium.py": 115, "test_linear.py": 70, "test_rosenbrock.py": 65, "test_reliability_dynamics.py": 50,
-    "test_tether.py": 45, "test_reliability_tether.py": 30, "test_cli_property.py": 20, "test_vehicle_cli.py": 15,
-    "test_cli.py": 10, "test_foundation.py": 10, "test_dynamics.py": 10,
-    "test_notebook_runs[06_design_optimisation]": 95, "test_notebook_runs[05_linear]": 70,
-    "test_notebook_runs[07_nonlinear]": 60, "test_notebook_runs[04_tether]": 60,
-    "test_notebook_runs[03_equilibrium]": 20, "test_notebook_runs[01_inputs]": 15,
+SECONDS = {  # 2026-12-15, the warm full suite under -n 2 (--durations=0, summed per unit), rounded
+    "test_study.py": 62, "test_cache.py": 57, "test_dynamics_batch.py": 50, "test_tether.py": 41,
+    "test_sizing.py": 31, "test_optimize.py": 29, "test_dynamics_compile.py": 26, "test_linear.py": 21,
+    "test_design.py": 17, "test_architecture.py": 15, "test_no_callbacks.py": 15, "test_rosenbrock.py": 14,
+    "test_cli.py": 9, "test_equilibrium.py": 9, "test_reliability_statics.py": 8, "test_reliability_tether.py": 8,
+    "test_cli_property.py": 8, "test_dynamics.py": 6, "test_foundation.py": 5, "test_reliability_dynamics.py": 5,
+    "test_vehicle_cli.py": 3,
+    "test_notebook_runs[08_sizing]": 21, "test_notebook_runs[05_linear]": 12,
+    "test_notebook_runs[06_design_optimisation]": 12, "test_notebook_runs[04_tether]": 8,
+    "test_notebook_runs[07_nonlinear]": 7, "test_notebook_runs[03_equilibrium]": 6, "test_notebook_runs[01_inputs]": 6,
 }
 
 
