@@ -8,7 +8,6 @@
 # %%
 import pathlib
 
-import equinox as eqx
 import jax
 import jax.numpy as jnp
 import matplotlib
