@@ -135,10 +135,19 @@ def density_and_validity(height_m, delta_T):
     for callers that carry a result code under jit/vmap. Concrete values are checked
     (``InputError``) as by ``air_density``."""
     check_condition(height_m, delta_T)
+    if is_concrete(height_m, delta_T):  # on the host: one cached program
+        return _density_and_validity_program(np.asarray(height_m, dtype=float), np.asarray(delta_T, dtype=float))
+    return _density_and_validity(height_m, delta_T)
+
+
+def _density_and_validity(height_m, delta_T):
     ok = valid_condition(height_m, delta_T)
     h = jnp.where(ok, height_m, 0.0)
     t = jnp.where(ok, delta_T, 0.0)
     return jnp.where(ok, _air_density(h, t), ISA_RHO0), ok
+
+
+_density_and_validity_program = cached(_density_and_validity, name="density_and_validity")
 
 
 def air_temperature(height_m, delta_T=0.0):

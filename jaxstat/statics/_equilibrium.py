@@ -203,33 +203,43 @@ def _condition_text(vehicle, delta_T, rho):
     return f"at ISA{float(dT):+g} K, {float(vehicle.operating.height_m):g} m"
 
 
-def trim_condition(vehicle: Aerostat, speed, *, delta_T=None, rho=None):
-    """Check a trim condition where it enters the library and return (speed, rho, ok).
-
-    Concrete values are checked on the host (``InputError``): speed finite in [0, MAX_SPEED]
-    m/s (argument ``speed``); delta_T (and the vehicle's operating height) inside the
-    atmosphere model, or rho finite and positive; the gross lift there above the structural
-    weight (argument ``delta_T``, ``rho``, or ``mass.structural_weight_N`` at the vehicle's
-    own condition, with the deficit in N). ``ok`` is the traced counterpart of the first two
-    (jnp bool); where it is False, speed and rho are a harmless substitute (0 m/s, the ISA
-    sea-level density), so the solve stays NaN-free and its result says why.
-    """
+def check_trim_condition(vehicle: Aerostat, speed, *, delta_T=None, rho=None):
+    """The host-side checks of ``trim_condition`` alone (``InputError``; traced values pass),
+    for a caller whose compiled core computes the condition itself."""
     check_speed(speed)
-    speed = jnp.asarray(speed, dtype=float)
     if rho is None:
         dT = vehicle.operating.delta_T if delta_T is None else delta_T
         check_condition(vehicle.operating.height_m, dT, height_name="operating.height_m",
                         delta_T_name="operating.delta_T_K" if delta_T is None else "delta_T")
-        rho, ok = density_and_validity(vehicle.operating.height_m, jnp.asarray(dT, dtype=float))
         argument = "mass.structural_weight_N" if delta_T is None else "delta_T"
+        if concrete(vehicle, dT):  # inside the model's range (checked above): the density is air_density's
+            rho_host = vehicle.air_density(delta_T=None if delta_T is None else np.asarray(dT, dtype=float))
+            check_lift(vehicle, rho_host, argument, lambda i: _condition_text(vehicle, delta_T, None))
     else:
         check_density(rho)
+        if concrete(vehicle, rho):
+            check_lift(vehicle, rho, "rho", lambda i: _condition_text(vehicle, delta_T, rho))
+
+
+def trim_condition(vehicle: Aerostat, speed, *, delta_T=None, rho=None):
+    """Check a trim condition where it enters the library and return (speed, rho, ok).
+
+    Concrete values are checked on the host (``InputError``, ``check_trim_condition``): speed
+    finite in [0, MAX_SPEED] m/s (argument ``speed``); delta_T (and the vehicle's operating
+    height) inside the atmosphere model, or rho finite and positive; the gross lift there above
+    the structural weight (argument ``delta_T``, ``rho``, or ``mass.structural_weight_N`` at the
+    vehicle's own condition, with the deficit in N). ``ok`` is the traced counterpart of the
+    first two (jnp bool); where it is False, speed and rho are a harmless substitute (0 m/s, the
+    ISA sea-level density), so the solve stays NaN-free and its result says why.
+    """
+    check_trim_condition(vehicle, speed, delta_T=delta_T, rho=rho)
+    speed = jnp.asarray(speed, dtype=float)
+    if rho is None:
+        dT = vehicle.operating.delta_T if delta_T is None else delta_T
+        rho, ok = density_and_validity(vehicle.operating.height_m, jnp.asarray(dT, dtype=float))
+    else:
         rho = jnp.asarray(rho, dtype=float)
         ok = valid_density(rho)
-        argument = "rho"
-    if concrete(vehicle, rho):
-        check_lift(vehicle, rho, argument, lambda i: _condition_text(vehicle, delta_T, None if argument != "rho"
-                                                                     else rho))
     ok = ok & valid_speed(speed)
     return jnp.where(ok, speed, 0.0), jnp.where(ok, rho, ISA_RHO0), ok
 

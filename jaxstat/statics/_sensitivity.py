@@ -12,8 +12,8 @@ from ..atmosphere import purity_from_gross_lift
 from ..cache import cached
 from ..errors import checked
 from ..vehicle import Aerostat, with_combined_cg
-from ._equilibrium import TrimResult, trim, trim_condition, trim_sweep
-from ._inputs import check_speed
+from ._equilibrium import TrimResult, check_trim_condition, trim, trim_sweep
+from ._inputs import check_speed, concrete
 
 
 SENSITIVITY_PARAMETERS = ("XC", "ZC", "XG", "ZG", "XB", "ZB", "CL", "CD", "Cmn", "Bg", "WS")
@@ -82,8 +82,10 @@ def sensitivities(vehicle: Aerostat, speeds, *, delta_T=None, throw=True) -> Sen
     speed and ISA offset) and inside jit; with ``throw=False`` read ``.trim.result``.
     """
     check_speed(speeds, "speeds")
-    trim_condition(vehicle, 0.0, delta_T=delta_T)  # the atmosphere and the lift (InputError)
-    out = _sensitivities(vehicle, speeds, delta_T=delta_T)
+    check_trim_condition(vehicle, 0.0, delta_T=delta_T)  # the atmosphere and the lift (InputError)
+    # a host delta_T as an array: an input of the cached program, not a key of it
+    dT = delta_T if delta_T is None or not concrete(delta_T) else np.asarray(delta_T, dtype=float)
+    out = _sensitivities(vehicle, speeds, delta_T=dT)
 
     def describe(i):
         v = np.atleast_1d(np.asarray(speeds, dtype=float))
