@@ -98,7 +98,7 @@ def design_trim_curves(problem, designs, *, speeds=None):
 
 def _place(args):
     from .objectives import TrimTracking
-    from .problem import UNITS, design_problem, evaluate, project_start, untrimmed_conditions
+    from .problem import UNITS, design_problem, evaluate, nominal_values, project_start, untrimmed_conditions
     from .solvers import solve
 
     allowed, reported = COMMANDS[args.command]
@@ -128,10 +128,8 @@ def _place(args):
 
     # every reported variable: optimised, or the vehicle's own value
     rho = vehicle.air_density()
-    from jaxstat.statics import nominal_parameters
-
     final = problem.design_vehicle(sol.x)
-    values = {k: float(v) for k, v in nominal_parameters(final, rho).items()}
+    values = {k: float(v) for k, v in nominal_values(final, rho).items()}
     values.update(sol.as_dict())
     keys = list(reported) + [n for n in names if n not in reported]
     payload = {f"{k}_{UNITS[k]}": values[k] for k in keys}

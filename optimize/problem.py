@@ -92,14 +92,16 @@ class DesignProblem(eqx.Module):
         return self.lower + u * (self.upper - self.lower)
 
     def design_vehicle(self, x) -> Aerostat:
-        """The vehicle with the design ``x`` (physical units) applied."""
-        x = jnp.asarray(x, dtype=float)
-        rho_ref = self.vehicle.air_density()
-        return apply_parameters(self.vehicle, {n: x[i] for i, n in enumerate(self.names)}, rho_ref)
+        """The vehicle with the design ``x`` (physical units) applied (on the host: one cached
+        program)."""
+        if not isinstance(x, jax.core.Tracer) and not any(
+                isinstance(leaf, jax.core.Tracer) for leaf in jax.tree.leaves(self.vehicle)):
+            return _design_vehicle_program(self.vehicle, tuple(self.names), np.asarray(x, dtype=float))
+        return _design_vehicle(self.vehicle, tuple(self.names), x)
 
     def nominal(self):
         """The vehicle's own values of the design variables (numpy)."""
-        p = nominal_parameters(self.vehicle, self.vehicle.air_density())
+        p = nominal_values(self.vehicle)
         return np.array([float(p[n]) for n in self.names])
 
     # --- evaluation -----------------------------------------------------------------
@@ -133,6 +135,28 @@ class DesignProblem(eqx.Module):
 def _check_finite(name, value, what):
     if not (isinstance(value, (int, float, np.floating, np.integer)) and math.isfinite(float(value))):
         raise InputError(what, f"{name}={value!r}: must be a finite number")
+
+
+def _design_vehicle(vehicle, names, x):
+    x = jnp.asarray(x, dtype=float)
+    return apply_parameters(vehicle, {n: x[i] for i, n in enumerate(names)}, vehicle.air_density())
+
+
+def _nominal_values(vehicle, rho=None):
+    return nominal_parameters(vehicle, vehicle.air_density() if rho is None else rho)
+
+
+# the host evaluations of the command line (each one program, from the cache in a warm process)
+_design_vehicle_program = cached(_design_vehicle, name="design_vehicle")
+_nominal_program = cached(_nominal_values, name="design_nominal")
+
+
+def nominal_values(vehicle: Aerostat, rho=None) -> dict:
+    """``jaxstat.statics.nominal_parameters`` of ``vehicle`` at air density ``rho`` (default: its
+    operating condition), as one cached program where the inputs are concrete."""
+    if rho is not None and not isinstance(rho, jax.core.Tracer):
+        rho = np.asarray(rho, dtype=float)
+    return _nominal_program(vehicle, rho)
 
 
 def design_problem(vehicle: Aerostat, bounds, *, speeds, objective, delta_Ts=None) -> DesignProblem:

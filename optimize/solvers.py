@@ -82,6 +82,9 @@ def init_state(opt, u):
     return jax.tree.map(lambda x: jnp.array(x, dtype=x.dtype) if isinstance(x, jax.Array) else x, state)
 
 
+_init_state = cached(init_state, name="optimizer_init")  # on the host: one program, from the cache when warm
+
+
 def _clip_box(u):
     # gradient 1 on the closed box, 0 outside (jnp.clip would give 1/2 on the boundary)
     return jnp.where(u < 0.0, 0.0, jnp.where(u > 1.0, 1.0, u))
@@ -149,8 +152,8 @@ def solve(problem: DesignProblem, x0, *, method="lbfgs", learning_rate=0.02, max
     if np.any(x0 < lo) or np.any(x0 > hi):
         raise InputError("x0", "outside the bounds: project it first (optimize.problem.project_start)")
     opt = optimizer(method, memory_size)
-    u = jnp.asarray((x0 - lo) / (hi - lo))
-    state = init_state(opt, u)
+    u = jax.device_put((x0 - lo) / (hi - lo))  # a numpy start, moved without a compiled copy
+    state = _init_state(opt, u)
     if method == "adam":
         state.hyperparams["learning_rate"] = jnp.asarray(learning_rate, dtype=float)
     xs, values, pgs = [], [], []
