@@ -358,21 +358,34 @@ def _write_atomic(path, data: bytes):
         raise
 
 
+def _pack(magic: bytes, head: dict, body: bytes) -> bytes:
+    """An entry file: ``magic``, the length of the JSON header, the header (with the body's
+    sha256 added), the body."""
+    text = json.dumps({**head, "sha256": hashlib.sha256(body).hexdigest()}).encode()
+    return magic + len(text).to_bytes(8, "little") + text + body
+
+
+def _unpack(data: bytes, magic: bytes, key: str):
+    """(header, body) of an entry file written by ``_pack`` for ``key``; ValueError for a file
+    of another kind, another key, or a body that fails its checksum (truncated, altered)."""
+    if not data.startswith(magic):
+        raise ValueError("bad header")
+    head_len = int.from_bytes(data[len(magic):len(magic) + 8], "little")
+    start = len(magic) + 8
+    head = json.loads(data[start:start + head_len].decode())
+    body = data[start + head_len:]
+    if head["key"] != key or hashlib.sha256(body).hexdigest() != head["sha256"]:
+        raise ValueError("checksum mismatch")
+    return head, body
+
+
 def _read(name, key):
     """The entry stored for ``key``, or None (absent, or unreadable: then it is exported again)."""
     path = _path(name, key, ".bin")
     if not path.is_file():
         return None
     try:
-        data = path.read_bytes()
-        if not data.startswith(_MAGIC):
-            raise ValueError("bad header")
-        head_len = int.from_bytes(data[len(_MAGIC):len(_MAGIC) + 8], "little")
-        start = len(_MAGIC) + 8
-        head = json.loads(data[start:start + head_len].decode())
-        body = data[start + head_len:]
-        if head["key"] != key or hashlib.sha256(body).hexdigest() != head["sha256"]:
-            raise ValueError("checksum mismatch")
+        head, body = _unpack(path.read_bytes(), _MAGIC, key)
         return _Entry.of_exported(jax.export.deserialize(bytearray(body)), head["spec"])
     except Exception as e:  # a truncated or foreign file: export again, never crash
         logger.debug("jaxstat cache: unreadable entry %s (%s); exporting again", path, e)
@@ -396,10 +409,8 @@ def _export(fn, name, key, treedef, leaves, array_index):
                                    weak_type=bool(getattr(leaves[i], "weak_type", False))) for i in array_index]
     exported = jax.export.export(jax.jit(flat))(*shapes)
     body = bytes(exported.serialize())
-    head = json.dumps({"key": key, "name": name, "sha256": hashlib.sha256(body).hexdigest(),
-                       "spec": specs[-1]}).encode()
     try:
-        _write_atomic(_path(name, key, ".bin"), _MAGIC + len(head).to_bytes(8, "little") + head + body)
+        _write_atomic(_path(name, key, ".bin"), _pack(_MAGIC, {"key": key, "name": name, "spec": specs[-1]}, body))
     except OSError as e:  # a read-only cache: run uncached
         logger.debug("jaxstat cache: could not write %s (%s)", name, e)
     return _Entry.of_exported(exported, specs[-1])
@@ -460,16 +471,9 @@ def _read_executable(name, key):
 
         from jax.experimental import serialize_executable
 
-        data = path.read_bytes()
-        if not data.startswith(_EXE_MAGIC):
-            raise ValueError("bad header")
-        head_len = int.from_bytes(data[len(_EXE_MAGIC):len(_EXE_MAGIC) + 8], "little")
-        start = len(_EXE_MAGIC) + 8
-        head = json.loads(data[start:start + head_len].decode())
-        body = data[start + head_len:]
-        if (head["key"] != key or head["machine"] != _machine()
-                or hashlib.sha256(body).hexdigest() != head["sha256"]):
-            raise ValueError("checksum mismatch")
+        head, body = _unpack(path.read_bytes(), _EXE_MAGIC, key)
+        if head["machine"] != _machine():
+            raise ValueError("compiled on another machine")
         if head["custom_calls"]:
             _initialize_runtime()
         payload, in_tree, out_tree = pickle.loads(body)
@@ -496,10 +500,10 @@ def _compile(entry, name, key, arrays):
     except Exception as e:  # an executable this backend cannot serialise
         logger.debug("jaxstat cache: %s keeps no executable (%s)", name, e)
         return entry
-    head = json.dumps({"key": key, "name": name, "machine": _machine(), "sha256": hashlib.sha256(body).hexdigest(),
-                       "custom_calls": "custom_call_target" in compiled.as_text(), "spec": entry.spec}).encode()
+    head = {"key": key, "name": name, "machine": _machine(), "custom_calls": "custom_call_target" in compiled.as_text(),
+            "spec": entry.spec}
     try:
-        _write_atomic(_exe_path(name, key), _EXE_MAGIC + len(head).to_bytes(8, "little") + head + body)
+        _write_atomic(_exe_path(name, key), _pack(_EXE_MAGIC, head, body))
     except OSError as e:  # a read-only cache: run uncached
         logger.debug("jaxstat cache: could not write %s (%s)", name, e)
     return _Entry(compiled, entry.spec, entry.exported, compiled=True)
