@@ -304,3 +304,30 @@ def test_warm_runs_the_named_commands_and_writes_only_the_cache(tmp_path):
     bad = subprocess.run([sys.executable, "-m", "jaxstat.cli", "warm", "--commands", "nonsense"], capture_output=True,
                          text=True, env=_env(target))
     assert bad.returncode == 2 and "--commands: nonsense" in bad.stderr
+
+
+_SIMULATE_IMPORTS = """
+import contextlib, io, sys
+from jaxstat.cli import main
+out = io.StringIO()
+with contextlib.redirect_stdout(out):
+    main(["simulate", "--scenario", "thesis-sim1", "--duration", "20", "--json"])
+print(out.getvalue().strip())
+print(sorted({m.split(".")[0] for m in sys.modules} & {"diffrax", "lineax", "optimistix", "optax", "scipy"}))
+"""
+
+
+@needs_export
+def test_warm_simulate_loads_its_solve_without_diffrax_or_lapack(tmp_path):
+    """A warm ``jaxstat simulate`` loads its compiled solve and reads the trajectory
+    (``SolverResults``) without importing diffrax, lineax or optimistix, and the executable has
+    no LAPACK call (the Schur complement's inverse is ``numerics.pivoted_inverse``), so scipy's
+    LAPACK kernels are not loaded either (issue 14); the numbers are the cold run's."""
+    cold = _python(_SIMULATE_IMPORTS, tmp_path).stdout.splitlines()
+    [exe] = _executables(tmp_path, "simulate")
+    data = exe.read_bytes()
+    n = len(cache._EXE_MAGIC)
+    assert json.loads(data[n + 8:n + 8 + int.from_bytes(data[n:n + 8], "little")])["custom_calls"] is False
+    warm = _python(_SIMULATE_IMPORTS, tmp_path).stdout.splitlines()
+    assert warm[-1] == "[]", warm[-1]
+    _assert_same(cold[0], warm[0])

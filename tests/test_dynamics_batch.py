@@ -10,7 +10,6 @@ import subprocess
 import sys
 import textwrap
 
-import diffrax
 import equinox as eqx
 import jax
 import jax.numpy as jnp
@@ -121,7 +120,7 @@ def test_batch_gusts_with_a_failing_member(small_model):
     traj, failed = batch.simulate_batch(small_model, winds, pad_to=4, **kw)
     assert traj.ys is None and traj.outputs["tension_N"].shape[0] == 3
     assert list(np.asarray(failed)) == [False, True, False]
-    assert bool((traj.result == diffrax.RESULTS.dt_min_reached)[1]) and int(traj.num_steps[1]) < 50
+    assert bool((traj.result == dyn.SolverResults.dt_min_reached)[1]) and int(traj.num_steps[1]) < 50
     for i in (0, 2):
         w = dyn.ramp(0.0, 10.0, 0.0, 1.0) + dyn.StepWind(time=2.0, velocity=jnp.array([float(finals[i]) - 1.0, 0, 0]))
         one = dyn.simulate(small_model, w, throw=False, **kw)

@@ -7,7 +7,6 @@ Short runs on a 2-segment tether; the explicit-solver runs share one compiled so
 
 from __future__ import annotations
 
-import diffrax
 import jax
 import jax.numpy as jnp
 import numpy as np
@@ -160,7 +159,7 @@ def test_below_ground_overstretched_and_tension_guards(model2, vehicle):
     below = dyn.initial_state(model2, height=-50.0)
     traj = dyn.simulate(model2, wind, y0=below, throw=False, **SHORT)
     assert traj.check == R.below_ground and not bool(traj.ok) and float(traj.check_time) == 0.0
-    assert traj.result == diffrax.RESULTS.successful  # the solver itself succeeded
+    assert traj.result == dyn.SolverResults.successful  # the solver itself succeeded
     with pytest.raises(SolveError) as info:
         dyn.simulate(model2, wind, y0=below, **SHORT)
     assert info.value.what == "simulate" and "below the anchor plane" in info.value.message
@@ -174,9 +173,9 @@ def test_below_ground_overstretched_and_tension_guards(model2, vehicle):
     assert high.check == R.tension_too_high and "20 times" in high.message()
 
 
-def test_solver_failure_carries_diffrax_message(model2):
+def test_solver_failure_carries_the_solvers_message(model2):
     traj = dyn.simulate(model2, dyn.ConstantWind(velocity=[5.0, 0.0, 0.0]), max_steps=2, throw=False, **SHORT)
-    assert traj.check == R.solver_failed and traj.result == diffrax.RESULTS.max_steps_reached
+    assert traj.check == R.solver_failed and traj.result == dyn.SolverResults.max_steps_reached
     assert "did not reach the end" in traj.message() and "steps" in traj.message()
     with pytest.raises(SolveError):
         traj.raise_if_failed()
@@ -189,7 +188,7 @@ def test_check_priorities_and_first_time(model2):
     finite = jnp.ones(4, bool)
     check = integrate._check
 
-    def code(depth=ok, strain=ok, tension=ok_tension, finite=finite, result=diffrax.RESULTS.successful):
+    def code(depth=ok, strain=ok, tension=ok_tension, finite=finite, result=dyn.SolverResults.successful):
         c, t = check(model2, result, ts, depth, strain, tension, finite)
         return c, float(t)
 
@@ -200,7 +199,7 @@ def test_check_priorities_and_first_time(model2):
     assert code(finite=jnp.array([True, False, True, True]), depth=jnp.array([0.0, 0.0, 5.0, 0.0]))[0] == R.non_finite
     # the first guard in time wins; the solver's failure wins over all
     assert code(depth=jnp.array([0.0, 0.0, 5.0, 0.0]), strain=jnp.array([0.0, 0.5, 0.0, 0.0]))[0] == R.overstretched
-    assert code(depth=jnp.full(4, 5.0), result=diffrax.RESULTS.max_steps_reached)[0] == R.solver_failed
+    assert code(depth=jnp.full(4, 5.0), result=dyn.SolverResults.max_steps_reached)[0] == R.solver_failed
 
 
 # --- the CLI probes, at the library level, and a batch's per-member failures (class 1, 2) ---

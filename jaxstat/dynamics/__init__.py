@@ -4,15 +4,6 @@ winds and gusts, their integration with diffrax, the settled state and its linea
 Batches of runs (vmap, padding, sharding over CPU devices) are in ``jaxstat.batch``.
 """
 
-from ._linearise import (
-    LATERAL_ENVELOPE,
-    LONGITUDINAL_ENVELOPE,
-    envelope_dominated_modes,
-    family_eigenvalues,
-    linearise,
-    quasi_static_envelope_matrix,
-)
-from .equilibrium import equilibrium_state, straight_tether_guess
 from .integrate import (
     BELOW_GROUND_TOLERANCE_M,
     DEFAULT_SOLVER,
@@ -25,6 +16,7 @@ from .integrate import (
     SOLVERS,
     SIMULATION_CODES,
     SimulationResults,
+    SolverResults,
     SolveConfig,
     Trajectory,
     check_initial_state,
@@ -37,6 +29,7 @@ from .integrate import (
     save_times,
     simulate,
     solve,
+    solver_class,
     state_outputs,
 )
 from .model import (
@@ -69,8 +62,26 @@ from .winds import (
     wind_and_rate,
 )
 
+# The settled state and the linearisation load optimistix: they import on first use, so that a
+# warm run of a cached simulation (which loads its compiled solve) does not import it.
+_LAZY = {
+    "LATERAL_ENVELOPE": "_linearise", "LONGITUDINAL_ENVELOPE": "_linearise", "envelope_dominated_modes": "_linearise",
+    "family_eigenvalues": "_linearise", "linearise": "_linearise", "quasi_static_envelope_matrix": "_linearise",
+    "equilibrium_state": "equilibrium", "straight_tether_guess": "equilibrium",
+}
+
+
+def __getattr__(name):
+    if name in _LAZY:
+        import importlib
+
+        return getattr(importlib.import_module(f"{__name__}.{_LAZY[name]}"), name)
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
+
+
 __all__ = [
     "BELOW_GROUND_TOLERANCE_M", "EXPLICIT_STIFFNESS_LIMIT", "MAX_STRAIN", "MAX_TENSION_RATIO", "SIMULATION_CODES", "SimulationResults",
+    "SolverResults", "solver_class",
     "check_centre_of_mass", "check_initial_state", "check_stiffness", "check_wind_covers", "explicit_stiffness",
     "explicit_tension_noise", "plausibility_samples",
     "AbstractWind", "ConstantWind", "DEFAULT_SOLVER", "DrydenTurbulence", "DynamicsModel", "GUST_AXES",

@@ -10,12 +10,17 @@ call (``solve``): differentiable (reverse mode with recursive checkpointing) and
 (``throw=False`` in batches, ``jaxstat.batch``: read ``Trajectory.ok`` and ``Trajectory.check``).
 
 Every run is checked inside the compiled solve, on every saved sample, for plausibility
-(``SimulationResults``): the solve finished (diffrax's item stays in ``Trajectory.result``),
+(``SimulationResults``): the solve finished (the integrator's outcome, diffrax's result read as
+a ``SolverResults`` item, stays in ``Trajectory.result``),
 every output is finite, nothing went more than BELOW_GROUND_TOLERANCE_M (1 m) below the
 anchor plane, no tether segment is strained beyond MAX_STRAIN (10%), the confluence tension
 stays under MAX_TENSION_RATIO (20) times the envelope's buoyancy. A run that fails a check is
 a failed run: ``simulate`` raises ``SolveError`` (``throw=True``), a batch reports it per
 member. Before the solve, bad input is refused with ``InputError`` (see ``simulate``).
+
+diffrax and lineax are imported where a solve is traced (``solve``, ``SolveConfig.make_solver``),
+not with this module: a warm run loads its compiled solve from the cache (``jaxstat.cache``) and
+needs neither (issue 14: 0.4 s of a warm ``jaxstat simulate``).
 """
 
 from __future__ import annotations
@@ -24,29 +29,21 @@ import contextlib
 import math
 import operator
 
-import diffrax
 import equinox as eqx
 import jax
 import jax.numpy as jnp
-import lineax as lx
 import numpy as np
 
 from ..arrays import as_float
 from ..arrays import is_concrete as _concrete
 from ..cache import cached
 from ..errors import InputError, SolveError, succeeded
-from ..numerics import BlockTridiagonal, DenseStageSolve, Rodas4
 from .model import ENVELOPE_STATES, NODE_STATES, DynamicsModel, body_to_earth, state_size
 from .stage_solve import TetherStageSolve
 
-SOLVERS = {
-    "rodas4": Rodas4,
-    "kvaerno3": diffrax.Kvaerno3,
-    "kvaerno4": diffrax.Kvaerno4,
-    "kvaerno5": diffrax.Kvaerno5,
-    "tsit5": diffrax.Tsit5,
-    "dopri5": diffrax.Dopri5,
-}
+SOLVERS = ("rodas4", "kvaerno3", "kvaerno4", "kvaerno5", "tsit5", "dopri5")
+"""The solvers by name: rodas4 is ``jaxstat.numerics.Rodas4``, the others diffrax's classes
+(Kvaerno3/4/5, Tsit5, Dopri5; ``solver_class``)."""
 DEFAULT_SOLVER = "rodas4"
 IMPLICIT = ("rodas4", "kvaerno3", "kvaerno4", "kvaerno5")
 LINEAR_SOLVERS = ("block", "dense")
@@ -81,6 +78,53 @@ defaults (10 m/s, gusts up to 10 m/s) below 1 B. On the test aerostat's own teth
 guard (141 kN) fires before this one (436 kN); this one covers stiffer tethers."""
 
 
+def solver_class(name):
+    """The solver class of a name in SOLVERS (imports diffrax)."""
+    if name == "rodas4":
+        from ..numerics import Rodas4
+
+        return Rodas4
+    import diffrax
+
+    return {"kvaerno3": diffrax.Kvaerno3, "kvaerno4": diffrax.Kvaerno4, "kvaerno5": diffrax.Kvaerno5,
+            "tsit5": diffrax.Tsit5, "dopri5": diffrax.Dopri5}[name]
+
+
+class SolverResults(eqx.Enumeration):
+    """The integrator's outcome (``Trajectory.result``): diffrax's ``RESULTS`` item of the solve,
+    read into jaxstat's own items inside the compiled solve (``solver_result``), so that a
+    trajectory is read on the host without importing diffrax. ``other`` stands for any item of
+    diffrax's not listed here."""
+
+    successful = ""
+    max_steps_reached = "the solver took its maximum number of steps (max_steps) before the end of the run"
+    dt_min_reached = ("the step size fell to its minimum: the steps kept failing (a non-finite state, or one too "
+                      "stiff for the solver)")
+    max_steps_rejected = "the solver rejected too many steps in a row"
+    singular = "a linear solve of the implicit solver returned non-finite values (a singular matrix)"
+    nonlinear_max_steps_reached = "the implicit solver's Newton iteration did not converge in its steps"
+    nonlinear_divergence = "the implicit solver's Newton iteration diverged"
+    nonfinite = "non-finite values appeared in the solve"
+    other = "diffrax reported another failure"
+
+
+_DIFFRAX_FAILURES = ("max_steps_reached", "dt_min_reached", "max_steps_rejected", "singular",
+                     "nonlinear_max_steps_reached", "nonlinear_divergence", "nonfinite")
+
+
+def solver_result(result):
+    """The ``SolverResults`` item of a diffrax ``RESULTS`` item (traceable, batched or not): the
+    item of the same name, else ``other``."""
+    import diffrax
+
+    R = SolverResults
+    out = R.where(result == diffrax.RESULTS.successful, R.successful, R.other)
+    for name in _DIFFRAX_FAILURES:
+        if hasattr(diffrax.RESULTS, name):
+            out = R.where(result == getattr(diffrax.RESULTS, name), getattr(R, name), out)
+    return out
+
+
 class SimulationResults(eqx.Enumeration):
     """The outcome of one run (``Trajectory.check``): the solve and the plausibility of what it
     saved, checked on every saved sample inside the compiled solve (vmap-safe). The limits are
@@ -106,7 +150,7 @@ class Trajectory(eqx.Module):
     ``save_states``); outputs: a dict of (n,) arrays
     with OUTPUT_KEYS (CM position relative to the anchor, height up, body-axis velocities
     m/s and rates deg/s, Euler angles deg in the thesis convention, yaw not wrapped, tension
-    at the confluence point N); result: the ``diffrax.RESULTS`` item of the solve; check: the
+    at the confluence point N); result: the ``SolverResults`` item of the solve; check: the
     ``SimulationResults`` item (the solve and the plausibility guards); check_time: the time
     (s) of the first saved sample that failed a guard (NaN when none); ``ok``: both
     succeeded; stats: number of steps and rejected steps. ``message()`` and
@@ -115,7 +159,7 @@ class Trajectory(eqx.Module):
     ts: jnp.ndarray
     ys: jnp.ndarray | None
     outputs: dict
-    result: diffrax.RESULTS
+    result: SolverResults
     num_steps: jnp.ndarray
     num_rejected: jnp.ndarray
     check: SimulationResults = eqx.field(default_factory=lambda: SimulationResults.successful)
@@ -123,18 +167,18 @@ class Trajectory(eqx.Module):
 
     @property
     def ok(self):
-        return (self.result == diffrax.RESULTS.successful) & (self.check == SimulationResults.successful)
+        return (self.result == SolverResults.successful) & (self.check == SimulationResults.successful)
 
     def message(self, index=None) -> str:
         """Host-side: why the run (the ``index``-th member of a batch) failed, "" if it did
         not: the guard's message with the time of the first implausible sample, or for a
-        failed solve diffrax's message."""
+        failed solve the solver's (``SolverResults``)."""
         check = _member(self.check, index)
         result = _member(self.result, index)
-        if check == SimulationResults.successful and result == diffrax.RESULTS.successful:
+        if check == SimulationResults.successful and result == SolverResults.successful:
             return ""
         if check in (SimulationResults.successful, SimulationResults.solver_failed):
-            why = diffrax.RESULTS[result].strip() or "diffrax reported a failure"
+            why = SolverResults[result].strip() or "the solver reported a failure"
             return f"{SimulationResults[SimulationResults.solver_failed]} ({why})"
         t = float(np.asarray(self.check_time)[index] if index is not None else self.check_time)
         message = SimulationResults[check]
@@ -288,16 +332,24 @@ class SolveConfig(eqx.Module):
         return 20_000 if self.solver in IMPLICIT else 500_000
 
     def make_solver(self, model: DynamicsModel):
-        """The diffrax solver for ``model``."""
+        """The diffrax solver for ``model`` (imports diffrax)."""
         structured = self.linear_solver == "block" and model.nodes >= 2
         if self.solver == "rodas4":
+            from ..numerics import DenseStageSolve, Rodas4
+
             stage_solve = TetherStageSolve(model, batched=self.batched) if structured else DenseStageSolve()
             return Rodas4(stage_solve=stage_solve)
-        cls = SOLVERS[self.solver]
+        import diffrax
+
+        cls = solver_class(self.solver)
         if self.solver in IMPLICIT:
             if structured:
+                from ..numerics import BlockTridiagonal
+
                 lin = BlockTridiagonal(blocks=model.nodes - 1, block_size=NODE_STATES, border=ENVELOPE_STATES)
             else:
+                import lineax as lx
+
                 lin = lx.AutoLinearSolver(well_posed=None)
             n_rtol, n_atol, kappa = (self.rtol, self.atol, 1e-2) if self.newton is None else self.newton
             root = diffrax.VeryChord(rtol=n_rtol, atol=n_atol, kappa=kappa, linear_solver=lin)
@@ -325,7 +377,7 @@ def _check(model, sol_result, ts, depth, strain, tension, finite):
     stretched = strain > MAX_STRAIN
     high = tension > MAX_TENSION_RATIO * reference
     not_finite = ~finite
-    solver_failed = sol_result != diffrax.RESULTS.successful
+    solver_failed = sol_result != SolverResults.successful
     R = SimulationResults
     # The first sample that fails any check decides (a non-finite value before a guard at that
     # sample); a failed solve overrides all (its unsaved samples are infinite).
@@ -404,6 +456,8 @@ def solve(model: DynamicsModel, wind, y0, ts, config: SolveConfig) -> Trajectory
     plausibility guards (``SimulationResults``) are evaluated here on every saved sample;
     with ``config.throw`` a failed run raises (an ``equinox`` runtime error) inside the
     compiled call."""
+    import diffrax
+
     term = diffrax.ODETerm(ModelField(model))
     solver = config.make_solver(model)
     jumps = jnp.reshape(wind.breakpoints(), (-1,))
@@ -444,10 +498,11 @@ def solve(model: DynamicsModel, wind, y0, ts, config: SolveConfig) -> Trajectory
     for v in list(saved.values()) + list(guards):
         finite = finite & jnp.isfinite(v)
     depth, strain, tension = jax.lax.stop_gradient(guards)
-    check, when = _check(model, sol.result, sol.ts, depth, strain, tension, finite)
+    result = solver_result(sol.result)
+    check, when = _check(model, result, sol.ts, depth, strain, tension, finite)
     if config.throw:
         saved = {k: check.error_if(v, check != SimulationResults.successful) for k, v in saved.items()}
-    return Trajectory(ts=sol.ts, ys=ys, outputs=saved, result=sol.result,
+    return Trajectory(ts=sol.ts, ys=ys, outputs=saved, result=result,
                       num_steps=sol.stats["num_steps"], num_rejected=sol.stats["num_rejected_steps"],
                       check=check, check_time=when)
 
@@ -461,7 +516,7 @@ def simulate(model: DynamicsModel, wind, *, duration=350.0, save_every=0.5, y0=N
     solver: one of SOLVERS (default rodas4, linearly implicit; kvaerno3/4/5 implicit ESDIRK;
     tsit5, dopri5 explicit). rtol, atol: the PID controller's tolerances (also the Newton
     tolerances of the ESDIRK solvers). max_steps: default 20 000 for implicit solvers,
-    500 000 for explicit ones. throw: raise if the run fails: the solve (diffrax's result) or
+    500 000 for explicit ones. throw: raise if the run fails: the solve (``SolverResults``) or
     a plausibility guard (``SimulationResults``: below the ground, a segment strained beyond
     MAX_STRAIN, a tension beyond MAX_TENSION_RATIO times its static scale, a non-finite
     value). With concrete inputs this is a ``SolveError`` on the host naming the guard and the
@@ -583,6 +638,6 @@ def check_stiffness(model: DynamicsModel, config: SolveConfig):
 
 
 __all__ = ["BELOW_GROUND_TOLERANCE_M", "ModelField", "MAX_STRAIN", "MAX_TENSION_RATIO", "SimulationResults",
-           "EXPLICIT_STIFFNESS_LIMIT", "check_initial_state", "check_stiffness", "check_wind_covers",
+           "SolverResults", "solver_class", "solver_result", "EXPLICIT_STIFFNESS_LIMIT", "check_initial_state", "check_stiffness", "check_wind_covers",
            "explicit_stiffness", "explicit_tension_noise", "plausibility_samples", "DEFAULT_SOLVER", "IMPLICIT", "LINEAR_SOLVERS", "OUTPUT_KEYS", "SOLVERS", "SolveConfig", "Trajectory",
            "initial_state", "save_times", "simulate", "solve", "state_outputs"]

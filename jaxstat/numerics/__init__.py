@@ -1,23 +1,22 @@
 """Generic numerics that know nothing of aerostats: smooth reductions, small-matrix helpers,
 the bordered block-tridiagonal solve and the Rosenbrock solver.
 
-``smooth_max`` and the small-matrix helpers import with the package; the solvers
-(``Rodas4``, ``BlockTridiagonal``, ...) load diffrax and lineax on first use, so that
-``import jaxstat`` imports neither.
+``smooth_max``, the small-matrix helpers, the bordered solve and the stage-solve protocol import
+with the package (jax and equinox only); the solvers (``Rodas4``, ``BlockTridiagonal``, ...)
+load diffrax and lineax on first use, so that neither ``import jaxstat`` nor a warm run of a
+cached solve (which only loads its executable) imports them.
 """
 
+from .bordered import BorderedFactors, factor_bordered, pivoted_inverse, solve_bordered
 from .smallmat import dot, inv3, mm, mv, mv_unrolled
 from .smooth import smooth_max
+from .stage import AbstractStageSolve
 
 _LAZY = {
-    "AbstractStageSolve": "rosenbrock",
     "DenseStageSolve": "rosenbrock",
     "Rodas4": "rosenbrock",
     "RodasInterpolation": "rosenbrock",
     "BlockTridiagonal": "block_tridiagonal",
-    "BorderedFactors": "block_tridiagonal",
-    "factor_bordered": "block_tridiagonal",
-    "solve_bordered": "block_tridiagonal",
 }
 
 
@@ -30,5 +29,5 @@ def __getattr__(name):
 
 
 __all__ = ["AbstractStageSolve", "BlockTridiagonal", "BorderedFactors", "DenseStageSolve", "Rodas4",
-           "RodasInterpolation", "dot", "factor_bordered", "inv3", "mm", "mv", "mv_unrolled", "smooth_max",
-           "solve_bordered"]
+           "RodasInterpolation", "dot", "factor_bordered", "inv3", "mm", "mv", "mv_unrolled", "pivoted_inverse",
+           "smooth_max", "solve_bordered"]

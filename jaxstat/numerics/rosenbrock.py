@@ -37,6 +37,8 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
+from .stage import AbstractStageSolve
+
 # Hairer & Wanner's RODAS coefficients (rodas.f, METH = 1), transformed form.
 GAMMA = 0.25
 _A = np.array([
@@ -71,16 +73,6 @@ _C_FULL = np.concatenate([_C, np.zeros((6, 1))], axis=1)
 def _combine(coeffs, ks):
     """sum_j coeffs[j] ks[j] (coeffs (6,) numpy, ks (6, n)): one fused product and reduction."""
     return jnp.sum(jnp.asarray(coeffs)[:, None] * ks, axis=0)
-
-
-class AbstractStageSolve(eqx.Module):
-    """Factorise (I - c J) with J = df/dy at (t, y) once per step; solve with it per stage."""
-
-    def factor(self, vf, t, y, args, c):
-        raise NotImplementedError
-
-    def solve(self, state, b):
-        raise NotImplementedError
 
 
 class DenseStageSolve(AbstractStageSolve):
