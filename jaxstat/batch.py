@@ -129,7 +129,7 @@ def failures(traj):
     """Host-side: the failed members of a batch's Trajectory, a list of dicts (index order)
     with "index" (int), "code" (the ``SimulationResults`` name, ``failure_codes``), "reason"
     (that code's message: the same for every member that failed the same way) and "message"
-    (``Trajectory.message``: the guard and the time of its first sample, or diffrax's message
+    (``Trajectory.message``: the guard and the time of its first sample, or the solver's message
     for a failed solve). Empty when every member succeeded."""
     ok = np.asarray(traj.ok).reshape(-1)
     codes = failure_codes(traj)
@@ -154,7 +154,7 @@ def simulate_batch(model: DynamicsModel, winds, *, batch_model=False, batch_wind
     model: one DynamicsModel, or with ``batch_model=True`` a stack (``stack_models``) of
     vehicles. A member that fails does not stop the others: ``failed`` (bool per member,
     ``~Trajectory.ok``) says which, and ``Trajectory.check`` why (``SimulationResults``: a
-    failed solve, with diffrax's item in ``Trajectory.result``; a non-finite output; a
+    failed solve, with the solver's item in ``Trajectory.result`` (``SolverResults``); a non-finite output; a
     plausibility guard: below the ground, overstretched, tension too high; the first
     failing sample's time in ``Trajectory.check_time``). ``failures(traj)`` lists the failed
     members with their codes and messages, ``failure_codes(traj)`` every member's code.
