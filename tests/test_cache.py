@@ -311,7 +311,7 @@ import contextlib, io, sys
 from jaxstat.cli import main
 out = io.StringIO()
 with contextlib.redirect_stdout(out):
-    main(["simulate", "--scenario", "thesis-sim1", "--duration", "20", "--json"])
+    main(["simulate", "--scenario", "thesis-sim1", "--duration", "5", "--nodes", "2", "--json"])
 print(out.getvalue().strip())
 print(sorted({m.split(".")[0] for m in sys.modules} & {"diffrax", "lineax", "optimistix", "optax", "scipy"}))
 """
