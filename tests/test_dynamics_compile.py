@@ -74,13 +74,22 @@ def test_error_if_outside_the_solve_still_raises(case):
 
 
 def test_user_traced_simulate_and_equilibrium_have_no_host_callback(case):
-    """simulate(throw=False) under the caller's jit, and the equilibrium solve."""
+    """simulate(throw=False) under the caller's jit, and the equilibrium solve with its
+    derivatives in both modes (its own implicit-function step, not optimistix's derivative rule,
+    whose error checks are host callbacks)."""
     model, wind, _, _ = case
     text = jax.jit(lambda m: dyn.simulate(m, wind, duration=DURATION, throw=False).outputs["tension_N"]).lower(
         model).as_text()
     assert "callback" not in text
-    text = jax.jit(dyn.equilibrium_state).lower(model, jnp.array([10.0, 0.0, 0.0])).as_text()
+    steady = jnp.array([10.0, 0.0, 0.0])
+    text = jax.jit(dyn.equilibrium_state).lower(model, steady).as_text()
     assert "callback" not in text
+
+    def settled(u):
+        return dyn.equilibrium_state(model, steady * u)[0]
+
+    for derivative in (jax.jacfwd(settled), jax.jacrev(settled)):
+        assert "callback" not in jax.jit(derivative).lower(1.0).as_text()
 
 
 def test_right_hand_side_traced_once_per_solve(case, monkeypatch):
@@ -194,3 +203,25 @@ def test_simulation_1_same_numbers_as_unrolled_solve(case, monkeypatch):
     for key in integrate.OUTPUT_KEYS:
         b = np.asarray(ref.outputs[key])
         np.testing.assert_allclose(np.asarray(new.outputs[key]), b, rtol=1e-8, atol=1e-7, err_msg=key)
+
+
+def test_equilibrium_derivatives_match_central_differences(case):
+    """d(settled state)/d(XC, ZC, wind speed): forward and reverse mode (the implicit-function
+    step of ``equilibrium_state``) against central differences of the Newton solve (rtol 1e-10:
+    the differences' own truncation and the solve's tolerance leave about 1e-8 of the largest
+    entry)."""
+    model, _, _, _ = case
+    steady = jnp.array([10.0, 0.0, 0.0])
+
+    def settled(p):
+        m = eqx.tree_at(lambda q: (q.vehicle.XC, q.vehicle.ZC), model, (p[0], p[1]))
+        return dyn.equilibrium_state(m, steady * p[2])[0]
+
+    p0 = jnp.array([model.vehicle.XC, model.vehicle.ZC, 1.0])
+    forward, reverse = jax.jit(jax.jacfwd(settled))(p0), jax.jit(jax.jacrev(settled))(p0)
+    f = jax.jit(settled)
+    steps = (1e-4, 1e-4, 1e-5)
+    fd = jnp.stack([(f(p0 + h * e) - f(p0 - h * e)) / (2 * h) for e, h in zip(jnp.eye(3), steps)], axis=1)
+    scale = float(jnp.max(jnp.abs(fd)))
+    assert float(jnp.max(jnp.abs(forward - fd))) < 1e-8 * scale
+    assert float(jnp.max(jnp.abs(reverse - forward))) < 1e-12 * scale

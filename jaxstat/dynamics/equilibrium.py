@@ -6,9 +6,11 @@ from __future__ import annotations
 import math
 
 import equinox as eqx
+import jax
 import jax.numpy as jnp
 import optimistix as optx
 
+from ..numerics import pivoted_inverse
 from ..operating import operating_point
 from .model import DynamicsModel, body_to_earth
 from .winds import ConstantWind
@@ -18,15 +20,20 @@ from .winds import ConstantWind
 def equilibrium_state(model: DynamicsModel, wind_velocity, *, guess=None, rtol=1e-10, atol=1e-8, max_steps=100):
     """The state at rest in a constant wind (3,) (m/s, earth axes): every velocity and rate
     zero, and the Euler angles, the CM position and the node positions such that every
-    acceleration vanishes. Newton's method from ``guess`` (default: ``straight_tether_guess``);
-    differentiable by the implicit function theorem.
+    acceleration vanishes. Newton's method from ``guess`` (default: ``straight_tether_guess``).
+
+    Differentiable (forward and reverse mode, first derivatives) by the implicit function
+    theorem: the root z* is found without derivatives, and the state returned is one more Newton
+    step from it, z* - J^-1 F(z*), with J = dF/dz at z* held constant; its derivative is
+    -J^-1 dF/dp, the theorem's, and its value z* improved by a step below the tolerance. Not
+    through optimistix's implicit adjoint: its derivative rule traces Newton's and lineax's error
+    checks as host callbacks, which kept every program that differentiates a settled state (the
+    gust objective's gradient) out of JAX's persistent compilation cache.
 
     Returns (state, result): result is optimistix's ``optx.RESULTS`` item
     (``optx.RESULTS.successful`` when converged).
     """
-    wind = ConstantWind(velocity=wind_velocity)
-    N = model.nodes
-    n_moving = N - 1
+    n_moving = model.nodes - 1
     if guess is None:
         guess = straight_tether_guess(model, wind_velocity)
     _, pos0, env0 = model.split(guess)
@@ -38,19 +45,26 @@ def equilibrium_state(model: DynamicsModel, wind_velocity, *, guess=None, rtol=1
         env = jnp.concatenate([jnp.zeros(6), angles, cm])
         return model.join(jnp.zeros((n_moving, 3)), nodes, env)
 
-    def residual(z, args):
-        y = unpack(z)
-        dy = model.rhs(0.0, y, wind)
-        acc, _, env_dot = model.split(dy)
+    def residual(m, w, z):
+        dy = m.rhs(0.0, unpack(z), ConstantWind(velocity=w))
+        acc, _, env_dot = m.split(dy)
         # Scale the accelerations to forces so that Newton's tolerance is in Newtons.
-        m = model.envelope_mass + model.vehicle.mass.apparent_mass
-        J = model.inertia_matrix()
-        return jnp.concatenate([env_dot[0:3] * m, J @ env_dot[3:6] / model.vehicle.envelope.reference_length,
-                                (acc * model.segment_mass).reshape(-1)])
+        mass = m.envelope_mass + m.vehicle.mass.apparent_mass
+        inertia = m.inertia_matrix()
+        return jnp.concatenate([env_dot[0:3] * mass, inertia @ env_dot[3:6] / m.vehicle.envelope.reference_length,
+                                (acc * m.segment_mass).reshape(-1)])
 
-    z0 = jnp.concatenate([env0[6:9], env0[9:12], pos0.reshape(-1)])
-    sol = optx.root_find(residual, optx.Newton(rtol=rtol, atol=atol), z0, max_steps=max_steps, throw=False)
-    return unpack(sol.value), sol.result
+    # The root, without derivatives (frozen inputs: optimistix's own derivative rule is never traced).
+    frozen, w_frozen = jax.lax.stop_gradient((model, wind_velocity))
+    z0 = jax.lax.stop_gradient(jnp.concatenate([env0[6:9], env0[9:12], pos0.reshape(-1)]))
+    sol = optx.root_find(lambda z, args: residual(frozen, w_frozen, z), optx.Newton(rtol=rtol, atol=atol), z0,
+                         max_steps=max_steps, throw=False)
+    root = sol.value
+    # One Newton step from the root with the Jacobian held constant: the implicit function
+    # theorem's derivative, -J^-1 dF/dp (the docstring).
+    J = jax.jacfwd(lambda z: residual(frozen, w_frozen, z))(root)
+    z = root - pivoted_inverse(J) @ residual(model, wind_velocity, root)
+    return unpack(z), sol.result
 
 
 def straight_tether_guess(model: DynamicsModel, wind_velocity):
