@@ -17,6 +17,7 @@ import equinox as eqx
 import jax
 import jax.numpy as jnp
 import numpy as np
+import optimistix as optx
 import pytest
 
 import jaxstat
@@ -225,3 +226,14 @@ def test_equilibrium_derivatives_match_central_differences(case):
     scale = float(jnp.max(jnp.abs(fd)))
     assert float(jnp.max(jnp.abs(forward - fd))) < 1e-8 * scale
     assert float(jnp.max(jnp.abs(reverse - forward))) < 1e-12 * scale
+
+
+def test_equilibrium_with_a_singular_jacobian_is_a_failed_solve(case, monkeypatch):
+    """Where the final implicit-function step is not finite (a singular Jacobian at the root),
+    the settled state is reported as a failed solve, never as a successful one."""
+    from jaxstat.dynamics import equilibrium
+
+    model, _, _, _ = case
+    monkeypatch.setattr(equilibrium, "pivoted_inverse", lambda a: jnp.full_like(a, jnp.nan))
+    _, result = equilibrium.equilibrium_state.__wrapped__(model, jnp.array([10.0, 0.0, 0.0]))
+    assert result == optx.RESULTS.singular

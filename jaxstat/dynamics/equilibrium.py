@@ -31,7 +31,8 @@ def equilibrium_state(model: DynamicsModel, wind_velocity, *, guess=None, rtol=1
     gust objective's gradient) out of JAX's persistent compilation cache.
 
     Returns (state, result): result is optimistix's ``optx.RESULTS`` item
-    (``optx.RESULTS.successful`` when converged).
+    (``optx.RESULTS.successful`` when converged; ``singular`` where the Jacobian at the root is
+    singular, so the final step is not finite).
     """
     n_moving = model.nodes - 1
     if guess is None:
@@ -64,7 +65,9 @@ def equilibrium_state(model: DynamicsModel, wind_velocity, *, guess=None, rtol=1
     # theorem's derivative, -J^-1 dF/dp (the docstring).
     J = jax.jacfwd(lambda z: residual(frozen, w_frozen, z))(root)
     z = root - pivoted_inverse(J) @ residual(model, wind_velocity, root)
-    return unpack(z), sol.result
+    # a singular Jacobian at the root makes the step non-finite: a failed solve, not a state
+    result = optx.RESULTS.where(jnp.all(jnp.isfinite(z)), sol.result, optx.RESULTS.singular)
+    return unpack(z), result
 
 
 def straight_tether_guess(model: DynamicsModel, wind_velocity):
