@@ -57,8 +57,10 @@ COMMANDS = [
     ("montecarlo", ["jaxstat", "montecarlo", "--scenario", "gust", "--runs", "20", "--chunk", "20", "--json"], None, []),
     ("confluence", ["jaxstat-optimize", "confluence", "--speeds", "0:25:5", "--target-trim-deg", "3",
                     "--bounds", "XC=5:25", "--bounds", "ZC=6:15", "--json"], "confluence", [("warm", "jax", 2.0)]),
-    # P5's gradient through the 350 s run (benchmarks/p5_gradient.py): the whole process bounds its compile
-    ("p5-gradient", ["p5_gradient.py"], None, [("cold", "s", 20.0), ("warm", "s", 3.0)]),
+    # P5's gradient through the 350 s run (benchmarks/p5_gradient.py): the whole process bounds its compile;
+    # forward mode (one input, XC) and reverse mode (recursive checkpointing), under the same bounds
+    ("p5-gradient", ["p5_gradient.py", "--mode", "forward"], None, [("cold", "s", 20.0), ("warm", "s", 3.0)]),
+    ("p5-gradient-reverse", ["p5_gradient.py", "--mode", "reverse"], None, [("cold", "s", 20.0), ("warm", "s", 3.0)]),
 ]
 QUICK = ("atmosphere", "trim", "simulate")
 MODULES = {"jaxstat": "jaxstat.cli", "jaxstat-optimize": "optimize.cli"}
@@ -221,8 +223,9 @@ def table(rows, bare, repeats):
              f"`python -c \"import jax; jax.numpy.ones(1)\"` took **{bare:.2f} s** (best of 5 after one untimed run): "
              "the statics targets are "
              "multiples of it. Commands as in the README with `--json` (no figures); montecarlo with 20 runs; "
-             "`p5_gradient.py`: P5's reverse-mode gradient through the 350 s run (benchmarks/p5_gradient.py), its "
-             "whole process bounding the gradient's compile time.", "",
+             "`p5_gradient.py`: P5's gradient d(peak tension)/dXC through the 350 s run (benchmarks/p5_gradient.py) "
+             "in forward mode (`simulate(adjoint=\"forward\")`, `jax.jacfwd`) and in reverse mode (recursive "
+             "checkpointing, `jax.grad`), its whole process bounding the gradient's compile time.", "",
              "| command | cold (s) | warm (s) | plain (s) | warm/plain | cold/plain | warm/import jax | cache files | "
              "target | met? |",
              "| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |"]

@@ -408,8 +408,10 @@ def main():
 
 
 def p5_gradient(model, kw):
-    """P5: the gradient of a smooth peak tension w.r.t. XC through the 350 s run of simulation 1
-    (reverse mode), its compile time and its run time beside the forward run's (markdown lines)."""
+    """P5: the gradient of a smooth peak tension w.r.t. XC through the 350 s run of simulation 1,
+    in reverse mode (recursive checkpointing) and in forward mode (``adjoint="forward"``, compiled
+    with the solve's options), each with its compile time and its run time beside the forward
+    run's (markdown lines)."""
     import equinox as eqx
     import jax
 
@@ -419,32 +421,39 @@ def p5_gradient(model, kw):
     N = model.nodes
     label = next((lab for lab, k in CONFIGS if k is kw), str(kw))
 
-
-    def peak(XC):
+    def peak(XC, adjoint="reverse"):
         vv = eqx.tree_at(lambda q: q.XC, model.vehicle, XC)
         m = eqx.tree_at(lambda q: q.vehicle, model, vv)
-        tr = dyn.simulate(m, dyn.thesis_wind("thesis-sim1"), duration=350.0, save_every=0.5, **kw)
+        tr = dyn.simulate(m, dyn.thesis_wind("thesis-sim1"), duration=350.0, save_every=0.5, adjoint=adjoint, **kw)
         return smooth_max(tr.outputs["tension_N"], 5.0)
 
-    g = jax.jit(jax.grad(peak))
     f = jax.jit(peak)
     XC = model.vehicle.XC
-    t0 = time.perf_counter()
-    g(XC).block_until_ready()
-    t_gc = time.perf_counter() - t0
     f(XC).block_until_ready()
-    t_g = t_f = math.inf
-    for _ in range(3):
+    gradients = {"reverse": jax.jit(jax.grad(peak)),
+                 "forward": jax.jit(jax.jacfwd(lambda x: peak(x, "forward")), compiler_options=dyn.SOLVE_COMPILER_OPTIONS)}
+    timed = {}
+    for mode, g in gradients.items():
         t0 = time.perf_counter()
-        g(XC).block_until_ready()
-        t_g = min(t_g, time.perf_counter() - t0)
-        t0 = time.perf_counter()
-        f(XC).block_until_ready()
-        t_f = min(t_f, time.perf_counter() - t0)
+        value = float(g(XC).block_until_ready())
+        t_gc = time.perf_counter() - t0
+        t_g = t_f = math.inf
+        for _ in range(3):
+            t0 = time.perf_counter()
+            g(XC).block_until_ready()
+            t_g = min(t_g, time.perf_counter() - t0)
+            t0 = time.perf_counter()
+            f(XC).block_until_ready()
+            t_f = min(t_f, time.perf_counter() - t0)
+        timed[mode] = (t_g, t_f, t_gc - t_g, value)
+    (t_g, t_f, t_c, g_rev), (t_gf, t_ff, t_cf, g_fwd) = timed["reverse"], timed["forward"]
     return ["### P5: gradient through the run", "",
             f"Gradient of a smooth peak tension w.r.t. XC through the 350 s run of simulation 1 (N = {N}, "
             f"{label}, reverse mode with recursive checkpointing): {t_g:.3f} s vs forward {t_f:.3f} s = "
-            f"**{t_g / t_f:.1f}x** (compile {t_gc - t_g:.1f} s).", ""]
+            f"**{t_g / t_f:.1f}x** (compile {t_c:.1f} s).", "",
+            f"The same gradient in forward mode (`adjoint=\"forward\"`, `jax.jacfwd`, compiled with "
+            f"`SOLVE_COMPILER_OPTIONS`): {t_gf:.3f} s vs forward {t_ff:.3f} s = **{t_gf / t_ff:.1f}x** (compile "
+            f"{t_cf:.1f} s); the two gradients differ by {abs(g_fwd - g_rev) / abs(g_rev):.1e} relative.", ""]
 
 
 def nm_tension(nm, t, y):

@@ -1,16 +1,23 @@
 """P5's gradient as a user meets it, one whole process: d(smooth peak tension)/dXC through the
-350 s run of simulation 1 (N = 10, Rodas4 rtol 3e-4 atol 1e-6 as P5 in bench_dynamics, reverse
-mode with recursive checkpointing), compiled through ``jaxstat.cache.cached``: the first process
-traces, exports and compiles it; a later one loads the compiled gradient from the cache.
+350 s run of simulation 1 (N = 10, Rodas4 rtol 3e-4 atol 1e-6 as P5 in bench_dynamics),
+compiled through ``jaxstat.cache.cached``: the first process traces, exports and compiles it;
+a later one loads the compiled gradient from the cache.
 
-    python benchmarks/p5_gradient.py      # prints {"peak_N", "dpeak_dXC_N_per_m", "first_call_s", "call_s"}
+    python benchmarks/p5_gradient.py [--mode forward|reverse]
+    # prints {"mode", "peak_N", "dpeak_dXC_N_per_m", "first_call_s", "call_s"}
 
-bench_cli.py times it cold and warm. The entry's name carries a hash of this file, so that an
-edit here is a cache miss (the store's key covers jaxstat's sources, not the benchmarks').
+forward (default): ``jax.jacfwd`` through the run with ``adjoint="forward"`` (diffrax's
+ForwardMode), the way to differentiate w.r.t. one or a few inputs; its program recomputes
+nothing, so it is compiled with the solve's own options (``dyn.SOLVE_COMPILER_OPTIONS``).
+reverse: ``jax.grad`` with recursive checkpointing (P5 as bench_dynamics times it), the way
+for many inputs. bench_cli.py times both, cold and warm. The entry's name carries a hash of
+this file, so that an edit here is a cache miss (the store's key covers jaxstat's sources, not
+the benchmarks').
 """
 
 from __future__ import annotations
 
+import argparse
 import hashlib
 import json
 import pathlib
@@ -28,20 +35,37 @@ from jaxstat.numerics import smooth_max
 CONFIG = dict(rtol=3e-4, atol=1e-6)  # P5's configuration (bench_dynamics.CONFIGS[1])
 
 
-def peak_tension(model, wind, XC):
+def peak_tension(model, wind, XC, adjoint="reverse"):
     """(smooth peak tension (N), run ok) of simulation 1 with the confluence point at XC."""
     vehicle = eqx.tree_at(lambda q: q.XC, model.vehicle, XC)
     run = dyn.simulate(eqx.tree_at(lambda q: q.vehicle, model, vehicle), wind, duration=350.0, save_every=0.5,
-                       throw=False, **CONFIG)
+                       throw=False, adjoint=adjoint, **CONFIG)
     return smooth_max(run.outputs["tension_N"], 5.0), run.ok
 
 
+def _forward(model, wind, XC):
+    """(value, ok), gradient by forward mode."""
+    def f(x):
+        value, ok = peak_tension(model, wind, x, adjoint="forward")
+        return value, (value, ok)
+    grad, aux = jax.jacfwd(f, has_aux=True)(XC)
+    return aux, grad
+
+
 _NAME = "bench_p5_" + hashlib.sha256(pathlib.Path(__file__).read_bytes()).hexdigest()[:12]
-gradient = cached(jax.value_and_grad(peak_tension, argnums=2, has_aux=True), name=_NAME,
-                  notice="the P5 gradient")
+GRADIENTS = {
+    "forward": cached(_forward, name=_NAME + "_fwd", notice="the P5 gradient (forward mode)",
+                      compiler_options=dyn.SOLVE_COMPILER_OPTIONS),
+    "reverse": cached(jax.value_and_grad(peak_tension, argnums=2, has_aux=True), name=_NAME,
+                      notice="the P5 gradient (reverse mode)"),
+}
 
 
 def main():
+    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    ap.add_argument("--mode", choices=tuple(GRADIENTS), default="forward")
+    mode = ap.parse_args().mode
+    gradient = GRADIENTS[mode]
     vehicle = jaxstat.load_vehicle("test-aerostat")
     model = dyn.make_model(vehicle, nodes=10)
     wind = dyn.thesis_wind("thesis-sim1")
@@ -54,7 +78,7 @@ def main():
     again = time.perf_counter() - t0
     if not bool(ok):
         raise SystemExit("p5_gradient: the run of simulation 1 failed")
-    print(json.dumps({"peak_N": float(peak), "dpeak_dXC_N_per_m": float(np.asarray(grad)),
+    print(json.dumps({"mode": mode, "peak_N": float(peak), "dpeak_dXC_N_per_m": float(np.asarray(grad)),
                       "first_call_s": first, "call_s": again}))
 
 

@@ -15,8 +15,9 @@ Two stores, one directory (``cache_dir()``):
   and a hash of jaxstat's (and the optimiser's) source files, the JAX-family versions, x64, the
   backend platform, the input structure, leaf shapes and dtypes and the static (non-array)
   inputs: a changed program is a miss, never a stale hit. An executable is keyed as well by the
-  machine it was compiled on (CPU model and instruction-set flags, device kind and count), so a
-  cache directory shared by unlike machines never runs code built for another.
+  machine it was compiled on (CPU model and instruction-set flags, device kind and count) and
+  by how it was compiled (the entry's XLA compiler options, ``XLA_FLAGS``), so a cache
+  directory shared by unlike machines never runs code built for another.
 
 ``JAXSTAT_CACHE_DIR`` moves the directory (default: the platform's cache directory,
 ``default_dir``); ``JAXSTAT_CACHE=off`` disables both stores and nothing is written. A corrupt
@@ -330,8 +331,8 @@ class _Entry:
         self.proven = not from_disk  # it has run in this process (or was compiled here)
 
     @classmethod
-    def of_exported(cls, exported, spec):
-        return cls(jax.jit(exported.call), spec, exported)
+    def of_exported(cls, exported, spec, options=None):
+        return cls(jax.jit(exported.call, compiler_options=options), spec, exported)
 
     def __call__(self, arrays):
         return _decode(self.spec, iter(self.call(*arrays)))
@@ -416,8 +417,30 @@ def _export(fn, name, key, treedef, leaves, array_index):
     return _Entry.of_exported(exported, specs[-1])
 
 
-def _exe_path(name, key):
-    return _export_dir() / f"{name}-{key[:40]}-{_machine()[:16]}.exe"
+def _exe_path(name, key, options=()):
+    return _export_dir() / f"{name}-{key[:40]}-{_build_tag(options)}.exe"
+
+
+def _build_tag(options=()) -> str:
+    """What an executable depends on beyond its program: this machine (``_machine``) and how XLA
+    compiles it (the entry's compiler options as sorted items, the XLA_FLAGS of the process)."""
+    how = json.dumps([_machine(), [list(item) for item in options], os.environ.get("XLA_FLAGS", "")])
+    return hashlib.sha256(how.encode()).hexdigest()[:16]
+
+
+@functools.lru_cache(maxsize=None)
+def _known_options(items: tuple):
+    """``dict(items)`` where this XLA knows every option (one trivial compilation decides),
+    else None: an entry's options only ever speed its compilation up, and a jaxlib that lacks
+    one compiles the entry as it is."""
+    if not items:
+        return None
+    try:
+        jax.jit(lambda x: x, compiler_options=dict(items)).lower(1.0).compile()
+    except Exception as e:  # "No such compile option": another jaxlib
+        logger.debug("jaxstat cache: compiler options %s not known here (%s)", items, e)
+        return None
+    return dict(items)
 
 
 def _on_default_device(arrays) -> bool:
@@ -443,8 +466,8 @@ def _initialize_runtime():
     linalg.initialize_lapack()
 
 
-def _fresh_compile(lowered):
-    """``lowered.compile()`` with JAX's persistent cache off for the call. An XLA:CPU executable
+def _fresh_compile(lowered, options=None):
+    """``lowered.compile(options)`` with JAX's persistent cache off for the call. An XLA:CPU executable
     that was itself loaded from that cache serialises without its compiled functions (jax 0.10:
     the reloaded copy fails with "Function ... not found"), so the executable store keeps only
     fresh compilations."""
@@ -454,16 +477,17 @@ def _fresh_compile(lowered):
     jax.config.update("jax_enable_compilation_cache", False)
     compilation_cache.reset_cache()
     try:
-        return lowered.compile()
+        return lowered.compile(compiler_options=options)
     finally:
         jax.config.update("jax_enable_compilation_cache", before)
         compilation_cache.reset_cache()
 
 
-def _read_executable(name, key):
-    """The executable stored for ``key`` on this machine, or None (absent or unreadable: the
-    artefact is compiled again and the file rewritten)."""
-    path = _exe_path(name, key)
+def _read_executable(name, key, options=()):
+    """The executable stored for ``key`` on this machine, compiled with the compiler options
+    ``options`` (sorted items), or None (absent or unreadable: the artefact is compiled again
+    and the file rewritten)."""
+    path = _exe_path(name, key, options)
     if not path.is_file():
         return None
     try:
@@ -485,16 +509,17 @@ def _read_executable(name, key):
         return None
 
 
-def _compile(entry, name, key, arrays):
-    """Compile the artefact of ``entry`` for jax.devices()[0] and write its executable
-    (atomically); returns the compiled entry, or ``entry`` itself where the executable cannot be
-    made or kept (then the artefact runs under jax.jit)."""
+def _compile(entry, name, key, arrays, options=()):
+    """Compile the artefact of ``entry`` for jax.devices()[0] with the XLA compiler ``options``
+    (sorted items; those this XLA knows) and write its executable (atomically); returns the
+    compiled entry, or ``entry`` itself where the executable cannot be made or kept (then the
+    artefact runs under jax.jit)."""
     try:
         import pickle
 
         from jax.experimental import serialize_executable
 
-        compiled = _fresh_compile(entry.call.lower(*arrays))
+        compiled = _fresh_compile(entry.call.lower(*arrays), _known_options(options))
         payload, in_tree, out_tree = serialize_executable.serialize(compiled)
         body = pickle.dumps((payload, in_tree, out_tree), protocol=pickle.HIGHEST_PROTOCOL)
     except Exception as e:  # an executable this backend cannot serialise
@@ -503,7 +528,7 @@ def _compile(entry, name, key, arrays):
     head = {"key": key, "name": name, "machine": _machine(), "custom_calls": "custom_call_target" in compiled.as_text(),
             "spec": entry.spec}
     try:
-        _write_atomic(_exe_path(name, key), _pack(_EXE_MAGIC, head, body))
+        _write_atomic(_exe_path(name, key, options), _pack(_EXE_MAGIC, head, body))
     except OSError as e:  # a read-only cache: run uncached
         logger.debug("jaxstat cache: could not write %s (%s)", name, e)
     return _Entry(compiled, entry.spec, entry.exported, compiled=True)
@@ -524,7 +549,7 @@ def _announce(notice, fallback):
     sys.stderr.flush()
 
 
-def cached(fn=None, *, name, notice=None):
+def cached(fn=None, *, name, notice=None, compiler_options=None):
     """``eqx.filter_jit`` with a persistent store of exported programs (decorator).
 
     Called with concrete inputs, the program for this input structure is taken from this
@@ -535,16 +560,37 @@ def cached(fn=None, *, name, notice=None):
 
     name: the entry's name (the file prefix in the store). notice: for a slow compilation, the
     name in the one line printed on stderr before a miss compiles
-    (``compiling NOTICE (first run; cached afterwards)...``).
+    (``compiling NOTICE (first run; cached afterwards)...``). compiler_options: XLA options
+    the entry's program is compiled with, in the store and under jit alike (part of the
+    executable's key; dropped where this jaxlib does not know them).
 
     The key covers jaxstat's (and the optimiser's) source, not the caller's: a function defined
     outside them (a script's objective) must carry its own version in ``name`` (a hash of its
     file, as benchmarks/p5_gradient.py does), or an edit of it would be a stale hit."""
     if fn is None:
-        return functools.partial(cached, name=name, notice=notice)
+        return functools.partial(cached, name=name, notice=notice, compiler_options=compiler_options)
     import equinox as eqx
 
-    jitted = eqx.filter_jit(fn)
+    requested = tuple(sorted((compiler_options or {}).items()))
+    nested = eqx.filter_jit(fn)
+
+    @functools.lru_cache(maxsize=1)
+    def top_level():
+        # made on first use: whether this XLA knows the options takes a compilation to tell
+        options = _known_options(requested)
+        return nested if options is None else eqx.filter_jit(fn, compiler_options=options)
+
+    def jitted(*args, **kwargs):
+        """``fn`` under jit, with the entry's compiler options where it is a top-level jit (JAX
+        refuses them on a jit inside another trace: there the outer compilation decides)."""
+        if top_level() is nested:
+            return nested(*args, **kwargs)
+        try:
+            return top_level()(*args, **kwargs)
+        except ValueError as e:
+            if "compiler_options" not in str(e):
+                raise
+            return nested(*args, **kwargs)
 
     @functools.wraps(fn)
     def wrapper(*args, **kwargs):
@@ -552,14 +598,14 @@ def cached(fn=None, *, name, notice=None):
             return jitted(*args, **kwargs)
         leaves, treedef = jax.tree.flatten((args, kwargs))
         if any(isinstance(leaf, jax.core.Tracer) for leaf in leaves):
-            return jitted(*args, **kwargs)
+            return nested(*args, **kwargs)  # inside an outer trace: its compilation decides
         try:
             key = entry_key(name, treedef, leaves)
         except _NotExportable as e:
             logger.debug("jaxstat cache: %s runs under jit (%s)", name, e)
             return jitted(*args, **kwargs)
         arrays = [leaf for leaf in leaves if eqx.is_array(leaf)]
-        program = _Program(fn, jitted, name, notice, key, treedef, leaves)
+        program = _Program(fn, jitted, name, notice, key, treedef, leaves, requested)
         if _on_default_device(arrays):
             return program.run_executable(arrays)
         out = program.run_exported(arrays)
@@ -569,7 +615,7 @@ def cached(fn=None, *, name, notice=None):
             out = jax.tree.map(_uncommitted, out)
         return out
 
-    wrapper.lower = jitted.lower  # as eqx.filter_jit: lower (trace) without the store
+    wrapper.lower = nested.lower  # as eqx.filter_jit: lower (trace) without the store
     return wrapper
 
 
@@ -591,6 +637,12 @@ class _Program:
     key: str
     treedef: object
     leaves: list
+    options: tuple = ()  # the entry's compiler options, as sorted items
+
+    @property
+    def memo(self):
+        """This program's key in the process's memo (its executable depends on the options)."""
+        return self.key, self.options
 
     def _index(self):
         import equinox as eqx
@@ -621,7 +673,7 @@ class _Program:
 
     def run_exported(self, arrays):
         """Run the artefact under jax.jit (inputs on several devices)."""
-        entry = _MEMO.get(self.key)
+        entry = _MEMO.get(self.memo)
         if entry is None or (entry is not _FALLBACK and entry.exported is None):
             made = self._exported_entry()
             if made is None:
@@ -630,21 +682,21 @@ class _Program:
                 entry = made
             else:
                 entry.exported = made.exported
-            _MEMO[self.key] = entry
+            _MEMO[self.memo] = entry
         if entry is _FALLBACK:
             return self._fallback()
-        return _Entry.of_exported(entry.exported, entry.spec)(arrays)
+        return _Entry.of_exported(entry.exported, entry.spec, _known_options(self.options))(arrays)
 
     def run_executable(self, arrays):
         """Run the executable compiled for this device: from the memo, else the store, else
         compiled from the artefact (and written)."""
-        entry = _MEMO.get(self.key)
+        entry = _MEMO.get(self.memo)
         if entry is None or (entry is not _FALLBACK and not entry.compiled):
-            entry = _read_executable(self.name, self.key)
+            entry = _read_executable(self.name, self.key, self.options)
             if entry is None:
                 made = self._exported_entry()
-                entry = _FALLBACK if made is None else _compile(made, self.name, self.key, arrays)
-            _MEMO[self.key] = entry
+                entry = _FALLBACK if made is None else _compile(made, self.name, self.key, arrays, self.options)
+            _MEMO[self.memo] = entry
         if entry is _FALLBACK:
             return self._fallback()
         if entry.proven:
@@ -653,10 +705,10 @@ class _Program:
             out = entry(arrays)
         except jax.errors.JaxRuntimeError as e:  # it loaded but does not run: build it again
             logger.debug("jaxstat cache: executable of %s does not run (%s); compiling again", self.name, e)
-            _exe_path(self.name, self.key).unlink(missing_ok=True)
+            _exe_path(self.name, self.key, self.options).unlink(missing_ok=True)
             made = self._exported_entry()
-            entry = _FALLBACK if made is None else _compile(made, self.name, self.key, arrays)
-            _MEMO[self.key] = entry
+            entry = _FALLBACK if made is None else _compile(made, self.name, self.key, arrays, self.options)
+            _MEMO[self.memo] = entry
             return self._fallback() if entry is _FALLBACK else entry(arrays)
         entry.proven = True
         return out

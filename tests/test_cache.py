@@ -215,7 +215,7 @@ def test_executable_store_is_read_warm_and_refused_from_another_machine(tmp_path
     again and the executable rewritten, with the same numbers."""
     first = _python(_PROBE, tmp_path)
     [exe] = _executables(tmp_path, "probe")
-    assert cache._machine()[:16] in exe.name
+    assert cache._build_tag() in exe.name
     xla_before = sorted(p.name for p in (tmp_path / "xla").rglob("*") if p.is_file())
     second = _python(_PROBE, tmp_path)
     assert second.stdout == first.stdout
@@ -238,6 +238,56 @@ def test_executable_store_is_read_warm_and_refused_from_another_machine(tmp_path
     exe.write_bytes(bytes(body))
     assert _python(_PROBE, tmp_path).stdout == first.stdout
     assert exe.read_bytes() != bytes(body)
+
+
+_OPTIONS_PROBE = """
+import json, sys
+import jax, jax.numpy as jnp, numpy as np
+from jaxstat import cache
+from jaxstat.cache import cached
+
+options = json.loads(sys.argv[1])
+
+@cached(name="optprobe", compiler_options=options)
+def f(x):
+    return jnp.cumsum(jnp.sin(x) * 2.0)
+
+x = np.linspace(0.0, 1.0, 5)
+top = np.asarray(f(x))
+nested = np.asarray(jax.jit(lambda y: f(y) + 0.0)(x))  # under an outer jit: its tracer decides
+closed = np.asarray(jax.jit(lambda: f(x))())           # concrete inputs inside an outer trace
+print(json.dumps([top.tolist(), nested.tolist(), closed.tolist()]))
+"""
+
+
+@needs_export
+@pytest.mark.parametrize("switch", ["on", "off"])
+def test_compiler_options_key_the_executable_and_allow_an_outer_jit(tmp_path, switch):
+    """An entry's XLA compiler options are part of its executable's key (a changed option is a
+    miss, never a stale hit), give the same numbers, and leave the entry usable inside an outer
+    jit (JAX refuses options on a nested jit) with the store on and off; an option this XLA does
+    not know is dropped."""
+    def run(options):
+        code = _OPTIONS_PROBE.replace("options = json.loads(sys.argv[1])", f"options = {options!r}")
+        extra = {} if switch == "on" else {cache.ENV_SWITCH: "off"}
+        return json.loads(_python(code, tmp_path, **extra).stdout)
+
+    plain = run({})
+    fast = run({"xla_cpu_use_fusion_emitters": False})
+    unknown = run({"xla_no_such_option_in_any_xla": True})
+    for out in (plain, fast, unknown):
+        for values in out:
+            np.testing.assert_allclose(values, plain[0], rtol=1e-14)
+    exes = _executables(tmp_path, "optprobe")
+    if switch == "off":
+        assert not (tmp_path / "export").exists()
+        return
+    assert len(exes) == 3 and len(_entries(tmp_path, "optprobe")) == 1  # one artefact, three executables
+    assert sum(cache._build_tag() in e.name for e in exes) == 1
+    tagged = cache._build_tag((("xla_cpu_use_fusion_emitters", False),))
+    assert sum(tagged in e.name for e in exes) == 1
+    again = run({"xla_cpu_use_fusion_emitters": False})  # warm: the same executable
+    assert again == fast and len(_executables(tmp_path, "optprobe")) == 3
 
 
 def test_outputs_are_not_placed_on_a_device_in_a_process_with_several(tmp_path):

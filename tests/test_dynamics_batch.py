@@ -22,6 +22,7 @@ from jaxstat import batch
 from jaxstat import dynamics as dyn
 from jaxstat import linear
 from jaxstat.constants import G
+from jaxstat.errors import InputError
 from jaxstat.numerics import smooth_max
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
@@ -244,3 +245,37 @@ def test_gradients_of_responses_vs_central_fd(small_model):
         scale = np.abs(fd) + np.abs(jac[:, k]).max() * 1e-6 + 1e-9
         assert np.all(np.abs(jac[:, k] - fd) <= 2e-4 * scale + 1e-7), (k, jac[:, k], fd)
     assert np.abs(jac[0, 0]) > 1.0 and np.abs(jac[2, 4]) > 0  # real sensitivities (N/m; deg/s per N s/m)
+
+
+def test_forward_mode_gradients_of_responses_vs_central_fd(small_model):
+    """simulate(adjoint="forward"): d(smooth peak tension, final CM blow-by x) / d(XC, Ks,
+    tether diameter) by forward mode (jax.jacfwd, diffrax's ForwardMode) through the 20 s ramp
+    of the reverse-mode test above, against central finite differences (the same bound); the
+    solve's own compiler options (SOLVE_COMPILER_OPTIONS) apply to this program, which
+    recomputes nothing. Reverse mode through a forward-mode run is refused by JAX."""
+    model = small_model
+    wind = dyn.ramp(0.0, 10.0, 0.0, 10.0)
+    l0 = model.rest_length
+    p0 = jnp.array([model.vehicle.XC, model.stiffness, model.vehicle.tether.diameter])
+
+    def responses(p, adjoint="forward"):
+        v = eqx.tree_at(lambda q: (q.XC, q.tether.axial_stiffness, q.tether.diameter), model.vehicle,
+                        (p[0], p[1] * l0, p[2]))
+        m = eqx.tree_at(lambda q: q.vehicle, model, v)
+        o = dyn.simulate(m, wind, duration=20.0, save_every=0.5, rtol=1e-10, atol=1e-10, throw=False,
+                         max_steps=50_000, adjoint=adjoint).outputs
+        return jnp.stack([smooth_max(o["tension_N"], 5.0), o["x_m"][-1]])
+
+    jac = np.asarray(jax.jit(jax.jacfwd(responses), compiler_options=dyn.SOLVE_COMPILER_OPTIONS)(p0))
+    f = jax.jit(responses)
+    steps = np.array([1e-3, 1e-4 * float(p0[1]), 1e-4 * float(p0[2])])
+    for k in range(3):
+        e = jnp.zeros(3).at[k].set(steps[k])
+        fd = (np.asarray(f(p0 + e)) - np.asarray(f(p0 - e))) / (2 * steps[k])
+        scale = np.abs(fd) + np.abs(jac[:, k]).max() * 1e-6 + 1e-9
+        assert np.all(np.abs(jac[:, k] - fd) <= 2e-4 * scale + 1e-7), (k, jac[:, k], fd)
+    assert np.abs(jac[0, 0]) > 1.0  # a real sensitivity (N/m)
+    with pytest.raises(ValueError, match="[Rr]everse-mode"):
+        jax.grad(lambda p: responses(p)[0])(p0)
+    with pytest.raises(InputError, match="adjoint"):
+        dyn.simulate(model, wind, duration=1.0, adjoint="backward")

@@ -5,6 +5,7 @@ Batches of runs (vmap, padding, sharding over CPU devices) are in ``jaxstat.batc
 """
 
 from .integrate import (
+    ADJOINTS,
     BELOW_GROUND_TOLERANCE_M,
     DEFAULT_SOLVER,
     EXPLICIT_STIFFNESS_LIMIT,
@@ -15,6 +16,7 @@ from .integrate import (
     OUTPUT_KEYS,
     SOLVERS,
     SIMULATION_CODES,
+    SOLVE_COMPILER_OPTIONS,
     SimulationResults,
     SolverResults,
     SolveConfig,
@@ -84,10 +86,10 @@ __all__ = [
     "SolverResults", "solver_class",
     "check_centre_of_mass", "check_initial_state", "check_stiffness", "check_wind_covers", "explicit_stiffness",
     "explicit_tension_noise", "plausibility_samples",
-    "AbstractWind", "ConstantWind", "DEFAULT_SOLVER", "DrydenTurbulence", "DynamicsModel", "GUST_AXES",
+    "ADJOINTS", "AbstractWind", "ConstantWind", "DEFAULT_SOLVER", "DrydenTurbulence", "DynamicsModel", "GUST_AXES",
     "GUST_DURATION_S", "GUST_START_S", "HorizontalWind", "IMPLICIT", "LATERAL_ENVELOPE", "LINEAR_SOLVERS",
     "LONGITUDINAL_ENVELOPE", "MONTECARLO_SCENARIOS", "OUTPUT_KEYS", "OneMinusCosineGust", "SCENARIOS",
-    "SIMULATION_SCENARIOS", "SOLVERS", "SolveConfig", "StepWind", "TabulatedWind", "TetherStageSolve", "Trajectory",
+    "SIMULATION_SCENARIOS", "SOLVE_COMPILER_OPTIONS", "SOLVERS", "SolveConfig", "StepWind", "TabulatedWind", "TetherStageSolve", "Trajectory",
     "WindSum", "aerodynamic_loads", "body_to_earth", "envelope_dominated_modes", "equilibrium_state",
     "euler_rates", "family_eigenvalues", "initial_state", "linearise", "make_model", "montecarlo_wind",
     "quasi_static_envelope_matrix", "ramp", "read_wind_csv", "save_times", "scenario_wind", "simulate", "solve",

@@ -47,6 +47,7 @@ SOLVERS = ("rodas4", "kvaerno3", "kvaerno4", "kvaerno5", "tsit5", "dopri5")
 DEFAULT_SOLVER = "rodas4"
 IMPLICIT = ("rodas4", "kvaerno3", "kvaerno4", "kvaerno5")
 LINEAR_SOLVERS = ("block", "dense")
+ADJOINTS = ("reverse", "forward")  # how a run is differentiated: diffrax's RecursiveCheckpointAdjoint, ForwardMode
 
 DT_MIN = 1e-8  # s: far below the steps of any converging solve of this model
 
@@ -284,6 +285,8 @@ class SolveConfig(eqx.Module):
     Kvaerno solvers' Newton iteration. throw: raise on a failed solve. save_states: keep the
     states (else only the outputs). outputs: the OUTPUT_KEYS to save. batched: tune the stage
     solve for a vmapped batch. checkpoints: reverse-mode checkpoints (None: diffrax's default).
+    adjoint: how the solve is differentiated, one of ADJOINTS: "reverse" (diffrax's
+    RecursiveCheckpointAdjoint) or "forward" (diffrax's ForwardMode: jax.jvp / jax.jacfwd only).
     """
 
     rtol: jnp.ndarray = eqx.field(converter=as_float, default=1e-6)
@@ -299,8 +302,11 @@ class SolveConfig(eqx.Module):
     outputs: tuple = eqx.field(static=True, default=OUTPUT_KEYS, converter=tuple)
     batched: bool = eqx.field(static=True, default=False, converter=bool)
     checkpoints: int | None = eqx.field(static=True, default=None)
+    adjoint: str = eqx.field(static=True, default="reverse")
 
     def __check_init__(self):
+        if self.adjoint not in ADJOINTS:
+            raise InputError("adjoint", f"must be one of {', '.join(ADJOINTS)}, got {self.adjoint!r}")
         if self.solver not in SOLVERS:
             raise InputError("solver", f"must be one of {', '.join(SOLVERS)}, got {self.solver!r}")
         if self.linear_solver not in LINEAR_SOLVERS:
@@ -330,6 +336,14 @@ class SolveConfig(eqx.Module):
         if self.max_steps is not None:
             return self.max_steps
         return 20_000 if self.solver in IMPLICIT else 500_000
+
+    def make_adjoint(self):
+        """diffrax's adjoint for ``adjoint`` (imports diffrax)."""
+        import diffrax
+
+        if self.adjoint == "forward":
+            return diffrax.ForwardMode()
+        return diffrax.RecursiveCheckpointAdjoint(checkpoints=self.checkpoints)
 
     def make_solver(self, model: DynamicsModel):
         """The diffrax solver for ``model`` (imports diffrax)."""
@@ -449,7 +463,17 @@ def _inputs_checked_on_host():
         _errors.branched_error_if_impl_jit = jitted
 
 
-@cached(name="simulate", notice="simulate")
+# XLA compiler options of the solve: XLA:CPU compiles its loops with its loop emitters instead
+# of its fusion emitters, which compiles the program 30-40% faster at the same run time and
+# with the same numbers to rounding (docs/findings.md). For a program that recomputes nothing:
+# a run, or a forward-mode derivative of it (adjoint="forward"). Not for reverse mode: there
+# recursive checkpointing recomputes steps in the backward program, and under these options
+# the recomputation did not round like the forward pass (a gradient 6e-4 off). Under an outer
+# transformation the outer compilation decides (JAX takes options only on a top-level jit).
+SOLVE_COMPILER_OPTIONS = {"xla_cpu_use_fusion_emitters": False}
+
+
+@cached(name="simulate", notice="simulate", compiler_options=SOLVE_COMPILER_OPTIONS)
 def solve(model: DynamicsModel, wind, y0, ts, config: SolveConfig) -> Trajectory:
     """Integrate ``model`` from ``y0`` over the save times ``ts`` in ``wind`` as ``config``
     says (one compiled function; ``simulate`` and ``jaxstat.batch`` call it). The
@@ -486,7 +510,7 @@ def solve(model: DynamicsModel, wind, y0, ts, config: SolveConfig) -> Trajectory
         sol = diffrax.diffeqsolve(
             term, solver, t0=ts[0], t1=ts[-1], dt0=config.dt0, y0=y0, args=wind,
             saveat=saveat, stepsize_controller=controller, max_steps=config.steps,
-            throw=False, adjoint=diffrax.RecursiveCheckpointAdjoint(checkpoints=config.checkpoints),
+            throw=False, adjoint=config.make_adjoint(),
         )
     if config.save_states:
         ys = sol.ys
@@ -509,7 +533,7 @@ def solve(model: DynamicsModel, wind, y0, ts, config: SolveConfig) -> Trajectory
 
 def simulate(model: DynamicsModel, wind, *, duration=350.0, save_every=0.5, y0=None, solver=DEFAULT_SOLVER,
              rtol=1e-6, atol=1e-6, max_steps=None, throw=True, dt0=0.01, checkpoints=None, linear_solver="block",
-             pid=(0.3, 0.4, 0.0), newton=None) -> Trajectory:
+             pid=(0.3, 0.4, 0.0), newton=None, adjoint="reverse") -> Trajectory:
     """Integrate the chapter-5 model from ``y0`` (default: the thesis's initial state) for
     ``duration`` s in ``wind``, sampled every ``save_every`` s.
 
@@ -522,7 +546,11 @@ def simulate(model: DynamicsModel, wind, *, duration=350.0, save_every=0.5, y0=N
     value). With concrete inputs this is a ``SolveError`` on the host naming the guard and the
     time; under the caller's jit/vmap an equinox runtime error. Use False under vmap and read
     ``Trajectory.check`` / ``Trajectory.ok``. checkpoints: the number of checkpoints of reverse-mode
-    differentiation (diffrax's RecursiveCheckpointAdjoint). linear_solver: the implicit
+    differentiation (diffrax's RecursiveCheckpointAdjoint). adjoint: how a derivative of the run
+    is taken: "reverse" (default; reverse mode with recursive checkpointing, for gradients
+    w.r.t. many inputs: ``jax.grad``) or "forward" (forward mode, ``jax.jvp`` / ``jax.jacfwd``
+    only: for a few inputs it runs about 3x and compiles about 4x faster than reverse mode;
+    P5, docs/benchmarks.md). linear_solver: the implicit
     solvers' linear solve: "block" (default; O(N): ``TetherStageSolve`` for rodas4,
     ``jaxstat.numerics.BlockTridiagonal`` for the Kvaerno solvers) or "dense" (the
     materialised Jacobian, LU).
@@ -543,7 +571,7 @@ def simulate(model: DynamicsModel, wind, *, duration=350.0, save_every=0.5, y0=N
     # ones (simulate inside the caller's jit/vmap) raise inside the compiled solve.
     config = SolveConfig(rtol=rtol, atol=atol, dt0=dt0, solver=solver, max_steps=max_steps,
                          linear_solver=linear_solver, pid=pid, newton=newton, throw=throw and traced,
-                         checkpoints=checkpoints)
+                         checkpoints=checkpoints, adjoint=adjoint)
     check_wind_covers(wind, ts)
     check_stiffness(model, config)
     if y0 is None:

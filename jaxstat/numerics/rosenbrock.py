@@ -128,30 +128,40 @@ class Rodas4(diffrax.AbstractAdaptiveSolver):
 
     def step(self, terms, t0, t1, y0, args, solver_state, made_jump):
         del solver_state, made_jump
-        h = t1 - t0
-        c = GAMMA * h
-        vf = terms.vf
-        f0, f_t = jax.jvp(lambda t: vf(t, y0, args), (t0,), (jnp.ones_like(t0),))
-        lin = self.stage_solve.factor(vf, t0, y0, args, c)
-        A, C, cs, ds = (jnp.asarray(x) for x in (_A_FULL, _C_FULL, _c, _d))
-
-        # (I / c - J) k_i = rhs_i  <=>  (I - c J) k_i = c rhs_i. Stages 1..5 run in one loop over
-        # the tableau (their right-hand side, coupling and stage solve appear once in the
-        # program: a sixth of the code of the unrolled stages to trace and compile).
-        ks = jnp.zeros((6,) + y0.shape, y0.dtype).at[0].set(self.stage_solve.solve(lin, c * (f0 + (_d[0] * h) * f_t)))
-
-        def stage(i, ks):
-            fi = vf(t0 + cs[i] * h, y0 + _combine(A[i], ks), args)
-            rhs = fi + _combine(C[i], ks) / h + (ds[i] * h) * f_t
-            return ks.at[i].set(self.stage_solve.solve(lin, c * rhs))
-
-        ks = jax.lax.fori_loop(1, 6, stage, ks)
-        y1 = y0 + _combine(_A_FULL[5], ks) + ks[5]
-        dense_info = dict(y0=y0, y1=y1, h1=_combine(_H[0], ks), h2=_combine(_H[1], ks))
-        # A non-finite step (a singular matrix, an overflow) is rejected like a failed Newton
-        # iteration of the implicit RK solvers: an infinite error estimate shrinks the step.
-        y_error = jnp.where(jnp.all(jnp.isfinite(y1)), ks[5], jnp.inf)
+        y1, y_error, dense_info = _step(self.stage_solve, terms, t0, t1, y0, args)
         return y1, y_error, dense_info, None, diffrax.RESULTS.successful
+
+
+@eqx.filter_jit
+def _step(stage_solve, terms, t0, t1, y0, args):
+    """One Rodas4 step: (y1, error estimate, dense-output coefficients). Its own jitted function:
+    diffrax traces a solver's step three times while it builds its loop (twice to learn the
+    shapes of its state, once for the loop body), and a reverse-mode gradient transforms the
+    loop body again; every trace with the same shapes reuses this one traced step."""
+    h = t1 - t0
+    c = GAMMA * h
+    vf = terms.vf
+    f0, f_t = jax.jvp(lambda t: vf(t, y0, args), (t0,), (jnp.ones_like(t0),))
+    lin = stage_solve.factor(vf, t0, y0, args, c)
+    A, C, cs, ds = (jnp.asarray(x) for x in (_A_FULL, _C_FULL, _c, _d))
+
+    # (I / c - J) k_i = rhs_i  <=>  (I - c J) k_i = c rhs_i. Stages 1..5 run in one loop over
+    # the tableau (their right-hand side, coupling and stage solve appear once in the
+    # program: a sixth of the code of the unrolled stages to trace and compile).
+    ks = jnp.zeros((6,) + y0.shape, y0.dtype).at[0].set(stage_solve.solve(lin, c * (f0 + (_d[0] * h) * f_t)))
+
+    def stage(i, ks):
+        fi = vf(t0 + cs[i] * h, y0 + _combine(A[i], ks), args)
+        rhs = fi + _combine(C[i], ks) / h + (ds[i] * h) * f_t
+        return ks.at[i].set(stage_solve.solve(lin, c * rhs))
+
+    ks = jax.lax.fori_loop(1, 6, stage, ks)
+    y1 = y0 + _combine(_A_FULL[5], ks) + ks[5]
+    dense_info = dict(y0=y0, y1=y1, h1=_combine(_H[0], ks), h2=_combine(_H[1], ks))
+    # A non-finite step (a singular matrix, an overflow) is rejected like a failed Newton
+    # iteration of the implicit RK solvers: an infinite error estimate shrinks the step.
+    y_error = jnp.where(jnp.all(jnp.isfinite(y1)), ks[5], jnp.inf)
+    return y1, y_error, dense_info
 
 
 __all__ = ["AbstractStageSolve", "DenseStageSolve", "Rodas4", "RodasInterpolation"]
