@@ -29,6 +29,7 @@ from .dynamics import (
     save_times,
     solve,
 )
+from .cache import LOOP_EMITTERS, filter_jit
 from .errors import InputError
 
 
@@ -104,8 +105,7 @@ def use_cpu_devices(count=None):
     return True
 
 
-@eqx.filter_jit
-def _solve_batch(models, winds, y0, ts, config, batch_model, batch_wind):
+def _solve_batch_body(models, winds, y0, ts, config, batch_model, batch_wind):
     def one(m, w):
         y = initial_state(m) if y0 is None else y0
         return solve(m, w, y, ts, config)
@@ -113,6 +113,10 @@ def _solve_batch(models, winds, y0, ts, config, batch_model, batch_wind):
     traj = eqx.filter_vmap(one, in_axes=(0 if batch_model else None, 0 if batch_wind else None))(models, winds)
     # traj.check covers the solve, non-finite outputs and states, and the plausibility guards.
     return traj, ~traj.ok
+
+
+# a batch of runs recomputes nothing (a derivative through it is the caller's, under its own jit)
+_solve_batch = filter_jit(_solve_batch_body, compiler_options=LOOP_EMITTERS)
 
 
 def failure_codes(traj):

@@ -53,6 +53,14 @@ _MAGIC = b"jaxstat-export-1\n"
 _EXE_MAGIC = b"jaxstat-executable-1\n"
 _FAMILY = ("jax", "jaxlib", "equinox", "diffrax", "optimistix", "lineax", "optax")
 
+LOOP_EMITTERS = {"xla_cpu_use_fusion_emitters": False}
+"""XLA compiler options for a program that recomputes nothing (a run, a forward-mode derivative,
+an implicit derivative): XLA:CPU compiles its loops with its loop emitters instead of its
+fusion emitters, which compiles the simulation 30-40% faster at the same run time and with the
+same numbers to rounding (docs/findings.md). Not for reverse mode through recursive
+checkpointing: its backward program recomputes steps, and under these options the
+recomputation did not round like the forward pass (a gradient 6e-4 off)."""
+
 
 def enabled() -> bool:
     """False when ``JAXSTAT_CACHE`` is ``off`` (or 0/false/no): nothing is read or written."""
@@ -571,26 +579,8 @@ def cached(fn=None, *, name, notice=None, compiler_options=None):
         return functools.partial(cached, name=name, notice=notice, compiler_options=compiler_options)
     import equinox as eqx
 
-    requested = tuple(sorted((compiler_options or {}).items()))
-    nested = eqx.filter_jit(fn)
-
-    @functools.lru_cache(maxsize=1)
-    def top_level():
-        # made on first use: whether this XLA knows the options takes a compilation to tell
-        options = _known_options(requested)
-        return nested if options is None else eqx.filter_jit(fn, compiler_options=options)
-
-    def jitted(*args, **kwargs):
-        """``fn`` under jit, with the entry's compiler options where it is a top-level jit (JAX
-        refuses them on a jit inside another trace: there the outer compilation decides)."""
-        if top_level() is nested:
-            return nested(*args, **kwargs)
-        try:
-            return top_level()(*args, **kwargs)
-        except ValueError as e:
-            if "compiler_options" not in str(e):
-                raise
-            return nested(*args, **kwargs)
+    jitted = filter_jit(fn, compiler_options=compiler_options)
+    requested, nested = jitted.requested, jitted.nested
 
     @functools.wraps(fn)
     def wrapper(*args, **kwargs):
@@ -617,6 +607,45 @@ def cached(fn=None, *, name, notice=None, compiler_options=None):
 
     wrapper.lower = nested.lower  # as eqx.filter_jit: lower (trace) without the store
     return wrapper
+
+
+class filter_jit:
+    """``eqx.filter_jit(fn)`` compiled with the XLA ``compiler_options`` where it is a top-level
+    jit. JAX refuses options on a jit inside another trace; there the outer compilation decides,
+    and this is ``eqx.filter_jit(fn)`` as it is. Options this jaxlib does not know are dropped
+    (one trivial compilation decides, on first use: nothing compiles at import)."""
+
+    def __init__(self, fn, *, compiler_options=None):
+        import equinox as eqx
+
+        functools.update_wrapper(self, fn)
+        self.requested = tuple(sorted((compiler_options or {}).items()))
+        self.nested = eqx.filter_jit(fn)
+        self._fn = fn
+        self._top = None
+
+    def _top_level(self):
+        if self._top is None:
+            import equinox as eqx
+
+            options = _known_options(self.requested)
+            self._top = self.nested if options is None else eqx.filter_jit(self._fn, compiler_options=options)
+        return self._top
+
+    def __call__(self, *args, **kwargs):
+        top = self._top_level()
+        if top is self.nested:
+            return top(*args, **kwargs)
+        try:
+            return top(*args, **kwargs)
+        except ValueError as e:  # inside another trace: "can only be passed to top-level jax.jit"
+            if "compiler_options" not in str(e):
+                raise
+            return self.nested(*args, **kwargs)
+
+    def lower(self, *args, **kwargs):
+        """As ``eqx.filter_jit``'s (the options apply where the lowered program is compiled)."""
+        return self.nested.lower(*args, **kwargs)
 
 
 def _uncommitted(x):
@@ -714,5 +743,5 @@ class _Program:
         return out
 
 
-__all__ = ["ENV_DIR", "ENV_SWITCH", "cache_dir", "cache_info", "cached", "clear_cache", "configure",
-           "default_dir", "enabled", "entry_key"]
+__all__ = ["ENV_DIR", "ENV_SWITCH", "LOOP_EMITTERS", "cache_dir", "cache_info", "cached", "clear_cache", "configure",
+           "default_dir", "enabled", "entry_key", "filter_jit"]

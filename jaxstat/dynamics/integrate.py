@@ -36,7 +36,7 @@ import numpy as np
 
 from ..arrays import as_float
 from ..arrays import is_concrete as _concrete
-from ..cache import cached
+from ..cache import LOOP_EMITTERS, cached
 from ..errors import InputError, SolveError, succeeded
 from .model import ENVELOPE_STATES, NODE_STATES, DynamicsModel, body_to_earth, state_size
 from .stage_solve import TetherStageSolve
@@ -463,14 +463,10 @@ def _inputs_checked_on_host():
         _errors.branched_error_if_impl_jit = jitted
 
 
-# XLA compiler options of the solve: XLA:CPU compiles its loops with its loop emitters instead
-# of its fusion emitters, which compiles the program 30-40% faster at the same run time and
-# with the same numbers to rounding (docs/findings.md). For a program that recomputes nothing:
-# a run, or a forward-mode derivative of it (adjoint="forward"). Not for reverse mode: there
-# recursive checkpointing recomputes steps in the backward program, and under these options
-# the recomputation did not round like the forward pass (a gradient 6e-4 off). Under an outer
-# transformation the outer compilation decides (JAX takes options only on a top-level jit).
-SOLVE_COMPILER_OPTIONS = {"xla_cpu_use_fusion_emitters": False}
+# The solve's XLA compiler options (jaxstat.cache.LOOP_EMITTERS): for a run, or a program around
+# a forward-mode derivative of one (adjoint="forward"), never for reverse mode (it recomputes
+# steps). Under an outer transformation the outer compilation decides.
+SOLVE_COMPILER_OPTIONS = LOOP_EMITTERS
 
 
 @cached(name="simulate", notice="simulate", compiler_options=SOLVE_COMPILER_OPTIONS)

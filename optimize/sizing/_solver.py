@@ -42,6 +42,7 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
+from jaxstat.cache import LOOP_EMITTERS, filter_jit
 from jaxstat.errors import InputError
 
 from ._problem import SizingProblem, flatten
@@ -65,7 +66,8 @@ def _evaluate_body(problem: SizingProblem, u):
     return f, g, df, dg, measured
 
 
-_evaluate = eqx.filter_jit(_evaluate_body)
+# forward-mode derivatives through implicit trims: nothing is recomputed (jaxstat.cache.LOOP_EMITTERS)
+_evaluate = filter_jit(_evaluate_body, compiler_options=LOOP_EMITTERS)
 
 
 def step_trace_count():
