@@ -211,7 +211,7 @@ def test_cli_montecarlo_json_keys_and_progress(capsys):
 
 def test_gradients_of_responses_vs_central_fd(small_model):
     """d(smooth peak tension, final CM blow-by x, smooth peak |pitch rate|) / d(XC, ZC, XG,
-    Ks, Cv, tether diameter): reverse mode (jax.jacrev) through a 20 s ramp to 10 m/s with
+    Ks, Cv, tether diameter): reverse mode (jax.vjp) through a 20 s ramp to 10 m/s with
     the default solver (Rodas4 and its structured linear solve; N = 3, recursive
     checkpointing) against central finite differences at tolerances 1e-10 (Tsit5 passes the
     same kind of check in test_optimize.py, through the gust-peak-tension objective)."""
@@ -236,7 +236,10 @@ def test_gradients_of_responses_vs_central_fd(small_model):
         return jnp.stack([smooth_max(o["tension_N"], 5.0), o["x_m"][-1],
                           smooth_max(jnp.concatenate([q, -q]), 0.05)])
 
-    jac = np.asarray(jax.jit(jax.jacrev(responses))(p0))
+    # the Jacobian's rows by one compiled backward pass, called once per output (jax.jacrev
+    # would vmap the backward pass: the same numbers, a larger program to compile)
+    row = jax.jit(lambda p, ct: jax.vjp(responses, p)[1](ct)[0])
+    jac = np.stack([np.asarray(row(p0, ct)) for ct in jnp.eye(3)])
     f = jax.jit(responses)
     steps = np.array([1e-3, 1e-3, 1e-3, 1e-4 * float(p0[3]), 1e-3 * float(p0[4]), 1e-4 * float(p0[5])])
     for k in range(6):
@@ -249,7 +252,7 @@ def test_gradients_of_responses_vs_central_fd(small_model):
 
 def test_forward_mode_gradients_of_responses_vs_central_fd(small_model):
     """simulate(adjoint="forward"): d(smooth peak tension, final CM blow-by x) / d(XC, Ks,
-    tether diameter) by forward mode (jax.jacfwd, diffrax's ForwardMode) through the 20 s ramp
+    tether diameter) by forward mode (jax.jvp, diffrax's ForwardMode) through the 20 s ramp
     of the reverse-mode test above, against central finite differences (the same bound); the
     solve's own compiler options (SOLVE_COMPILER_OPTIONS) apply to this program, which
     recomputes nothing. Reverse mode through a forward-mode run is refused by JAX."""
@@ -266,12 +269,13 @@ def test_forward_mode_gradients_of_responses_vs_central_fd(small_model):
                          max_steps=50_000, adjoint=adjoint).outputs
         return jnp.stack([smooth_max(o["tension_N"], 5.0), o["x_m"][-1]])
 
-    jac = np.asarray(jax.jit(jax.jacfwd(responses), compiler_options=dyn.SOLVE_COMPILER_OPTIONS)(p0))
-    f = jax.jit(responses)
+    # one compiled program gives the values (for the differences) and the derivative along a direction
+    jvp = jax.jit(lambda p, dp: jax.jvp(responses, (p,), (dp,)), compiler_options=dyn.SOLVE_COMPILER_OPTIONS)
+    jac = np.stack([np.asarray(jvp(p0, e)[1]) for e in jnp.eye(3)], axis=1)
     steps = np.array([1e-3, 1e-4 * float(p0[1]), 1e-4 * float(p0[2])])
     for k in range(3):
         e = jnp.zeros(3).at[k].set(steps[k])
-        fd = (np.asarray(f(p0 + e)) - np.asarray(f(p0 - e))) / (2 * steps[k])
+        fd = (np.asarray(jvp(p0 + e, e)[0]) - np.asarray(jvp(p0 - e, e)[0])) / (2 * steps[k])
         scale = np.abs(fd) + np.abs(jac[:, k]).max() * 1e-6 + 1e-9
         assert np.all(np.abs(jac[:, k] - fd) <= 2e-4 * scale + 1e-7), (k, jac[:, k], fd)
     assert np.abs(jac[0, 0]) > 1.0  # a real sensitivity (N/m)
