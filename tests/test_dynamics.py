@@ -235,6 +235,21 @@ def test_equilibrium_matches_trim_and_simulation(model, runs):
     assert o["height_m"][-1] == pytest.approx(-float(env[11]), abs=0.2)
 
 
+
+@pytest.mark.parametrize("nodes", [1, 2, 10])
+def test_confluence_tension_is_the_right_hand_sides_top_tension(test_aerostat, nodes):
+    """confluence_tension (what every saved sample records) equals the last of the tensions the
+    right-hand side computes, at perturbed states (moving, stretched and slack segments)."""
+    model = dyn.make_model(test_aerostat, nodes=nodes)
+    wind = dyn.ConstantWind(velocity=jnp.array([8.0, 1.0, 0.0]))
+    y0 = dyn.initial_state(model)
+    rng = np.random.default_rng(nodes)
+    for scale in (0.0, 0.5, 5.0):
+        y = y0 + scale * jnp.asarray(rng.normal(size=y0.shape))
+        expected = model.forces(0.0, y, wind)["tensions"][-1]
+        assert float(model.confluence_tension(0.0, y, wind)) == pytest.approx(float(expected), rel=1e-13, abs=1e-9)
+
+
 # --- gradients -------------------------------------------------------------------------
 
 # --- CLI -------------------------------------------------------------------------------

@@ -216,8 +216,20 @@ class DynamicsModel(eqx.Module):
         return self.forces(t, y, wind)["dy"]
 
     def confluence_tension(self, t, y, wind):
-        """Tension (N) of the top segment, at the confluence point."""
-        return self.forces(t, y, wind)["tensions"][-1]
+        """Tension (N) of the top segment, at the confluence point: ``forces(t, y, wind)``'s last
+        tension, from that segment alone (its ends: the top node, or the anchor, and the
+        confluence point), so a saved sample does not trace the whole right-hand side again."""
+        del t, wind  # a segment's tension depends on its ends only
+        node_vel, node_pos, env = self.split(y)
+        xc, vc = self.confluence_point(env)
+        anchor = jnp.zeros((1, 3))
+        ends = jnp.concatenate([anchor, node_pos, xc[None]])[-2:]
+        rates = jnp.concatenate([anchor, node_vel, vc[None]])[-2:]
+        p = self.tether_parameters()
+        tension, _ = tether_mod.segment_tensions(ends, rates, rest_length=p["rest_length"], stiffness=p["stiffness"],
+                                                 damping=p["damping"], pretension=p["pretension"][-1:],
+                                                 slack_width=p["slack_width"])
+        return tension[0]
 
 
 def aerodynamic_loads(model: DynamicsModel, VA_vec, Om):
