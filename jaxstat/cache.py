@@ -96,12 +96,16 @@ def _xla_dir() -> pathlib.Path:
 
 
 def configure():
-    """Turn JAX's persistent compilation cache on in ``cache_dir()/xla`` (at import of jaxstat).
+    """Turn JAX's persistent compilation cache on in ``cache_dir()/xla`` (at import of jaxstat),
+    and start loading the executables this command line loaded last time (``_Prefetch``).
 
     Every executable is written (no minimum compile time): a warm statics command then
     compiles nothing. A ``jax_compilation_cache_dir`` the user set (config or
     ``JAX_COMPILATION_CACHE_DIR``) is respected. Nothing happens with ``JAXSTAT_CACHE=off``."""
-    if not enabled() or jax.config.jax_compilation_cache_dir:
+    if not enabled():
+        return
+    _Prefetch.start()
+    if jax.config.jax_compilation_cache_dir:
         return
     jax.config.update("jax_compilation_cache_dir", str(_xla_dir()))
     jax.config.update("jax_persistent_cache_min_compile_time_secs", 0.0)
@@ -491,26 +495,117 @@ def _fresh_compile(lowered, options=None):
         compilation_cache.reset_cache()
 
 
+class _Prefetch:
+    """Executables loaded on a thread while the process imports and builds its inputs.
+
+    A warm process spends about 0.4 s deserialising the nonlinear solve's executable
+    (docs/benchmarks.md), work XLA does mostly without Python's lock. At exit each process
+    records which executables it loaded from disk or compiled and wrote (``export/prefetch-<hash>.json``, keyed by
+    its whole command line and working directory); the next process with the same command line
+    loads them on one thread from the moment jaxstat is imported. A prefetched file is only a
+    head start: ``_read_executable`` uses it where it asks for that very file and checks its
+    header as it checks any file; anything else (another program, an error) is dropped and the
+    file is read as usual. A process whose programs run on several devices loads no executable,
+    so it records none and no thread starts the backend before it chooses its devices; a
+    process that loaded more than ``LIMIT`` (a test worker, a notebook kernel: not one command)
+    records none either."""
+
+    LIMIT = 32
+    used = 0  # executables this process took from the thread
+    loaded: list = []  # the executable files this process loaded from disk
+    pending: dict = {}  # path -> Future of (head, compiled)
+    pool = None
+    manifest = None
+
+    @classmethod
+    def start(cls):
+        import atexit
+
+        if cls.manifest is not None:
+            return
+        line = json.dumps([list(getattr(sys, "orig_argv", sys.argv)), os.getcwd()])
+        cls.manifest = _export_dir() / f"prefetch-{hashlib.sha256(line.encode()).hexdigest()[:20]}.json"
+        atexit.register(cls.finish)
+        try:
+            names = json.loads(cls.manifest.read_text())["executables"]
+        except (OSError, ValueError, KeyError, TypeError):
+            return
+        paths = [_export_dir() / n for n in names if isinstance(n, str) and "/" not in n and n.endswith(".exe")]
+        if not paths:
+            return
+        from concurrent.futures import ThreadPoolExecutor
+
+        cls.pool = ThreadPoolExecutor(max_workers=1, thread_name_prefix="jaxstat-prefetch")
+        cls.pending = {path: cls.pool.submit(_load_executable, path) for path in paths}
+
+    @classmethod
+    def take(cls, path):
+        """(head, compiled) prefetched for ``path``, or None."""
+        future = cls.pending.pop(path, None)
+        if future is None:
+            return None
+        try:
+            return future.result()
+        except Exception as e:  # noqa: BLE001 - a failed head start: the file is read as usual
+            logger.debug("jaxstat cache: prefetch of %s failed (%s)", path, e)
+            return None
+
+    @classmethod
+    def finish(cls):
+        """At exit: stop the thread, and record this process's executables where they changed."""
+        if cls.pool is not None:
+            cls.pool.shutdown(wait=True, cancel_futures=True)
+        names = list(dict.fromkeys(path.name for path in cls.loaded))
+        if not names or len(names) > cls.LIMIT:
+            return
+        try:
+            if json.loads(cls.manifest.read_text()).get("executables") == names:
+                return
+        except (OSError, ValueError, AttributeError):
+            pass
+        try:
+            _write_atomic(cls.manifest, json.dumps({"executables": names}).encode())
+        except OSError:
+            pass
+
+
+def _load_executable(path, key=None):
+    """(head, compiled) of the executable file ``path`` written for ``key`` (None: the key its
+    header names; its checksum is checked either way) on this machine; ValueError otherwise."""
+    import pickle
+
+    from jax.experimental import serialize_executable
+
+    data = path.read_bytes()
+    if key is None:
+        n = len(_EXE_MAGIC)
+        key = json.loads(data[n + 8:n + 8 + int.from_bytes(data[n:n + 8], "little")])["key"] \
+            if data.startswith(_EXE_MAGIC) else ""
+    head, body = _unpack(data, _EXE_MAGIC, key)
+    if head["machine"] != _machine():
+        raise ValueError("compiled on another machine")
+    if head["custom_calls"]:
+        _initialize_runtime()
+    payload, in_tree, out_tree = pickle.loads(body)
+    return head, serialize_executable.deserialize_and_load(payload, in_tree, out_tree,
+                                                           execution_devices=jax.devices()[:1])
+
+
 def _read_executable(name, key, options=()):
     """The executable stored for ``key`` on this machine, compiled with the compiler options
     ``options`` (sorted items), or None (absent or unreadable: the artefact is compiled again
-    and the file rewritten)."""
+    and the file rewritten). Prefetched where this command line loaded it last time."""
     path = _exe_path(name, key, options)
     if not path.is_file():
         return None
     try:
-        import pickle
-
-        from jax.experimental import serialize_executable
-
-        head, body = _unpack(path.read_bytes(), _EXE_MAGIC, key)
-        if head["machine"] != _machine():
-            raise ValueError("compiled on another machine")
-        if head["custom_calls"]:
-            _initialize_runtime()
-        payload, in_tree, out_tree = pickle.loads(body)
-        compiled = serialize_executable.deserialize_and_load(payload, in_tree, out_tree,
-                                                             execution_devices=jax.devices()[:1])
+        ahead = _Prefetch.take(path)
+        if ahead is not None and ahead[0]["key"] == key:
+            head, compiled = ahead
+            _Prefetch.used += 1
+        else:
+            head, compiled = _load_executable(path, key)
+        _Prefetch.loaded.append(path)
         return _Entry(compiled, head["spec"], compiled=True, from_disk=True)
     except Exception as e:  # a truncated or foreign file: compile the artefact again
         logger.debug("jaxstat cache: unreadable executable %s (%s); compiling again", path, e)
@@ -537,6 +632,7 @@ def _compile(entry, name, key, arrays, options=()):
             "spec": entry.spec}
     try:
         _write_atomic(_exe_path(name, key, options), _pack(_EXE_MAGIC, head, body))
+        _Prefetch.loaded.append(_exe_path(name, key, options))  # the next process loads it
     except OSError as e:  # a read-only cache: run uncached
         logger.debug("jaxstat cache: could not write %s (%s)", name, e)
     return _Entry(compiled, entry.spec, entry.exported, compiled=True)

@@ -240,6 +240,41 @@ def test_executable_store_is_read_warm_and_refused_from_another_machine(tmp_path
     assert exe.read_bytes() != bytes(body)
 
 
+_PREFETCH_PROBE = """
+import numpy as np, jax.numpy as jnp
+from jaxstat import cache
+from jaxstat.cache import cached
+
+@cached(name="prefetchprobe")
+def f(x):
+    return jnp.cumsum(jnp.cos(x) * 3.0)
+
+print(np.asarray(f(np.linspace(0.0, 1.0, 7))).tolist(), cache._Prefetch.used)
+"""
+
+
+@needs_export
+def test_a_repeated_command_line_prefetches_its_executables(tmp_path):
+    """A process records the executables it compiled or loaded; the next, with the same command
+    line, takes them from the prefetch thread, with the same numbers. A manifest naming a
+    corrupt file, a foreign one or a path is a head start lost, never an error."""
+    runs = [_python(_PREFETCH_PROBE, tmp_path).stdout.split("]") for _ in range(3)]
+    assert [r[1].strip() for r in runs] == ["0", "1", "1"]  # compiled (and recorded), prefetched twice
+    assert runs[0][0] == runs[1][0] == runs[2][0]
+    [manifest] = sorted((tmp_path / "export").glob("prefetch-*.json"))
+    [exe] = _executables(tmp_path, "prefetchprobe")
+    assert json.loads(manifest.read_text()) == {"executables": [exe.name]}
+    junk = tmp_path / "export" / "junk-0.exe"
+    junk.write_bytes(b"not an executable")
+    manifest.write_text(json.dumps({"executables": ["../../elsewhere.exe", junk.name, exe.name]}))
+    exe.write_bytes(exe.read_bytes()[:-10])  # truncated: its checksum fails, it is compiled again
+    # compiled again (and recorded: the manifest names only the real executable), then prefetched
+    for expected in ("0", "1"):
+        again = _python(_PREFETCH_PROBE, tmp_path).stdout.split("]")
+        assert again[0] == runs[0][0] and again[1].strip() == expected
+    assert json.loads(manifest.read_text()) == {"executables": [exe.name]}
+
+
 _OPTIONS_PROBE = """
 import json, sys
 import jax, jax.numpy as jnp, numpy as np
