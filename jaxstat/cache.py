@@ -39,6 +39,7 @@ import json
 import logging
 import os
 import pathlib
+import platform
 import sys
 import tempfile
 
@@ -189,8 +190,6 @@ def _can_serialize() -> bool:
 def _machine() -> str:
     """What an executable compiled here depends on beyond the entry key: the CPU (model name and
     instruction-set flags, where /proc/cpuinfo tells them), the device kind and device count."""
-    import platform
-
     parts = [platform.machine(), platform.processor()]
     try:
         with open("/proc/cpuinfo") as f:
@@ -500,9 +499,10 @@ class _Prefetch:
 
     A warm process spends about 0.4 s deserialising the nonlinear solve's executable
     (docs/benchmarks.md), work XLA does mostly without Python's lock. At exit each process
-    records which executables it loaded from disk or compiled and wrote (``export/prefetch-<hash>.json``, keyed by
-    its whole command line and working directory); the next process with the same command line
-    loads them on one thread from the moment jaxstat is imported. A prefetched file is only a
+    records which executables it loaded from disk or compiled and wrote
+    (``export/prefetch-<hash>.json``, keyed by its whole command line, working directory, host
+    and core count); the next process with the same command line loads them on one thread
+    from the moment jaxstat is imported. A prefetched file is only a
     head start: ``_read_executable`` uses it where it asks for that very file and checks its
     header as it checks any file; anything else (another program, an error) is dropped and the
     file is read as usual. A process whose programs run on several devices loads no executable,
@@ -512,7 +512,7 @@ class _Prefetch:
 
     LIMIT = 32
     used = 0  # executables this process took from the thread
-    loaded: list = []  # the executable files this process loaded from disk
+    loaded: list = []  # the executable files this process loaded from disk, or compiled and wrote
     pending: dict = {}  # path -> Future of (head, compiled)
     pool = None
     manifest = None
@@ -523,9 +523,14 @@ class _Prefetch:
 
         if cls.manifest is not None:
             return
-        line = json.dumps([list(getattr(sys, "orig_argv", sys.argv)), os.getcwd()])
+        # the host and its cores too: a directory shared by machines keeps one record per machine
+        # (a command that chooses its devices by the cores must not meet another's record)
+        cores = len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else os.cpu_count()
+        line = json.dumps([list(getattr(sys, "orig_argv", sys.argv)), os.getcwd(), platform.node(), cores])
         cls.manifest = _export_dir() / f"prefetch-{hashlib.sha256(line.encode()).hexdigest()[:20]}.json"
         atexit.register(cls.finish)
+        if hasattr(os, "register_at_fork"):  # a forked child has no thread: it reads its files itself
+            os.register_at_fork(after_in_child=cls._forget)
         try:
             names = json.loads(cls.manifest.read_text())["executables"]
         except (OSError, ValueError, KeyError, TypeError):
@@ -537,6 +542,10 @@ class _Prefetch:
 
         cls.pool = ThreadPoolExecutor(max_workers=1, thread_name_prefix="jaxstat-prefetch")
         cls.pending = {path: cls.pool.submit(_load_executable, path) for path in paths}
+
+    @classmethod
+    def _forget(cls):
+        cls.pending, cls.pool, cls.loaded, cls.manifest = {}, None, [], None
 
     @classmethod
     def take(cls, path):
@@ -556,7 +565,7 @@ class _Prefetch:
         if cls.pool is not None:
             cls.pool.shutdown(wait=True, cancel_futures=True)
         names = list(dict.fromkeys(path.name for path in cls.loaded))
-        if not names or len(names) > cls.LIMIT:
+        if cls.manifest is None or not names or len(names) > cls.LIMIT:
             return
         try:
             if json.loads(cls.manifest.read_text()).get("executables") == names:

@@ -96,8 +96,8 @@ def test_user_traced_simulate_and_equilibrium_have_no_host_callback(case):
 def test_right_hand_side_traced_once_per_solve(case, monkeypatch):
     """Lowering a fresh rodas4 solve traces the right-hand side once (it was 19 times: each of
     Rodas4's 6 stage evaluations in each of diffrax's 3 traces of a step, and once to check
-    the term), ``forces`` twice (the right-hand side and the saved outputs; it was 20) and the
-    tether's Jacobian blocks once (it was 3)."""
+    the term), ``forces`` once (the right-hand side: the saved outputs' tension is the top
+    segment's alone; it was 20, then 2) and the tether's Jacobian blocks once (it was 3)."""
     counts = collections.Counter()
 
     def counting(name, fn):
@@ -113,7 +113,7 @@ def test_right_hand_side_traced_once_per_solve(case, monkeypatch):
     jax.clear_caches()
     _lowered_text(case, rtol=1e-5, atol=1e-5, throw=False, max_steps=1234)  # a configuration of its own
     assert counts["rhs"] == 1
-    assert counts["forces"] == 2
+    assert counts["forces"] == 1
     assert counts["jacobian"] == 1
 
 
