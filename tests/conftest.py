@@ -45,6 +45,9 @@ os.environ.setdefault("MPLBACKEND", "Agg")
 # test. Units start longest first (longest-processing-time scheduling), so the workers finish
 # together: SECONDS holds each unit's time in seconds on the 2-core machine (``--durations``),
 # rounded; an unlisted file (a new one) counts as short. Refresh it when a file's time changes a lot.
+# The notebooks come last: in a cold run their kernels then load the programs that the tests
+# compiled (the same vehicles and problem structures: notebook 08's sizing problem is
+# test_sizing.py's) instead of compiling them again.
 SPREAD = {"test_notebooks.py"}
 SECONDS = {  # 2026-12-15, the warm full suite under -n 2 (--durations=0, summed per unit), rounded
     "test_study.py": 62, "test_cache.py": 57, "test_dynamics_batch.py": 50, "test_tether.py": 41,
@@ -67,4 +70,4 @@ def pytest_collection_modifyitems(config, items):
     def cost(item):
         return SECONDS.get(item.path.name if item.path.name not in SPREAD else item.name, 0.0)
 
-    items.sort(key=lambda item: -cost(item))  # stable: a file's tests keep their order
+    items.sort(key=lambda item: (item.path.name in SPREAD, -cost(item)))  # stable: a file's tests keep their order

@@ -1,5 +1,6 @@
 """Test helpers: central finite differences (step eps^(1/3) max(1, |x|) under x64) and the thesis data."""
 
+import functools
 import json
 import pathlib
 import re
@@ -25,6 +26,35 @@ def central_fd(f, x, rel_step=None):
     x = float(x)
     h = (CBRT_EPS if rel_step is None else rel_step) * max(1.0, abs(x))
     return (float(f(x + h)) - float(f(x - h))) / (2.0 * h)
+
+
+def host_checked(fn, what="solve"):
+    """``eqx.filter_jit(fn)`` run with ``throw=False``, its failure raised on the host
+    (``jaxstat.errors.raise_if_failed`` on the returned ``.result``) as a concrete call of fn
+    raises; inside the test's own trace (a jit, a grad) a failure makes every float of the
+    solution NaN instead, which each assertion on it refuses. fn with ``throw=True`` under a jit
+    puts an ``error_if`` (a host callback) into the program, and JAX's persistent cache keeps no
+    such program: a warm suite compiled every one of them again. A test of the in-jit error
+    itself jits fn as it is."""
+    import equinox as eqx
+    import jax
+    import jax.numpy as jnp
+
+    from jaxstat.errors import raise_if_failed
+
+    jitted = eqx.filter_jit(functools.partial(fn, throw=False))
+
+    @functools.wraps(fn)
+    def call(*args, **kwargs):
+        out = jitted(*args, **kwargs)
+        result = out.result
+        if result.is_traced():
+            bad = jnp.any(result != result._enumeration.successful)
+            return jax.tree.map(lambda x: jnp.where(bad, jnp.nan, x) if eqx.is_inexact_array(x) else x, out)
+        raise_if_failed(result, what)
+        return out
+
+    return call
 
 
 def thesis_tables():

@@ -155,8 +155,9 @@ def test_builder_gradient_matches_central_differences(design):
 
 def test_trim_angle_gradient_through_the_builder(design):
     @jax.jit
-    def alpha(L):
-        return statics.trim(build(eqx.tree_at(lambda d: d.hull.length, design, L)), 10.0).alpha
+    def alpha(L):  # without throw: no host callback, so the program is cached; a failed trim is NaN
+        tr = statics.trim(build(eqx.tree_at(lambda d: d.hull.length, design, L)), 10.0, throw=False)
+        return jnp.where(tr.result == statics.TrimResults.successful, tr.alpha, jnp.nan)
 
     L = float(design.hull.length)
     g = float(jax.grad(alpha)(L))

@@ -240,7 +240,7 @@ def test_gradients_of_responses_vs_central_fd(small_model):
     # would vmap the backward pass: the same numbers, a larger program to compile)
     row = jax.jit(lambda p, ct: jax.vjp(responses, p)[1](ct)[0])
     jac = np.stack([np.asarray(row(p0, ct)) for ct in jnp.eye(3)])
-    f = jax.jit(responses)
+    f = responses  # unjitted: the run is simulate's own cached program (compiled faster, by its options)
     steps = np.array([1e-3, 1e-3, 1e-3, 1e-4 * float(p0[3]), 1e-3 * float(p0[4]), 1e-4 * float(p0[5])])
     for k in range(6):
         e = jnp.zeros(6).at[k].set(steps[k])

@@ -2,6 +2,7 @@
 eigenvalue gradients. Reference values: Tables 4.3 and 4.5 (tests/data CSVs), the 14.4 m/s
 split of §4.9.1, Tables 4.7-4.8 (disturbance cases)."""
 
+import functools
 import json
 
 import equinox as eqx
@@ -17,12 +18,22 @@ from jaxstat.errors import succeeded
 from jaxstat.operating import OperatingPointResults, operating_point
 from jaxstat.tether import cable_derivatives, tau
 
-from .helpers import central_fd, read_csv
+from .helpers import central_fd, host_checked, read_csv
 
 SPEED = 5.0  # Tables 4.3, 4.5 and the disturbance responses
 
-_operating_point = eqx.filter_jit(operating_point)
-_matrices = eqx.filter_jit(L.system_matrices)
+# jitted entry points, their failures raised on the host (helpers.host_checked: no host callback,
+# so the programs are cached)
+_operating_point = host_checked(operating_point, "operating point")
+_system_matrices = eqx.filter_jit(functools.partial(L.system_matrices, throw=False))
+
+
+def _matrices(vehicle, speed):
+    """(AG, AT) at a speed whose operating point is checked on the host."""
+    _operating_point(vehicle, speed)
+    return _system_matrices(vehicle, speed)
+
+
 _modal = jax.jit(L.modal_response)
 _expm = jax.jit(L.expm_response)
 

@@ -134,6 +134,16 @@ def test_throw_inside_the_callers_jit_is_the_one_place_left_for_a_callback(v):
     assert host_callbacks(lambda s: statics.trim(v, s, throw=False).alpha, 5.0) == []
 
 
+def test_constant_speeds_of_the_stability_margin_need_no_check_in_the_callers_jit(v):
+    # speeds given as constants are checked where they enter (InputError below MIN_SPEED), so a
+    # jitted gradient of the margin holds no callback; traced speeds keep their one check
+    def margin_of(XC):
+        return linear.stability_margin(linear.with_design_parameters(v, {"XC": XC}), SPEEDS, temperature=1e-3)
+
+    assert host_callbacks(jax.value_and_grad(margin_of), v.XC) == []
+    assert host_callbacks(lambda s: linear.stability_margin(v, s), SPEEDS) != []
+
+
 # --- failures stay loud: SolveError on the host -------------------------------------------
 def test_eager_throw_raises_solve_error_on_the_host(v, no_trim):
     with pytest.raises(SolveError, match=r"no stable trim angle.*at 0 m/s") as e:

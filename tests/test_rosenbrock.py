@@ -32,7 +32,8 @@ def _errors(n):
     t_mid = 1.0 + 1.0 / (3 * n)
     sol = diffrax.diffeqsolve(diffrax.ODETerm(_riccati), Rodas4(), 0.0, 2.0, 2.0 / n, jnp.array([1.0]),
                               stepsize_controller=diffrax.ConstantStepSize(),
-                              saveat=diffrax.SaveAt(ts=jnp.array([t_mid, 2.0])))
+                              saveat=diffrax.SaveAt(ts=jnp.array([t_mid, 2.0])), throw=False)
+    assert sol.result == diffrax.RESULTS.successful  # checked here: throw=True is a host callback, never cached
     exact = 2.0 / (2.0 + np.array([t_mid, 2.0]) ** 2)
     err = np.abs(np.asarray(sol.ys[:, 0]) - exact)
     return err[1], err[0]

@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import json
 
+import jax
 import jax.numpy as jnp
 import numpy as np
 import pytest
@@ -43,9 +44,10 @@ def test_constraint_gradients_match_central_differences(problem):
     u = np.clip(np.asarray(problem.to_unit(problem.start())), 0.05, 0.95)
     names = {}
     k = 0
-    for name, gi in problem.constraints(problem.from_unit(jnp.asarray(u))).items():
-        names.update({k + i: name for i in range(int(np.size(gi)))})
-        k += int(np.size(gi))
+    shapes = jax.eval_shape(lambda x: problem.constraints(problem.from_unit(x)), jnp.asarray(u))  # no compilation
+    for name, gi in shapes.items():
+        names.update({k + i: name for i in range(int(np.prod(gi.shape)))})
+        k += int(np.prod(gi.shape))
     _, _, df, J, _ = _evaluate(problem, jnp.asarray(u))
     h = 1e-5
     for _ in range(2):

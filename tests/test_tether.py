@@ -27,13 +27,14 @@ from jaxstat.tether import (
 )
 from jaxstat.tether.profiles import LogLawProfile, PowerLawProfile, TabulatedProfile, read_wind_table, wind_profile
 
-from tests.helpers import central_fd, thesis_results
+from tests.helpers import central_fd, host_checked, thesis_results
 
 ALPHA5 = np.deg2rad(5.0)
 
-# jitted entry points: eager op-by-op dispatch of the scans and root finds is slow
-jcable, jhold, jneumark, jends, jpa1, jpa2 = (eqx.filter_jit(f) for f in (cable, hold_height, neumark, neumark_ends,
-                                                                           pa1, pa2))
+# jitted entry points (eager op-by-op dispatch of the scans and root finds is slow), their failures
+# raised on the host (tests.helpers.host_checked: a program without a host callback is cached)
+jcable, jhold, jneumark, jends, jpa1, jpa2 = (host_checked(f, "tether") for f in (cable, hold_height, neumark,
+                                                                                  neumark_ends, pa1, pa2))
 
 
 def tether_kw(v):
@@ -144,7 +145,7 @@ def test_convergence_towards_neumark(small_20):
     errors = {}
     for name, fn in (("pa1", pa1), ("pa2", pa2)):
         for N in (2, 5, 10, 50, 100):
-            s = jax.jit(lambda T1, g1, fn=fn, N=N: fn(T1, g1, elements=N, **prof, **kw))(T1, g1)
+            s = host_checked(fn)(T1, g1, elements=N, **prof, **kw)
             ex = abs(float(s.blowby / ref.blowby) - 1.0)
             ez = abs(float(s.height / ref.height) - 1.0)
             errors[name, N] = max(ex, ez)
@@ -204,7 +205,7 @@ def test_zero_wind_vertical(small_aerostat):
         np.testing.assert_allclose(s.z, np.linspace(100.0, 0.0, 11), atol=1e-9)
         np.testing.assert_allclose(s.T, T1 - v.tether.unit_weight * np.linspace(0, 100.0, 11), atol=1e-9)
     # the gradient at zero wind stays finite (double where)
-    gr = jax.jit(jax.grad(lambda V: neumark_ends(T1, g1, wind_speed=V, density=1.15, **kw).x1))(0.0)
+    gr = jax.jit(jax.grad(lambda V: jends(T1, g1, wind_speed=V, density=1.15, **kw).x1))(0.0)
     assert np.isfinite(float(gr))
 
 
@@ -290,9 +291,12 @@ def test_hold_height(test_aerostat, small_aerostat):
     ln = jhold(T1, g1, method="neumark", **kw).length
     l1 = jhold(T1, g1, method="pa1", elements=50, **kw).length
     assert abs(float(ln) - float(l1)) < 1e-3
-    # out of reach: an error (throw=True, the default), or a result code with throw=False (CLI test)
+    # out of reach: an error (throw=True, the default) under jit too, or a result code with
+    # throw=False (CLI test)
     with pytest.raises(Exception, match="no tether length"):
         jhold(T1, g1, method="neumark", **{**kw, "height": 1e5})
+    with pytest.raises(Exception, match="no tether length"):
+        eqx.filter_jit(hold_height)(T1, g1, method="neumark", **{**kw, "height": 1e5})
 
 
 # --- bad input ----------------------------------------------------------------------------
@@ -361,8 +365,9 @@ def test_gradient_through_trim_and_profile(test_aerostat):
     dens = ISADensityProfile(v.operating.delta_T)
 
     def height(V):
-        tr = jaxstat.statics.trim(v, V)
-        s = jcable(tr.T1, tr.gamma1, method="pa2", length=v.tether.length, wind=PowerLawProfile(V, 0.14),
+        tr = jaxstat.statics.trim(v, V, throw=False)  # a failed trim gives NaN, which the checks refuse
+        T1 = jnp.where(tr.result == jaxstat.statics.TrimResults.successful, tr.T1, jnp.nan)
+        s = jcable(T1, tr.gamma1, method="pa2", length=v.tether.length, wind=PowerLawProfile(V, 0.14),
                   density=dens, top_altitude=1000.0, elements=20, **tether_kw(v))
         return s.blowby
 

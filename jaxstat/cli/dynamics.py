@@ -83,7 +83,6 @@ def _simulate(args):
                          "save less often")
     traj = simulate(model, wind, duration=duration, save_every=save_every, solver=args.solver, rtol=rtol,
                     atol=atol, throw=False)
-    # the hint suits a failed integration (diffrax's results); a plausibility guard's result says its own cause
     # a failed integration (diffrax's result) gets the hint; a plausibility guard says its own cause
     raise_if_failed(traj.result, "simulate", lambda _: "try another --solver or tighter --rtol/--atol")
     traj.raise_if_failed("simulate")

@@ -409,12 +409,13 @@ def stability_margin(vehicle, speeds, *, temperature=2e-4, delta_T=None, element
     raises ``SolveError`` (no margin is returned for it); traced (under grad, jit, vmap of the
     vehicle) such a point counts as UNHELD_REAL_PART, as in ``margin_of_points``."""
     _check_linear_speeds(vehicle, speeds, delta_T, "speeds")
+    checked_speeds = _concrete(speeds)  # before the conversion, which a caller's jit traces
     speeds = jnp.atleast_1d(jnp.asarray(speeds, dtype=float))
     ops = jax.vmap(lambda V: operating_point(vehicle, V, delta_T=delta_T, elements=elements, throw=False))(speeds)
     if throw and _concrete(ops.result):
         raise_if_failed(ops.result, "operating point", _describe(speeds, delta_T))
     margin = margin_of_points(vehicle, ops, temperature=temperature)
-    if throw and not _concrete(speeds):  # the caller's jit: the one check left, at the very end
+    if throw and not checked_speeds:  # traced speeds in the caller's jit: the one check left, at the very end
         margin = eqx.error_if(margin, jnp.any(speeds < MIN_SPEED),
                               f"speed below {MIN_SPEED} m/s, the smallest at which the linear cable model is defined")
     return margin
