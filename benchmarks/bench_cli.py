@@ -107,6 +107,9 @@ def plain_inputs():
 def _env(cache_dir):
     env = {k: v for k, v in os.environ.items() if not k.startswith(("JAX_COMPILATION_CACHE", "JAX_PERSISTENT_CACHE"))}
     env.pop("JAXSTAT_CACHE", None)
+    # Python's default, as on a user's machine: imported modules keep their bytecode (a sandbox's
+    # PYTHONDONTWRITEBYTECODE=1 made every process compile jaxstat's own 55 modules from source)
+    env.pop("PYTHONDONTWRITEBYTECODE", None)
     env.update(JAXSTAT_CACHE_DIR=str(cache_dir), MPLBACKEND="Agg", PYTHONPATH=str(ROOT))
     return env
 

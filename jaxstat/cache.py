@@ -41,9 +41,10 @@ import os
 import pathlib
 import platform
 import sys
-import tempfile
 
 import jax
+
+from .files import write_whole
 
 logger = logging.getLogger(__name__)
 
@@ -359,15 +360,7 @@ def _path(name, key, suffix):
 
 def _write_atomic(path, data: bytes):
     path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=".tmp-")
-    try:
-        with os.fdopen(fd, "wb") as f:
-            f.write(data)
-        os.replace(tmp, path)
-    except BaseException:
-        if os.path.exists(tmp):
-            os.unlink(tmp)
-        raise
+    write_whole(path, lambda tmp: pathlib.Path(tmp).write_bytes(data))
 
 
 def _pack(magic: bytes, head: dict, body: bytes) -> bytes:

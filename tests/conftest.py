@@ -46,19 +46,19 @@ os.environ.setdefault("MPLBACKEND", "Agg")
 # together: SECONDS holds each unit's time in seconds on the 2-core machine (``--durations``),
 # rounded; an unlisted file (a new one) counts as short. Refresh it when a file's time changes a lot.
 # The notebooks come last: in a cold run their kernels then load the programs that the tests
-# compiled (the same vehicles and problem structures: notebook 08's sizing problem is
-# test_sizing.py's) instead of compiling them again.
+# have compiled by then (the same vehicles and problem structures: notebook 08's sizing
+# evaluation is test_sizing.py's) instead of compiling them again.
 SPREAD = {"test_notebooks.py"}
-SECONDS = {  # 2026-12-15, the warm full suite under -n 2 (--durations=0, summed per unit), rounded
-    "test_study.py": 62, "test_cache.py": 57, "test_dynamics_batch.py": 50, "test_tether.py": 41,
-    "test_sizing.py": 31, "test_optimize.py": 29, "test_dynamics_compile.py": 26, "test_linear.py": 21,
-    "test_design.py": 17, "test_architecture.py": 15, "test_no_callbacks.py": 15, "test_rosenbrock.py": 14,
-    "test_cli.py": 9, "test_equilibrium.py": 9, "test_reliability_statics.py": 8, "test_reliability_tether.py": 8,
-    "test_cli_property.py": 8, "test_dynamics.py": 6, "test_foundation.py": 5, "test_reliability_dynamics.py": 5,
-    "test_vehicle_cli.py": 3,
-    "test_notebook_runs[08_sizing]": 21, "test_notebook_runs[05_linear]": 12,
-    "test_notebook_runs[06_design_optimisation]": 12, "test_notebook_runs[04_tether]": 8,
-    "test_notebook_runs[07_nonlinear]": 7, "test_notebook_runs[03_equilibrium]": 6, "test_notebook_runs[01_inputs]": 6,
+SECONDS = {  # 2026-12-18, the warm full suite under -n 2 (--durations=0, summed per unit), rounded
+    "test_cache.py": 111, "test_study.py": 61, "test_dynamics_batch.py": 58, "test_dynamics_compile.py": 38,
+    "test_tether.py": 21, "test_optimize.py": 20, "test_sizing.py": 18, "test_architecture.py": 17,
+    "test_no_callbacks.py": 15, "test_design.py": 14, "test_linear.py": 12, "test_cli.py": 11, "test_rosenbrock.py": 11,
+    "test_reliability_statics.py": 11, "test_equilibrium.py": 9, "test_dynamics.py": 9, "test_reliability_tether.py": 8,
+    "test_foundation.py": 8, "test_cli_property.py": 7, "test_reliability_dynamics.py": 5, "test_vehicle_cli.py": 3,
+    "test_bench_plain.py": 2, "test_flight_trial.py": 1,
+    "test_notebook_runs[08_sizing]": 23, "test_notebook_runs[05_linear]": 12, "test_notebook_runs[04_tether]": 10,
+    "test_notebook_runs[06_design_optimisation]": 8, "test_notebook_runs[07_nonlinear]": 7,
+    "test_notebook_runs[01_inputs]": 6, "test_notebook_runs[03_equilibrium]": 5,
 }
 
 

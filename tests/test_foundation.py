@@ -404,3 +404,27 @@ def test_tension_jit_equals_eager_vmap_equals_loop(test_aerostat):
     loop = [f(V) for V in speeds]
     np.testing.assert_allclose(batched[0], [float(x[0]) for x in loop], rtol=1e-14)
     np.testing.assert_allclose(jax.jit(f)(7.0)[0], f(7.0)[0], rtol=1e-14)
+
+
+def test_write_whole_replaces_a_file_whole_or_leaves_it(tmp_path):
+    """jaxstat.files.write_whole, the one atomic writer (CLI outputs, cache entries, study results):
+    a failed write leaves the previous file and no temporary file; a finished one has the usual mode."""
+    import os
+
+    from jaxstat.files import write_whole
+
+    target = tmp_path / "out.json"
+    write_whole(target, lambda tmp: open(tmp, "w").write("first"), fsync=True)
+    assert target.read_text() == "first"
+    umask = os.umask(0)
+    os.umask(umask)
+    assert target.stat().st_mode & 0o777 == 0o666 & ~umask
+
+    def fails(tmp):
+        open(tmp, "w").write("half")
+        raise OSError(28, "No space left on device")
+
+    with pytest.raises(OSError, match="No space"):
+        write_whole(target, fails)
+    assert target.read_text() == "first"
+    assert [p.name for p in tmp_path.iterdir()] == ["out.json"]

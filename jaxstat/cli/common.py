@@ -19,6 +19,7 @@ import tempfile
 import numpy as np
 
 from ..errors import InputError, SolveError
+from ..files import write_whole
 from ._flags import flag_for
 
 
@@ -278,22 +279,11 @@ def atomic_write(path, write_fn, suffix=None, flag="output"):
     if os.path.isdir(path):
         raise InputError(flag, f"{path}: is a directory; give a file name")
     suffix = suffix if suffix is not None else os.path.splitext(path)[1]
-    tmp = None
     try:
-        fd, tmp = tempfile.mkstemp(dir=directory, suffix=suffix, prefix=".tmp-")
-        os.close(fd)
-        write_fn(tmp)
-        umask = os.umask(0)
-        os.umask(umask)
-        os.chmod(tmp, 0o666 & ~umask)  # mkstemp creates 0600; give the file the usual mode
-        os.replace(tmp, path)
-        tmp = None
+        write_whole(path, write_fn, suffix=suffix)
     except OSError as e:
         kept = " (the previous file is unchanged)" if os.path.exists(path) else ""
         raise InputError(flag, f"{path}: could not write the file: {_reason(e)}{kept}") from None
-    finally:
-        if tmp is not None and os.path.exists(tmp):
-            os.unlink(tmp)
 
 
 def check_figure_path(path, flag="--plot"):

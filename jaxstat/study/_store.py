@@ -17,6 +17,7 @@ import zipfile
 import numpy as np
 
 from ..errors import InputError
+from ..files import write_whole
 
 MANIFEST = "manifest.json"
 _CHUNK = re.compile(r"^chunk-(\d{6,})\.npz$")
@@ -27,20 +28,14 @@ def _reason(error):
 
 
 def _write_whole(path, write):
-    """write(file object) into a temporary file of path's directory, fsync, rename over path."""
-    directory = os.path.dirname(path)
-    fd, tmp = tempfile.mkstemp(dir=directory, prefix=".tmp-", suffix=os.path.splitext(path)[1])
-    try:
-        with os.fdopen(fd, "wb") as f:
+    """write(file object) into a file written whole (``jaxstat.files.write_whole``), on disk
+    before it takes path's name."""
+
+    def fill(tmp):
+        with open(tmp, "wb") as f:
             write(f)
-            f.flush()
-            os.fsync(f.fileno())
-        os.chmod(tmp, 0o644)
-        os.replace(tmp, path)
-        tmp = None
-    finally:
-        if tmp is not None and os.path.exists(tmp):
-            os.unlink(tmp)
+
+    write_whole(path, fill, suffix=os.path.splitext(path)[1], fsync=True)
 
 
 def _differences(ours, theirs):
