@@ -6,6 +6,11 @@ from __future__ import annotations
 import os
 import tempfile
 
+# the process's umask, read once at import (reading it means setting it, which a thread creating
+# files at that moment would see)
+_UMASK = os.umask(0)
+os.umask(_UMASK)
+
 
 def write_whole(path, write, *, suffix="", fsync=False):
     """``write(tmp)`` fills a temporary file in the directory of ``path``, which is then renamed
@@ -22,9 +27,7 @@ def write_whole(path, write, *, suffix="", fsync=False):
         if fsync:
             with open(tmp, "rb+") as f:
                 os.fsync(f.fileno())
-        umask = os.umask(0)
-        os.umask(umask)
-        os.chmod(tmp, 0o666 & ~umask)
+        os.chmod(tmp, 0o666 & ~_UMASK)
         os.replace(tmp, path)
         tmp = None
     finally:
