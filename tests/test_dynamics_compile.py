@@ -219,8 +219,9 @@ def test_equilibrium_derivatives_match_central_differences(case):
         return dyn.equilibrium_state(m, steady * p[2])[0]
 
     p0 = jnp.array([model.vehicle.XC, model.vehicle.ZC, 1.0])
-    forward, reverse = jax.jit(jax.jacfwd(settled))(p0), jax.jit(jax.jacrev(settled))(p0)
-    f = jax.jit(settled)
+    both = jax.jit(lambda p: (settled(p), jax.jacfwd(settled)(p)))  # one program: the values and forward mode
+    forward, reverse = both(p0)[1], jax.jit(jax.jacrev(settled))(p0)
+    f = lambda p: both(p)[0]  # noqa: E731
     steps = (1e-4, 1e-4, 1e-5)
     fd = jnp.stack([(f(p0 + h * e) - f(p0 - h * e)) / (2 * h) for e, h in zip(jnp.eye(3), steps)], axis=1)
     scale = float(jnp.max(jnp.abs(fd)))
