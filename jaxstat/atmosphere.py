@@ -37,7 +37,7 @@ from .constants import (
 )
 
 from .arrays import as_float, first_bad, is_concrete
-from .cache import cached
+from .cache import LOOP_EMITTERS, cached
 from .errors import InputError, checked
 from .numerics.implicit import implicit_root, no_gradient
 
@@ -91,7 +91,7 @@ def _air_density(h, delta_T):
     Th = _isa_temperature(h)
     return ISA_RHO0 * (Th / ISA_T0) ** _DENSITY_EXPONENT * Th / (Th + delta_T)
 
-_air_density_program = cached(_air_density, name="air_density")
+_air_density_program = cached(_air_density, name="air_density", compiler_options=LOOP_EMITTERS)
 
 _PRESSURE_EXPONENT = G / (R_AIR * ISA_LAPSE)  # 5.2577; printed "5.3" in eq 1.6
 _DENSITY_EXPONENT = _PRESSURE_EXPONENT - 1.0  # 4.2577; printed "4.3" in eq 1.5
@@ -147,7 +147,7 @@ def _density_and_validity(height_m, delta_T):
     return jnp.where(ok, _air_density(h, t), ISA_RHO0), ok
 
 
-_density_and_validity_program = cached(_density_and_validity, name="density_and_validity")
+_density_and_validity_program = cached(_density_and_validity, name="density_and_validity", compiler_options=LOOP_EMITTERS)
 
 
 def air_temperature(height_m, delta_T=0.0):

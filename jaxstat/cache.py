@@ -61,7 +61,10 @@ an implicit derivative): XLA:CPU compiles its loops with its loop emitters inste
 fusion emitters, which compiles the simulation 30-40% faster at the same run time and with the
 same numbers to rounding (docs/findings.md). Not for reverse mode through recursive
 checkpointing: its backward program recomputes steps, and under these options the
-recomputation did not round like the forward pass (a gradient 6e-4 off)."""
+recomputation did not round like the forward pass (a gradient 6e-4 off). Every ``cached`` entry
+of jaxstat and the optimiser passes them except the optimiser's step (its reverse-mode gradient
+may run through a simulation); ``cached`` itself defaults to XLA's options, for a caller's
+function of unknown content."""
 
 
 def enabled() -> bool:
@@ -655,6 +658,9 @@ def _announce(notice, fallback):
     sys.stderr.flush()
 
 
+_ENTRY_OPTIONS: dict[str, dict] = {}  # each entry's name -> its compiler options (as the tests check them)
+
+
 def cached(fn=None, *, name, notice=None, compiler_options=None):
     """``eqx.filter_jit`` with a persistent store of exported programs (decorator).
 
@@ -679,6 +685,7 @@ def cached(fn=None, *, name, notice=None, compiler_options=None):
 
     jitted = filter_jit(fn, compiler_options=compiler_options)
     requested, nested = jitted.requested, jitted.nested
+    _ENTRY_OPTIONS[name] = dict(requested)
 
     @functools.wraps(fn)
     def wrapper(*args, **kwargs):

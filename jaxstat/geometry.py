@@ -169,10 +169,18 @@ class ThesisHull(AbstractHull):
     TAIL: ClassVar[float] = 1.8
     PARABOLA: ClassVar[float] = 0.1378
 
+    MIN_DIAMETER: ClassVar[float] = 0.01
+    MAX_DIAMETER: ClassVar[float] = 1000.0
+    """The diameters accepted (m): from a centimetre to thirty times the largest aerostats, far
+    from where the integrals (up to D^4) leave float64's range (a diameter of 1e-300 m gave a NaN
+    volume, 1e77 m an infinite centre of buoyancy)."""
+
     def __check_init__(self):
         # concrete input is checked; a traced diameter (inside jit, grad, vmap) cannot be
-        if not isinstance(self.diameter, jax.core.Tracer) and not np.all(np.asarray(self.diameter) > 0):
-            raise InputError("diameter", f"the maximum hull diameter must be positive (m), got {self.diameter}")
+        if not isinstance(self.diameter, jax.core.Tracer) and not np.all(
+                (np.asarray(self.diameter) >= self.MIN_DIAMETER) & (np.asarray(self.diameter) <= self.MAX_DIAMETER)):
+            raise InputError("diameter", f"the maximum hull diameter must be between {self.MIN_DIAMETER:g} and "
+                             f"{self.MAX_DIAMETER:g} m, got {self.diameter}")
 
     @property
     def breakpoints(self):

@@ -26,7 +26,7 @@ import numpy as np
 
 from jaxstat.arrays import as_float as _asarray
 from jaxstat.atmosphere import check_condition
-from jaxstat.cache import cached
+from jaxstat.cache import LOOP_EMITTERS, cached
 from jaxstat.errors import InputError, result_message, succeeded
 from jaxstat.statics import (
     SENSITIVITY_PARAMETERS,
@@ -147,8 +147,8 @@ def _nominal_values(vehicle, rho=None):
 
 
 # the host evaluations of the command line (each one program, from the cache in a warm process)
-_design_vehicle_program = cached(_design_vehicle, name="design_vehicle")
-_nominal_program = cached(_nominal_values, name="design_nominal")
+_design_vehicle_program = cached(_design_vehicle, name="design_vehicle", compiler_options=LOOP_EMITTERS)
+_nominal_program = cached(_nominal_values, name="design_nominal", compiler_options=LOOP_EMITTERS)
 
 
 def nominal_values(vehicle: Aerostat, rho=None) -> dict:
@@ -226,7 +226,7 @@ def project_start(problem: DesignProblem, x0=None):
     return xp, notes
 
 
-@cached(name="design_evaluation")
+@cached(name="design_evaluation", compiler_options=LOOP_EMITTERS)
 def evaluate(problem: DesignProblem, x) -> Evaluation:
     """``problem.evaluate(x)``, jitted (one compile per problem structure, kept by ``jaxstat.cache``)."""
     return problem.evaluate(x)

@@ -29,7 +29,7 @@ import jax.numpy as jnp
 import numpy as np
 import optax
 
-from jaxstat.cache import cached
+from jaxstat.cache import LOOP_EMITTERS, cached
 from jaxstat.errors import InputError
 
 from .problem import DesignProblem
@@ -82,7 +82,7 @@ def init_state(opt, u):
     return jax.tree.map(lambda x: jnp.array(x, dtype=x.dtype) if isinstance(x, jax.Array) else x, state)
 
 
-_init_state = cached(init_state, name="optimizer_init")  # on the host: one program, from the cache when warm
+_init_state = cached(init_state, name="optimizer_init", compiler_options=LOOP_EMITTERS)  # on the host: one program, from the cache when warm
 
 
 def _clip_box(u):
@@ -113,6 +113,9 @@ def _step_body(problem: DesignProblem, opt, method, u, state):
     return u_next, state, value, g, pg_norm
 
 
+# compiled with XLA's default options, not jaxstat.cache.LOOP_EMITTERS: the step's reverse-mode
+# gradient may run through a simulation's checkpointed loop (GustPeakTension, a user's objective),
+# which recomputes steps (docs/findings.md)
 _step = cached(_step_body, name="optimizer_step", notice="the optimiser step")
 
 

@@ -295,6 +295,22 @@ print(json.dumps([top.tolist(), nested.tolist(), closed.tolist()]))
 """
 
 
+def test_library_entries_compile_with_the_loop_emitters_but_the_optimiser_step():
+    """Every cached entry of jaxstat and the optimiser recomputes nothing and compiles with
+    cache.LOOP_EMITTERS, except the optimiser's step: its reverse-mode gradient may run through a
+    simulation's checkpointed loop, whose recomputation must round like the forward pass
+    (docs/findings.md), so it keeps XLA's defaults."""
+    import importlib
+
+    for module in ("jaxstat.cli.statics", "jaxstat.dynamics", "jaxstat.linear", "jaxstat.statics", "jaxstat.vehicle",
+                   "optimize.problem", "optimize.solvers"):
+        importlib.import_module(module)
+    entries = dict(cache._ENTRY_OPTIONS)
+    assert {"simulate", "trim_sweep", "sensitivities", "eigenvalue_sweep", "design_evaluation", "optimizer_step"} <= set(entries)
+    assert entries.pop("optimizer_step") == {}
+    assert {name: options for name, options in entries.items() if options != cache.LOOP_EMITTERS} == {}
+
+
 @needs_export
 @pytest.mark.parametrize("switch", ["on", "off"])
 def test_compiler_options_key_the_executable_and_allow_an_outer_jit(tmp_path, switch):

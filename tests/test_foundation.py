@@ -194,7 +194,7 @@ def test_semi_empirical_parameters_against_table_2_3_and_numpy_quadrature(test_a
     assert float(g) == pytest.approx(2.0 * r(lh) / S, rel=1e-8)
 
 
-@pytest.mark.parametrize("bad", [-1.0, 0.0, float("nan")])
+@pytest.mark.parametrize("bad", [-1.0, 0.0, float("nan"), 1e-300, 1e77])
 def test_thesis_hull_rejects_a_bad_concrete_diameter(bad):
     with pytest.raises(InputError) as e:
         geometry.ThesisHull(bad)

@@ -6,7 +6,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..cache import cached
+from ..cache import LOOP_EMITTERS, cached
 from ..errors import InputError, raise_if_failed
 from .common import (
     add_output_options,
@@ -101,7 +101,7 @@ def sensitivity_study(vehicle, delta_T=15.0, speeds=np.linspace(0.0, 25.0, 26), 
 
 
 # --- atmosphere -------------------------------------------------------------------------
-@cached(name="atmosphere_table")
+@cached(name="atmosphere_table", compiler_options=LOOP_EMITTERS)
 def _atmosphere_table(h, dT, k):
     """The atmosphere command's numbers at height h (m), ISA + dT (K), helium purity k: one
     compiled program (kept by ``jaxstat.cache``) instead of a dozen eager operations."""
@@ -143,7 +143,7 @@ HULL_KEYS = ("volume_m3", "cb_from_nose_m", "surface_area_m2", "centre_of_surfac
              "fineness_ratio_equivalent")
 
 
-@cached(name="hull_table")
+@cached(name="hull_table", compiler_options=LOOP_EMITTERS)
 def _hull_table(hull):
     """The hull command's integrals (eqs 2.8-2.18, 2.26) of ``hull``: one compiled program."""
     from .. import geometry
@@ -168,15 +168,16 @@ def _hull(args):
                              "profile")
     else:
         D = parse_float(args.diameter, "--diameter")
-    if D <= 0:
-        raise InputError("--diameter", f"{D:g}: the maximum hull diameter must be positive (m)")
+    if not geometry.ThesisHull.MIN_DIAMETER <= D <= geometry.ThesisHull.MAX_DIAMETER:
+        raise InputError("--diameter", f"{D:g}: the maximum hull diameter must be between "
+                         f"{geometry.ThesisHull.MIN_DIAMETER:g} and {geometry.ThesisHull.MAX_DIAMETER:g} m")
     values = _hull_table(geometry.ThesisHull(D))
     payload = {k: float(values[k]) for k in HULL_KEYS}
     emit(args, payload)
 
 
 # --- aero -------------------------------------------------------------------------------
-@cached(name="aero_table")
+@cached(name="aero_table", compiler_options=LOOP_EMITTERS)
 def _aero_table(model, alpha):
     """(CL, CD, Cmn) of the aerodynamic ``model`` at each angle of attack (rad)."""
     import jax
@@ -284,7 +285,7 @@ def _sensitivity(args):
     emit(args, payload)
 
 
-@cached(name="moment_table")
+@cached(name="moment_table", compiler_options=LOOP_EMITTERS)
 def _moment_table(vehicle, alpha, speed, rho, *, approximate):
     """Cmg (eq 3.19; eq 3.21 with ``approximate``) at each angle of attack (rad)."""
     import jax

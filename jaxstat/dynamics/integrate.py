@@ -224,7 +224,7 @@ def initial_state(model: DynamicsModel, *, height=None, yaw=math.pi):
     return model.join(node_vel, node_pos, env)
 
 
-_initial_state_jit = cached(initial_state, name="initial_state")
+_initial_state_jit = cached(initial_state, name="initial_state", compiler_options=LOOP_EMITTERS)
 
 
 def state_outputs(model: DynamicsModel, t, y, wind):

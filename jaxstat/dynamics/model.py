@@ -29,7 +29,7 @@ import jax.numpy as jnp
 import numpy as np
 
 from ..arrays import as_float
-from ..cache import cached
+from ..cache import LOOP_EMITTERS, cached
 from ..aero import transfer_to_cm
 from ..constants import G
 from ..errors import InputError
@@ -315,7 +315,7 @@ def _centre_of_mass_and_extent(vehicle: Aerostat, rho):
     return XG, ZG, hull.length, jnp.max(jnp.sqrt(jnp.maximum(hull.radius_squared(xs), 0.0)))
 
 
-_extent_program = cached(_centre_of_mass_and_extent, name="centre_of_mass_extent")
+_extent_program = cached(_centre_of_mass_and_extent, name="centre_of_mass_extent", compiler_options=LOOP_EMITTERS)
 
 
 def check_centre_of_mass(vehicle: Aerostat, rho):

@@ -17,7 +17,7 @@ import jax.numpy as jnp
 import numpy as np
 
 from ..arrays import is_concrete as _concrete
-from ..cache import cached
+from ..cache import LOOP_EMITTERS, cached
 from ..errors import InputError, checked, raise_if_failed
 from ..numerics import smooth_max
 from ..operating import OperatingPointResults, check_operating_condition, operating_point
@@ -194,7 +194,7 @@ def eigenvalue_sweep(vehicle, speeds, *, delta_T=None, elements=CABLE_ELEMENTS, 
     return lg, la, result
 
 
-@cached(name="eigenvalue_sweep", notice="stability")
+@cached(name="eigenvalue_sweep", notice="stability", compiler_options=LOOP_EMITTERS)
 def _eigenvalue_sweep(vehicle, speeds, *, delta_T=None, elements=CABLE_ELEMENTS, thesis_lateral_quirk=False):
     return jax.vmap(lambda V: _eigenvalues_at(vehicle, V, delta_T, elements, thesis_lateral_quirk))(speeds)
 

@@ -20,7 +20,7 @@ import numpy as np
 
 from ..aero import coefficient_slopes, transfer_to_cm
 from ..atmosphere import check_condition, density_and_validity
-from ..cache import cached
+from ..cache import LOOP_EMITTERS, cached
 from ..constants import ISA_RHO0
 from ..errors import InputError, checked
 from ..numerics.implicit import implicit_root, no_gradient
@@ -297,7 +297,7 @@ def trim_sweep(vehicle: Aerostat, speeds, delta_Ts, *, approximate=False):
     return _trim_sweep(vehicle, speeds, delta_Ts, approximate=approximate)
 
 
-@cached(name="trim_sweep")
+@cached(name="trim_sweep", compiler_options=LOOP_EMITTERS)
 def _trim_sweep(vehicle: Aerostat, speeds, delta_Ts, *, approximate=False):
     speeds = jnp.asarray(speeds, dtype=float)
     delta_Ts = jnp.asarray(delta_Ts, dtype=float)

@@ -12,7 +12,7 @@ import numpy as np
 
 from ..arrays import first_bad
 from ..arrays import is_concrete as concrete
-from ..cache import cached
+from ..cache import LOOP_EMITTERS, cached
 from ..errors import InputError
 
 MAX_SPEED = 100.0
@@ -75,7 +75,7 @@ def _gross_lift_of(vehicle, rho):
     return vehicle.gross_lift(rho)
 
 
-_gross_lift = cached(_gross_lift_of, name="gross_lift")  # the host check's program (warm: from the cache)
+_gross_lift = cached(_gross_lift_of, name="gross_lift", compiler_options=LOOP_EMITTERS)  # the host check's program (warm: from the cache)
 
 
 def check_lift(vehicle, rho, argument, condition):

@@ -9,7 +9,7 @@ import jax.numpy as jnp
 import numpy as np
 
 from ..atmosphere import purity_from_gross_lift
-from ..cache import cached
+from ..cache import LOOP_EMITTERS, cached
 from ..errors import checked
 from ..vehicle import Aerostat, with_combined_cg
 from ._equilibrium import TrimResult, check_trim_condition, trim, trim_sweep
@@ -95,7 +95,7 @@ def sensitivities(vehicle: Aerostat, speeds, *, delta_T=None, throw=True) -> Sen
     return checked(out, out.trim.result, "trim", throw=throw, describe=describe)
 
 
-@cached(name="sensitivities", notice="sensitivities")
+@cached(name="sensitivities", notice="sensitivities", compiler_options=LOOP_EMITTERS)
 def _sensitivities(vehicle: Aerostat, speeds, *, delta_T=None):
     speeds = jnp.asarray(speeds, dtype=float)
     rho = vehicle.air_density(delta_T=delta_T)

@@ -7,7 +7,7 @@ import math
 import jax.numpy as jnp
 import numpy as np
 
-from ..cache import cached
+from ..cache import LOOP_EMITTERS, cached
 from ..errors import InputError
 from ._inputs import check_density, check_finite, check_speed, concrete
 
@@ -53,4 +53,4 @@ def tension_of(vehicle, alpha, speed, rho):
     return T1, gamma1
 
 
-_tension_program = cached(tension_of, name="tension")
+_tension_program = cached(tension_of, name="tension", compiler_options=LOOP_EMITTERS)

@@ -10,7 +10,7 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
-from ..cache import cached
+from ..cache import LOOP_EMITTERS, cached
 from ..errors import InputError, matches
 from ..numerics.implicit import implicit_root, no_gradient
 from ._common import (
@@ -110,7 +110,7 @@ def _solve(h, inputs, solver, elements, throw=False):
                   top_altitude=top, elements=elements, throw=throw)
 
 
-@functools.partial(cached, name="cable")
+@functools.partial(cached, name="cable", compiler_options=LOOP_EMITTERS)
 def _cable_program(inputs, *, method, elements):
     """The solve of ``cable`` after its host checks, without ``throw``: (solution, h), h the
     height of the confluence point above the anchor. Every input of the root is an argument

@@ -19,13 +19,13 @@ import numpy as np
 from .. import aero as aero_mod
 from .. import apparent_mass, geometry
 from ..atmosphere import Atmosphere, air_density, check_condition, purity_from_gross_lift
-from ..cache import cached
+from ..cache import LOOP_EMITTERS, cached
 from ..errors import InputError
 from ._model import Aerostat, Envelope, MassProperties, Tether, with_combined_cg
 
 # the hull integrals of the apparent masses: one compiled program (kept by jaxstat.cache), not
 # a few hundred eager operations at every load
-_apparent_mass_matrices = cached(apparent_mass.apparent_mass_matrices, name="apparent_mass")
+_apparent_mass_matrices = cached(apparent_mass.apparent_mass_matrices, name="apparent_mass", compiler_options=LOOP_EMITTERS)
 
 
 def _operating_numbers(vehicle: Aerostat, gross_lift_N=None):
@@ -49,7 +49,7 @@ def _operating_numbers(vehicle: Aerostat, gross_lift_N=None):
     return numbers
 
 
-_operating = cached(_operating_numbers, name="vehicle_operating")
+_operating = cached(_operating_numbers, name="vehicle_operating", compiler_options=LOOP_EMITTERS)
 
 
 def operating_numbers(vehicle: Aerostat, gross_lift_N=None) -> dict:
@@ -418,7 +418,11 @@ def build_vehicle(flat, curve_scales=None) -> Aerostat:
     """
     curve_scales = curve_scales or {}
     if flat["envelope.hull"] == "thesis":
-        hull = geometry.ThesisHull(flat["envelope.max_diameter_m"])
+        D = flat["envelope.max_diameter_m"]
+        if not geometry.ThesisHull.MIN_DIAMETER <= D <= geometry.ThesisHull.MAX_DIAMETER:
+            raise InputError("envelope.max_diameter_m", f"{D:g}: must be between {geometry.ThesisHull.MIN_DIAMETER:g} "
+                             f"and {geometry.ThesisHull.MAX_DIAMETER:g} m")
+        hull = geometry.ThesisHull(D)
     else:
         st, rad = np.asarray(flat["envelope.hull_stations_m"]), np.asarray(flat["envelope.hull_radii_m"])
         if st.shape != rad.shape or np.any(np.diff(st) <= 0) or np.any(rad < 0):
