@@ -295,6 +295,24 @@ print(json.dumps([top.tolist(), nested.tolist(), closed.tolist()]))
 """
 
 
+@needs_export
+def test_loading_a_vehicle_file_compiles_each_of_its_host_programs_once(tmp_path):
+    """A vehicle file given by its gross lift asks for its operating numbers twice (the purity
+    from the gross lift, then the finite check of the built vehicle): one program serves both
+    (the choice is an input), so a cold load exports one entry, not two, and the simulate
+    command's preparation dispatches no eager wind operation."""
+    _python("""
+        import jaxstat
+        from jaxstat import dynamics as dyn
+        v = jaxstat.load_vehicle("test-aerostat")
+        assert 0.0 < float(v.purity) <= 1.0
+        dyn.check_wind_covers(dyn.scenario_wind("thesis-sim1"), dyn.save_times(10.0, 0.5))
+    """, tmp_path)
+    assert len(_entries(tmp_path, "vehicle_operating")) == 1
+    xla = sorted(p.name.split("-")[0] for p in (tmp_path / "xla").glob("jit_*"))
+    assert xla in ([], ["jit__lambda"])  # no eager operation; at most the compiler options' trivial probe
+
+
 def test_library_entries_compile_with_the_loop_emitters_but_the_optimiser_step():
     """Every cached entry of jaxstat and the optimiser recomputes nothing and compiles with
     cache.LOOP_EMITTERS, except the optimiser's step: its reverse-mode gradient may run through a

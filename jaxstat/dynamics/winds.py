@@ -40,7 +40,8 @@ class AbstractWind(eqx.Module):
 
     def coverage(self):
         """(start, end) (s) of the times where the wind is defined by its data, or None where
-        it is defined for all times. ``simulate`` refuses a run outside it."""
+        it is defined for all times, as numpy arrays of a concrete wind (a host check:
+        ``simulate`` refuses a run outside it, and dispatches no JAX operation to know)."""
         return None
 
     def __add__(self, other):
@@ -80,7 +81,7 @@ class WindSum(AbstractWind):
         start = spans[0][0]
         end = spans[0][1]
         for s, e in spans[1:]:
-            start, end = jnp.maximum(start, s), jnp.minimum(end, e)
+            start, end = np.maximum(start, s), np.minimum(end, e)
         return start, end
 
 
@@ -121,7 +122,8 @@ class HorizontalWind(AbstractWind):
         return self.times
 
     def coverage(self):
-        return self.times[..., 0], jnp.full(self.times.shape[:-1], jnp.inf)
+        times = np.asarray(self.times)
+        return times[..., 0], np.full(times.shape[:-1], np.inf)
 
 
 class TabulatedWind(AbstractWind):
@@ -145,7 +147,8 @@ class TabulatedWind(AbstractWind):
         return self.times
 
     def coverage(self):
-        return self.times[..., 0], self.times[..., -1]
+        times = np.asarray(self.times)
+        return times[..., 0], times[..., -1]
 
 
 class StepWind(AbstractWind):
@@ -268,7 +271,7 @@ def thesis_wind(scenario, gust_amplitude=10.0):
     base = HorizontalWind(times=[0.0, 10.0, GUST_START_S, 180.0], speeds=[0.0, 10.0, 10.0, final_speed],
                           directions=[d, d, d, final_direction])
     axis = GUST_AXES[{4: "x", 5: "up", 6: "y"}.get(k, "x")]
-    amplitude = jnp.asarray(gust_amplitude, float) * (1.0 if k >= 4 else 0.0)
+    amplitude = gust_amplitude * (1.0 if k >= 4 else 0.0)  # host numbers stay host numbers (as_float)
     return WindSum((base, OneMinusCosineGust(start=GUST_START_S, duration=GUST_DURATION_S, amplitude=amplitude,
                                              axis=axis)))
 

@@ -28,18 +28,19 @@ from ._model import Aerostat, Envelope, MassProperties, Tether, with_combined_cg
 _apparent_mass_matrices = cached(apparent_mass.apparent_mass_matrices, name="apparent_mass", compiler_options=LOOP_EMITTERS)
 
 
-def _operating_numbers(vehicle: Aerostat, gross_lift_N=None):
+def _operating_numbers(vehicle: Aerostat, gross_lift_N, use_gross_lift):
     """What the host checks of a vehicle read, at its operating condition, as one program (a
     warm process runs it from the cache instead of dispatching each operation): the air density,
-    the purity (from ``gross_lift_N`` where given, else the vehicle's), the gross lift, the
-    combined CM, the hull length and whether every number of the vehicle and these is finite."""
+    the purity (from ``gross_lift_N`` where ``use_gross_lift``, else the vehicle's), the gross
+    lift, the combined CM, the hull length and whether every number of the vehicle and these is
+    finite. The choice is an input, not a key: loading a vehicle file asks both ways, of one
+    program."""
     import jax
     import jax.numpy as jnp
 
     rho = air_density(vehicle.operating.height_m, vehicle.operating.delta_T)
-    if gross_lift_N is not None:
-        vehicle = dataclasses.replace(vehicle, purity=purity_from_gross_lift(gross_lift_N, vehicle.envelope.gas_volume,
-                                                                             rho))
+    purity = purity_from_gross_lift(gross_lift_N, vehicle.envelope.gas_volume, rho)
+    vehicle = dataclasses.replace(vehicle, purity=jnp.where(use_gross_lift, purity, vehicle.purity))
     XG, ZG = vehicle.centre_of_mass(rho)
     numbers = {"rho": rho, "purity": vehicle.purity, "Bg": vehicle.gross_lift(rho), "XG": XG, "ZG": ZG,
                "length": vehicle.envelope.hull.length}
@@ -54,8 +55,8 @@ _operating = cached(_operating_numbers, name="vehicle_operating", compiler_optio
 
 def operating_numbers(vehicle: Aerostat, gross_lift_N=None) -> dict:
     """Host-side ``_operating_numbers`` of a concrete vehicle, as Python floats (``finite`` a bool)."""
-    gross = None if gross_lift_N is None else np.asarray(gross_lift_N, dtype=float)
-    numbers = _operating(vehicle, gross)
+    given = gross_lift_N is not None
+    numbers = _operating(vehicle, np.asarray(gross_lift_N if given else 1.0, dtype=float), np.asarray(given))
     return {k: (bool(v) if k == "finite" else float(v)) for k, v in numbers.items()}
 
 # ----------------------------------------------------------------------------------------
