@@ -125,6 +125,17 @@ def test_wind_table_must_cover_the_run(model2, tmp_path):
     winds = jax.vmap(lambda t0: dyn.TabulatedWind(times=jnp.stack([t0, t0 + 400.0]),
                                                   velocities=jnp.ones((2, 3))))(jnp.array([0.0, 3.0]))
     _input_error("wind", batch.simulate_batch, model2, winds, **SHORT)
+    # a traced gust on a concrete table (a vmap over amplitudes): the table is still checked, on
+    # the host; a traced table is left to the caller
+    def gusty(amplitude, times=np.array([5.0, 400.0])):
+        gust = dyn.OneMinusCosineGust(start=1.0, duration=2.0, amplitude=amplitude, axis=jnp.array([1.0, 0.0, 0.0]))
+        integrate.check_wind_covers(dyn.TabulatedWind(times=times, velocities=np.ones((2, 3))) + gust,
+                                    np.array([0.0, 350.0]))
+        return amplitude
+
+    with pytest.raises(InputError, match="covers 5 to 400 s"):
+        jax.vmap(gusty)(jnp.array([1.0, 2.0]))
+    jax.vmap(gusty)(jnp.array([1.0, 2.0]), jnp.array([[5.0, 400.0], [5.0, 400.0]]))
 
 
 # --- explicit solvers on stiff tethers (class 4) ------------------------------------------------

@@ -168,9 +168,6 @@ def _hull(args):
                              "profile")
     else:
         D = parse_float(args.diameter, "--diameter")
-    if not geometry.ThesisHull.MIN_DIAMETER <= D <= geometry.ThesisHull.MAX_DIAMETER:
-        raise InputError("--diameter", f"{D:g}: the maximum hull diameter must be between "
-                         f"{geometry.ThesisHull.MIN_DIAMETER:g} and {geometry.ThesisHull.MAX_DIAMETER:g} m")
     values = _hull_table(geometry.ThesisHull(D))
     payload = {k: float(values[k]) for k in HULL_KEYS}
     emit(args, payload)

@@ -596,12 +596,12 @@ def check_wind_covers(wind, ts):
     """Refuse (InputError "wind") a wind whose table does not cover the run's times ts[0] to
     ts[-1] (a measured series is not held outside its data): ``wind.coverage()``, where
     concrete."""
-    if not all(_concrete(leaf) for leaf in jax.tree.leaves(wind)):
-        return
     span = wind.coverage()
     if span is None:
         return
     start, end = span
+    if not (_concrete(start) and _concrete(end)):
+        return
     start, end = float(np.max(np.asarray(start))), float(np.min(np.asarray(end)))
     t0, t1 = float(ts[0]), float(ts[-1])
     slack = 1e-9 * max(1.0, abs(t1))

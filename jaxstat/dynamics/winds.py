@@ -22,7 +22,7 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
-from ..arrays import as_float
+from ..arrays import as_float, is_concrete
 from ..errors import InputError
 
 
@@ -40,14 +40,20 @@ class AbstractWind(eqx.Module):
 
     def coverage(self):
         """(start, end) (s) of the times where the wind is defined by its data, or None where
-        it is defined for all times, as numpy arrays of a concrete wind (a host check:
-        ``simulate`` refuses a run outside it, and dispatches no JAX operation to know)."""
+        it is defined for all times: numpy arrays where the wind's times are concrete (the host
+        check by which ``simulate`` refuses a run outside it dispatches no JAX operation), JAX
+        arrays where they are traced."""
         return None
 
     def __add__(self, other):
         if not isinstance(other, AbstractWind):
             return NotImplemented
         return WindSum(_parts(self) + _parts(other))
+
+
+def _xp(*values):
+    """numpy for concrete values (a host check), jax.numpy where any is traced."""
+    return np if is_concrete(*values) else jnp
 
 
 def _parts(w):
@@ -81,7 +87,8 @@ class WindSum(AbstractWind):
         start = spans[0][0]
         end = spans[0][1]
         for s, e in spans[1:]:
-            start, end = np.maximum(start, s), np.minimum(end, e)
+            xp = _xp(start, end, s, e)
+            start, end = xp.maximum(start, s), xp.minimum(end, e)
         return start, end
 
 
@@ -122,8 +129,9 @@ class HorizontalWind(AbstractWind):
         return self.times
 
     def coverage(self):
-        times = np.asarray(self.times)
-        return times[..., 0], np.full(times.shape[:-1], np.inf)
+        xp = _xp(self.times)
+        times = xp.asarray(self.times)
+        return times[..., 0], xp.full(times.shape[:-1], xp.inf)
 
 
 class TabulatedWind(AbstractWind):
@@ -147,7 +155,7 @@ class TabulatedWind(AbstractWind):
         return self.times
 
     def coverage(self):
-        times = np.asarray(self.times)
+        times = _xp(self.times).asarray(self.times)
         return times[..., 0], times[..., -1]
 
 

@@ -419,11 +419,10 @@ def build_vehicle(flat, curve_scales=None) -> Aerostat:
     """
     curve_scales = curve_scales or {}
     if flat["envelope.hull"] == "thesis":
-        D = flat["envelope.max_diameter_m"]
-        if not geometry.ThesisHull.MIN_DIAMETER <= D <= geometry.ThesisHull.MAX_DIAMETER:
-            raise InputError("envelope.max_diameter_m", f"{D:g}: must be between {geometry.ThesisHull.MIN_DIAMETER:g} "
-                             f"and {geometry.ThesisHull.MAX_DIAMETER:g} m")
-        hull = geometry.ThesisHull(D)
+        try:
+            hull = geometry.ThesisHull(flat["envelope.max_diameter_m"])
+        except InputError as e:  # the hull's own range, in the file's terms
+            raise InputError("envelope.max_diameter_m", e.message) from None
     else:
         st, rad = np.asarray(flat["envelope.hull_stations_m"]), np.asarray(flat["envelope.hull_radii_m"])
         if st.shape != rad.shape or np.any(np.diff(st) <= 0) or np.any(rad < 0):
