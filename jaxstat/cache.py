@@ -62,9 +62,10 @@ fusion emitters, which compiles the simulation 30-40% faster at the same run tim
 same numbers to rounding (docs/findings.md). Not for reverse mode through recursive
 checkpointing: its backward program recomputes steps, and under these options the
 recomputation did not round like the forward pass (a gradient 6e-4 off). Every ``cached`` entry
-of jaxstat and the optimiser passes them except the optimiser's step (its reverse-mode gradient
-may run through a simulation); ``cached`` itself defaults to XLA's options, for a caller's
-function of unknown content."""
+of jaxstat and the optimiser passes them, the optimiser's step only where its objective's terms
+recompute nothing (``optimize.objectives.AbstractTerm.recomputes``: the gust objective's
+reverse-mode gradient runs through a simulation); ``cached`` itself defaults to XLA's options,
+for a caller's function of unknown content."""
 
 
 def enabled() -> bool:
@@ -753,6 +754,13 @@ class filter_jit:
         return self.nested.lower(*args, **kwargs)
 
 
+def loop_emitters_jit(fn):
+    """``filter_jit(fn, compiler_options=LOOP_EMITTERS)`` (decorator): a library program that
+    recomputes nothing (a primal run, forward mode, implicit or scan derivatives), compiled with
+    XLA:CPU's loop emitters where it is a top-level jit."""
+    return filter_jit(fn, compiler_options=LOOP_EMITTERS)
+
+
 def _uncommitted(x):
     """x on the default device without a placement of its own (as a jit of unplaced inputs gives)."""
     import numpy as np
@@ -849,4 +857,4 @@ class _Program:
 
 
 __all__ = ["ENV_DIR", "ENV_SWITCH", "LOOP_EMITTERS", "cache_dir", "cache_info", "cached", "clear_cache", "configure",
-           "default_dir", "enabled", "entry_key", "filter_jit"]
+           "default_dir", "enabled", "entry_key", "filter_jit", "loop_emitters_jit"]

@@ -30,6 +30,7 @@ import numpy as np
 
 from .arrays import is_concrete as _is_concrete
 from .atmosphere import check_condition, density_and_validity, valid_condition
+from .cache import loop_emitters_jit
 from .constants import ISA_RHO0
 from .errors import InputError, checked
 from .statics import TrimResults, check_speed, net_static_lift, tension, trim, valid_speed
@@ -171,7 +172,7 @@ def operating_point(vehicle, speed, *, delta_T=None, height=None, rho=None, alph
                    describe=lambda i: f"at {float(speed):g} m/s, ISA{float(dT):+g} K, {float(h):g} m")
 
 
-@eqx.filter_jit
+@loop_emitters_jit
 def _operating_point(vehicle, speed, dT, h, rho, alpha, elements):
     """The callback-free core of ``operating_point`` (arrays, or None for rho and alpha)."""
     R = OperatingPointResults

@@ -79,6 +79,11 @@ class AbstractTerm(eqx.Module):
 
     name: ClassVar[str]
     unit: ClassVar[str]
+    # Does the term's reverse-mode gradient recompute part of its forward pass (a simulation's
+    # checkpointed solve)? Then the optimiser's step keeps XLA's default compilation, whose
+    # recomputation rounds like the forward pass (docs/findings.md); otherwise it compiles with
+    # jaxstat.cache.LOOP_EMITTERS, faster. A term that does not say (a user's) recomputes.
+    recomputes: ClassVar[bool] = True
 
     @abc.abstractmethod
     def __call__(self, ev: Evaluation):
@@ -143,6 +148,11 @@ class Objective(eqx.Module):
     def names(self):
         return tuple(t.label for t in self.terms)
 
+    @property
+    def recomputes(self):
+        """Whether any term's reverse-mode gradient recomputes part of its forward pass."""
+        return any(t.recomputes for t in self.terms)
+
 
 def as_objective(obj) -> Objective:
     if isinstance(obj, Objective):
@@ -158,6 +168,7 @@ class TrimTracking(AbstractTerm):
     target_deg: jnp.ndarray = eqx.field(converter=_asarray)
     name: ClassVar[str] = "trim_tracking"
     unit: ClassVar[str] = "deg2"
+    recomputes: ClassVar[bool] = False
 
     def __call__(self, ev):
         return jnp.mean((ev.alpha_deg - self.target_deg) ** 2)
@@ -171,6 +182,7 @@ class TrimBand(AbstractTerm):
     high_deg: jnp.ndarray = eqx.field(converter=_asarray)
     name: ClassVar[str] = "trim_band"
     unit: ClassVar[str] = "deg2"
+    recomputes: ClassVar[bool] = False
 
     def __call__(self, ev):
         a = ev.alpha_deg
@@ -191,6 +203,7 @@ class StabilitySlope(AbstractTerm):
     max_slope: jnp.ndarray | None = eqx.field(default=None, converter=lambda x: None if x is None else _asarray(x))
     name: ClassVar[str] = "stability_slope"
     unit: ClassVar[str] = "1/rad"
+    recomputes: ClassVar[bool] = False
 
     @property
     def label(self):
@@ -215,6 +228,7 @@ class BlowBy(AbstractTerm):
     elements: int = eqx.field(static=True, default=100)
     name: ClassVar[str] = "blowby"
     unit: ClassVar[str] = "m"
+    recomputes: ClassVar[bool] = False
 
     def __call__(self, ev):
         i = jnp.argmax(ev.speeds)
@@ -257,6 +271,7 @@ class StabilityMargin(AbstractTerm):
     elements: int = eqx.field(static=True, default=100)
     name: ClassVar[str] = "stability_margin"
     unit: ClassVar[str] = "1/s"
+    recomputes: ClassVar[bool] = False
 
     @property
     def label(self):
@@ -331,6 +346,7 @@ class GustPeakTension(AbstractTerm):
     tol: float = eqx.field(static=True, default=1e-8)
     name: ClassVar[str] = "gust_peak_tension"
     unit: ClassVar[str] = "N"
+    recomputes: ClassVar[bool] = True  # the gust run's checkpointed solve, in reverse mode
 
     def __check_init__(self):
         from jaxstat.dynamics import GUST_AXES  # the nonlinear model (diffrax) loads on first use

@@ -26,7 +26,7 @@ import numpy as np
 
 from jaxstat.arrays import as_float as _asarray
 from jaxstat.atmosphere import check_condition
-from jaxstat.cache import LOOP_EMITTERS, cached
+from jaxstat.cache import LOOP_EMITTERS, cached, loop_emitters_jit
 from jaxstat.errors import InputError, result_message, succeeded
 from jaxstat.statics import (
     SENSITIVITY_PARAMETERS,
@@ -232,7 +232,7 @@ def evaluate(problem: DesignProblem, x) -> Evaluation:
     return problem.evaluate(x)
 
 
-@eqx.filter_jit
+@loop_emitters_jit
 def term_values(problem: DesignProblem, x):
     """``problem.term_values(x)``, jitted: each objective term's unweighted value."""
     return problem.term_values(x)

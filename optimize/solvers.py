@@ -113,10 +113,26 @@ def _step_body(problem: DesignProblem, opt, method, u, state):
     return u_next, state, value, g, pg_norm
 
 
-# compiled with XLA's default options, not jaxstat.cache.LOOP_EMITTERS: the step's reverse-mode
-# gradient may run through a simulation's checkpointed loop (GustPeakTension, a user's objective),
-# which recomputes steps (docs/findings.md)
-_step = cached(_step_body, name="optimizer_step", notice="the optimiser step")
+# Two compilations of the one step. An objective whose reverse-mode gradient recomputes part of
+# its forward pass (GustPeakTension's checkpointed solve; a user's term, unless it says otherwise)
+# keeps XLA's default options, whose recomputation rounds like the forward pass
+# (docs/findings.md); the others (trim, stability, blow-by: Newton solves differentiated
+# implicitly, scans, eigenvalues) compile with jaxstat.cache.LOOP_EMITTERS, faster.
+_step_recomputing = cached(_step_body, name="optimizer_step", notice="the optimiser step")
+_step_loop_emitters = cached(_step_body, name="optimizer_step_loop_emitters", notice="the optimiser step",
+                             compiler_options=LOOP_EMITTERS)
+
+
+def step_compiler_options(problem: DesignProblem) -> dict:
+    """The XLA options the optimiser's step for ``problem`` compiles with: none where its
+    objective recomputes in reverse mode (``AbstractTerm.recomputes``), else LOOP_EMITTERS."""
+    return {} if problem.objective.recomputes else dict(LOOP_EMITTERS)
+
+
+def _step(problem: DesignProblem, opt, method, u, state):
+    """One iteration (``_step_body``), compiled as ``step_compiler_options`` says."""
+    entry = _step_loop_emitters if step_compiler_options(problem) else _step_recomputing
+    return entry(problem, opt, method, u, state)
 
 
 @dataclasses.dataclass

@@ -313,20 +313,61 @@ def test_loading_a_vehicle_file_compiles_each_of_its_host_programs_once(tmp_path
     assert xla in ([], ["jit__lambda"])  # no eager operation; at most the compiler options' trivial probe
 
 
-def test_library_entries_compile_with_the_loop_emitters_but_the_optimiser_step():
+def test_library_entries_compile_with_the_loop_emitters_but_the_recomputing_optimiser_step():
     """Every cached entry of jaxstat and the optimiser recomputes nothing and compiles with
-    cache.LOOP_EMITTERS, except the optimiser's step: its reverse-mode gradient may run through a
-    simulation's checkpointed loop, whose recomputation must round like the forward pass
-    (docs/findings.md), so it keeps XLA's defaults."""
+    cache.LOOP_EMITTERS, except the optimiser's step for an objective whose reverse-mode gradient
+    recomputes (the gust objective's checkpointed loop, whose recomputation must round like the
+    forward pass: docs/findings.md; a user's term unless it says otherwise), which keeps XLA's
+    defaults; each library term says which it is. The library's top-level jitted programs that
+    recompute nothing (eigenvalues, trim, the operating point, the settled state, ...) compile
+    with LOOP_EMITTERS too."""
     import importlib
+
+    from optimize import objectives, solvers
 
     for module in ("jaxstat.cli.statics", "jaxstat.dynamics", "jaxstat.linear", "jaxstat.statics", "jaxstat.vehicle",
                    "optimize.problem", "optimize.solvers"):
         importlib.import_module(module)
     entries = dict(cache._ENTRY_OPTIONS)
-    assert {"simulate", "trim_sweep", "sensitivities", "eigenvalue_sweep", "design_evaluation", "optimizer_step"} <= set(entries)
+    assert {"simulate", "trim_sweep", "sensitivities", "eigenvalue_sweep", "design_evaluation", "optimizer_step",
+            "optimizer_step_loop_emitters"} <= set(entries)
     assert entries.pop("optimizer_step") == {}
     assert {name: options for name, options in entries.items() if options != cache.LOOP_EMITTERS} == {}
+
+    class UsersTerm(objectives.AbstractTerm):
+        name = "users"
+        unit = "-"
+
+        def __call__(self, ev):
+            return ev.alpha.mean()
+
+    terms = {cls: cls.recomputes for cls in objectives.AbstractTerm.__subclasses__()
+             if cls.__module__ == objectives.__name__}
+    assert terms == {objectives.TrimTracking: False, objectives.TrimBand: False, objectives.StabilitySlope: False,
+                     objectives.BlowBy: False, objectives.StabilityMargin: False, objectives.GustPeakTension: True}
+
+    class Problem:  # the step's choice reads only the objective
+        def __init__(self, objective):
+            self.objective = objectives.as_objective(objective)
+
+    # the library's other top-level programs that recompute nothing (cache.loop_emitters_jit)
+    from jaxstat import operating
+    from jaxstat.dynamics import _linearise, equilibrium
+    from jaxstat.linear import eigen, response
+    from jaxstat.statics import _equilibrium
+    from jaxstat.study import _sweep
+    from optimize import problem
+    from optimize.sizing import _report
+
+    for program in (eigen._modes, eigen._split_speed, eigen._eigenvalues_for, eigen._eigenvalue_gradients,
+                    response._response, _equilibrium._trim, operating._operating_point, equilibrium.equilibrium_state,
+                    _linearise._rhs_jacobian, _sweep._evaluate, problem.term_values, _report._requirement_gradient):
+        assert isinstance(program, cache.filter_jit) and dict(program.requested) == cache.LOOP_EMITTERS, program
+
+    tracking = objectives.TrimTracking(target_deg=3.0)
+    assert solvers.step_compiler_options(Problem(tracking + objectives.BlowBy())) == cache.LOOP_EMITTERS
+    assert solvers.step_compiler_options(Problem(tracking + objectives.GustPeakTension())) == {}
+    assert solvers.step_compiler_options(Problem(tracking + UsersTerm())) == {}
 
 
 @needs_export

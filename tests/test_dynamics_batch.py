@@ -279,7 +279,9 @@ def test_forward_mode_gradients_of_responses_vs_central_fd(small_model):
         scale = np.abs(fd) + np.abs(jac[:, k]).max() * 1e-6 + 1e-9
         assert np.all(np.abs(jac[:, k] - fd) <= 2e-4 * scale + 1e-7), (k, jac[:, k], fd)
     assert np.abs(jac[0, 0]) > 1.0  # a real sensitivity (N/m)
+    # refused while the gradient is traced: jitted, nothing compiles (an eager jax.grad first
+    # compiles and runs the solve's primal part, 20-30 s cold, before the transpose refuses)
     with pytest.raises(ValueError, match="[Rr]everse-mode"):
-        jax.grad(lambda p: responses(p)[0])(p0)
+        jax.jit(jax.grad(lambda p: responses(p)[0]))(p0)
     with pytest.raises(InputError, match="adjoint"):
         dyn.simulate(model, wind, duration=1.0, adjoint="backward")

@@ -236,5 +236,8 @@ def test_equilibrium_with_a_singular_jacobian_is_a_failed_solve(case, monkeypatc
 
     model, _, _, _ = case
     monkeypatch.setattr(equilibrium, "pivoted_inverse", lambda a: jnp.full_like(a, jnp.nan))
-    _, result = equilibrium.equilibrium_state.__wrapped__(model, jnp.array([10.0, 0.0, 0.0]))
+    # a new function, so a fresh trace that sees the patch (a jit of ``__wrapped__`` itself would
+    # reuse the trace JAX keeps for that function); jitted, not run op by op (300 programs cold)
+    settle = eqx.filter_jit(lambda m, w: equilibrium.equilibrium_state.__wrapped__(m, w))
+    _, result = settle(model, jnp.array([10.0, 0.0, 0.0]))
     assert result == optx.RESULTS.singular

@@ -4,11 +4,11 @@
 
 from __future__ import annotations
 
-import equinox as eqx
 import jax
 import jax.numpy as jnp
 import numpy as np
 
+from ..cache import loop_emitters_jit
 from ..errors import raise_if_failed
 from .equilibrium import equilibrium_state
 from .model import DynamicsModel
@@ -23,6 +23,12 @@ LONGITUDINAL_ENVELOPE = (0, 2, 4, 7, 9, 11)
 LATERAL_ENVELOPE = (1, 3, 5, 6, 8, 10)
 
 
+@loop_emitters_jit
+def _rhs_jacobian(model, state, wind):
+    """d(rhs)/dy at (0, state) in ``wind`` (forward mode; one program, traced once per model structure)."""
+    return jax.jacfwd(lambda z: model.rhs(0.0, z, wind))(state)
+
+
 def linearise(model: DynamicsModel, wind_velocity, state=None):
     """(J, state): the Jacobian d(rhs)/dy (jax.jacfwd, state_size x state_size) about the
     steady equilibrium in the constant wind ``wind_velocity`` (3,) (``equilibrium_state``
@@ -33,7 +39,7 @@ def linearise(model: DynamicsModel, wind_velocity, state=None):
         state, result = equilibrium_state(model, wind_velocity)
         raise_if_failed(result, "equilibrium")
     wind = ConstantWind(velocity=wind_velocity)
-    J = eqx.filter_jit(lambda m, y, w: jax.jacfwd(lambda z: m.rhs(0.0, z, w))(y))(model, state, wind)
+    J = _rhs_jacobian(model, state, wind)
     return J, state
 
 

@@ -5,18 +5,18 @@ from __future__ import annotations
 
 import math
 
-import equinox as eqx
 import jax
 import jax.numpy as jnp
 import optimistix as optx
 
+from ..cache import loop_emitters_jit
 from ..numerics import pivoted_inverse
 from ..operating import operating_point
 from .model import DynamicsModel, body_to_earth
 from .winds import ConstantWind
 
 
-@eqx.filter_jit
+@loop_emitters_jit
 def equilibrium_state(model: DynamicsModel, wind_velocity, *, guess=None, rtol=1e-10, atol=1e-8, max_steps=100):
     """The state at rest in a constant wind (3,) (m/s, earth axes): every velocity and rate
     zero, and the Euler angles, the CM position and the node positions such that every

@@ -17,7 +17,7 @@ import jax.numpy as jnp
 import numpy as np
 
 from ..arrays import is_concrete as _concrete
-from ..cache import LOOP_EMITTERS, cached
+from ..cache import LOOP_EMITTERS, cached, loop_emitters_jit
 from ..errors import InputError, checked, raise_if_failed
 from ..numerics import smooth_max
 from ..operating import OperatingPointResults, check_operating_condition, operating_point
@@ -148,7 +148,7 @@ def modes(vehicle, speed, *, delta_T=None, elements=CABLE_ELEMENTS, thesis_later
     return checked(out, result, "operating point", throw=throw, describe=_describe(speed, delta_T))
 
 
-@eqx.filter_jit
+@loop_emitters_jit
 def _modes(vehicle, speed, *, delta_T=None, elements=CABLE_ELEMENTS, thesis_lateral_quirk=False):
     op = operating_point(vehicle, speed, delta_T=delta_T, elements=elements, throw=False)
     AG = longitudinal_matrix(vehicle, op)
@@ -255,7 +255,7 @@ def split_speed(vehicle, lower=1.0, upper=25.0, *, family="longitudinal", delta_
                    describe=lambda i: f"between {float(lower):g} and {float(upper):g} m/s: no split speed")
 
 
-@eqx.filter_jit
+@loop_emitters_jit
 def _split_speed(vehicle, lower, upper, *, family, delta_T, points, iterations, elements):
     matrix = select_family(family, longitudinal_matrix, lateral_matrix)
     R = OperatingPointResults
@@ -342,7 +342,7 @@ def eigenvalues_for(vehicle, speed, params=None, *, delta_T=None, elements=CABLE
     return checked((lg, la), result, "operating point", throw=throw, describe=_describe(speed, delta_T))
 
 
-@eqx.filter_jit
+@loop_emitters_jit
 def _eigenvalues_for(vehicle, speed, params, *, delta_T, elements, thesis_lateral_quirk):
     return _eigenvalues_at(with_design_parameters(vehicle, params), speed, delta_T, elements, thesis_lateral_quirk)
 
@@ -360,7 +360,7 @@ def eigenvalue_gradients(vehicle, speed, *, delta_T=None, elements=CABLE_ELEMENT
     return checked(jac, result, "operating point", throw=throw, describe=_describe(speed, delta_T))
 
 
-@eqx.filter_jit
+@loop_emitters_jit
 def _eigenvalue_gradients(vehicle, speed, *, delta_T, elements):
     def real_parts(p):
         lg, la, result = _eigenvalues_at(with_design_parameters(vehicle, p), speed, delta_T, elements, False)

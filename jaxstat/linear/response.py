@@ -7,11 +7,11 @@ eq 4.45 is the real part of the complex one); x(t) = expm(A t) x0 (matrix expone
 
 from __future__ import annotations
 
-import equinox as eqx
 import jax
 import jax.numpy as jnp
 import numpy as np
 
+from ..cache import loop_emitters_jit
 from ..errors import InputError, raise_if_failed
 from ..operating import operating_point
 from .model import (
@@ -106,7 +106,7 @@ def disturbance_response(vehicle, case, *, speed=5.0, duration=100.0, points=100
     return family, t, x
 
 
-@eqx.filter_jit
+@loop_emitters_jit
 def _response(vehicle, speed, x0, duration, points, family, method, delta_T, thesis_lateral_quirk):
     op = operating_point(vehicle, speed, delta_T=delta_T, throw=False)
     lateral = lambda v, o: lateral_matrix(v, o, thesis_lateral_quirk=thesis_lateral_quirk)  # noqa: E731

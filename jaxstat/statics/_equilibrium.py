@@ -20,7 +20,7 @@ import numpy as np
 
 from ..aero import coefficient_slopes, transfer_to_cm
 from ..atmosphere import check_condition, density_and_validity
-from ..cache import LOOP_EMITTERS, cached
+from ..cache import LOOP_EMITTERS, cached, loop_emitters_jit
 from ..constants import ISA_RHO0
 from ..errors import InputError, checked
 from ..numerics.implicit import implicit_root, no_gradient
@@ -261,7 +261,7 @@ def trim(vehicle: Aerostat, speed, *, delta_T=None, rho=None, approximate=False,
                    describe=lambda i: f"at {float(np.ravel(np.asarray(speed))[i]):g} m/s")
 
 
-@eqx.filter_jit
+@loop_emitters_jit
 def _trim(vehicle: Aerostat, speed, rho, ok, *, approximate=False):
     """The callback-free core of ``trim`` at a checked condition (``trim_condition``)."""
     alpha, result = trim_alpha(vehicle, speed, rho, approximate=approximate)

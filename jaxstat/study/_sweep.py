@@ -19,6 +19,7 @@ import jax.numpy as jnp
 import numpy as np
 
 from .. import batch
+from ..cache import loop_emitters_jit
 from ..errors import InputError
 from ..linear import margin_of_points
 from ..operating import operating_point
@@ -52,7 +53,7 @@ def _margin(vehicle, speeds):
 _QUANTITY = {"stability-margin": _margin, "trim-deg": _trim_deg, "blowby-m": _blowby}
 
 
-@eqx.filter_jit
+@loop_emitters_jit
 def _evaluate(vehicles, speeds, quantity):
     return eqx.filter_vmap(lambda v: _QUANTITY[quantity](v, speeds))(vehicles)
 

@@ -8,6 +8,8 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
+from jaxstat.cache import loop_emitters_jit
+
 from ._problem import CONSTRAINTS, SENSE, SizingProblem
 from ._solver import SizingSolution
 
@@ -54,7 +56,7 @@ def _lagrangian(problem, x, lam, f_ref):
     return problem.objective(x) - f_ref * jnp.dot(lam, problem.constraint_vector(x))
 
 
-@eqx.filter_jit
+@loop_emitters_jit  # forward mode recomputes nothing (docs/findings.md)
 def _requirement_gradient(problem, x, lam, f_ref):
     def at(e):
         req = problem.requirements
