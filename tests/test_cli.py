@@ -190,6 +190,13 @@ def _imported_by(*argv):
     return r.stdout, names
 
 
+def test_hull_help_states_the_diameter_range_the_model_accepts():
+    from jaxstat.geometry import ThesisHull
+
+    out, _ = _imported_by("hull", "--help")
+    assert f"from {ThesisHull.MIN_DIAMETER:g} to {ThesisHull.MAX_DIAMETER:g}" in " ".join(out.split())
+
+
 @pytest.mark.parametrize("argv", [["--help"], ["simulate", "--help"]])
 def test_help_imports_no_diffrax_optax_matplotlib(argv):
     out, names = _imported_by(*argv)

@@ -8,6 +8,7 @@ import numpy as np
 
 from ..cache import LOOP_EMITTERS, cached
 from ..errors import InputError, raise_if_failed
+from ..geometry import ThesisHull
 from .common import (
     add_output_options,
     add_vehicle_options,
@@ -326,7 +327,9 @@ def register(sub):
     p.set_defaults(func=_atmosphere)
 
     p = sub.add_parser("hull", help="hull geometry integrals of the thesis profile")
-    p.add_argument("--diameter", default=None, help="maximum hull diameter Dh, m (default: the vehicle's)")
+    p.add_argument("--diameter", default=None,
+                   help=f"maximum hull diameter Dh, m, from {ThesisHull.MIN_DIAMETER:g} to {ThesisHull.MAX_DIAMETER:g} "
+                        "(default: the vehicle's)")
     add_vehicle_options(p)
     add_output_options(p, plot=False)
     p.set_defaults(func=_hull)
