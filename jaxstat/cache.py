@@ -740,11 +740,13 @@ class filter_jit:
 
     def __call__(self, *args, **kwargs):
         top = self._top_level()
-        if top is self.nested:
-            return top(*args, **kwargs)
+        # A traced input means another trace: JAX would trace fn, then refuse the options when it
+        # stages the nested jit, and fn would be traced a second time, as ``nested``.
+        if top is self.nested or any(isinstance(leaf, jax.core.Tracer) for leaf in jax.tree.leaves((args, kwargs))):
+            return self.nested(*args, **kwargs)
         try:
             return top(*args, **kwargs)
-        except ValueError as e:  # inside another trace: "can only be passed to top-level jax.jit"
+        except ValueError as e:  # inside another trace with no traced input: "can only be passed to top-level jax.jit"
             if "compiler_options" not in str(e):
                 raise
             return self.nested(*args, **kwargs)

@@ -370,6 +370,29 @@ def test_library_entries_compile_with_the_loop_emitters_but_the_recomputing_opti
     assert solvers.step_compiler_options(Problem(tracking + UsersTerm())) == {}
 
 
+def test_a_jit_with_compiler_options_inside_another_trace_traces_its_function_once():
+    """Called with traced inputs (inside an outer jit), ``cache.filter_jit`` goes straight to its
+    plain nested jit: the library's eigenvalue, trim and operating-point programs run inside
+    every cached program's trace, and trying the top-level jit first traced each of them twice
+    (JAX refuses the options only when it stages the nested call)."""
+    import jax
+    import jax.numpy as jnp
+
+    traces = []
+
+    @cache.loop_emitters_jit
+    def f(x):
+        traces.append(1)
+        return jnp.sin(x) * 2.0
+
+    assert float(f(1.0)) == pytest.approx(2.0 * np.sin(1.0), rel=1e-15) and len(traces) == 1
+    traces.clear()
+    assert float(jax.jit(lambda x: f(x) + 1.0)(2.0)) == pytest.approx(2.0 * np.sin(2.0) + 1.0, rel=1e-15)
+    assert len(traces) == 1
+    traces.clear()
+    assert float(jax.jit(lambda x: f(3.0) + x)(2.0)) == pytest.approx(2.0 * np.sin(3.0) + 2.0, rel=1e-15)  # no traced input
+
+
 @needs_export
 @pytest.mark.parametrize("switch", ["on", "off"])
 def test_compiler_options_key_the_executable_and_allow_an_outer_jit(tmp_path, switch):
