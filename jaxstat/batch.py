@@ -29,7 +29,7 @@ from .dynamics import (
     save_times,
     solve,
 )
-from .cache import LOOP_EMITTERS, filter_jit
+from .cache import LOOP_EMITTERS, cached
 from .errors import InputError
 
 
@@ -115,8 +115,12 @@ def _solve_batch_body(models, winds, y0, ts, config, batch_model, batch_wind):
     return traj, ~traj.ok
 
 
-# a batch of runs recomputes nothing (a derivative through it is the caller's, under its own jit)
-_solve_batch = filter_jit(_solve_batch_body, compiler_options=LOOP_EMITTERS)
+# A batch of runs recomputes nothing (a derivative through it is the caller's, under its own
+# jit). A cached entry: a warm Monte Carlo study, or a study's worker process, loads the compiled
+# batch instead of tracing diffrax's loop again; a batch sharded over several devices runs
+# under jit (``cache.cached``).
+_solve_batch = cached(_solve_batch_body, name="simulate_batch", notice="simulate_batch",
+                      compiler_options=LOOP_EMITTERS)
 
 
 def failure_codes(traj):

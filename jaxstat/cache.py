@@ -306,10 +306,28 @@ def _stable_repr(value) -> str:
     return text
 
 
+def _spread(leaf):
+    """The sharding of an input array placed on several devices (a batch sharded over a mesh),
+    else None: the artefact is then lowered for that many devices."""
+    sharding = getattr(leaf, "sharding", None)
+    return sharding if sharding is not None and len(sharding.device_set) > 1 else None
+
+
+def _layout(leaf) -> str:
+    """The key's part for an array's placement: empty on one device, else the number of devices
+    and how the array is split over them."""
+    sharding = _spread(leaf)
+    if sharding is None:
+        return ""
+    mesh = getattr(sharding, "mesh", None)
+    return (f"/{type(sharding).__name__}{len(sharding.device_set)}:{getattr(sharding, 'spec', '')}:"
+            f"{dict(getattr(mesh, 'shape', {}))}")
+
+
 def entry_key(name, treedef, leaves, *, versions=None, source_hash=None, platform=None, x64=None) -> str:
     """The store's key (hex sha256) of a call of entry ``name`` with the flattened inputs
-    (``treedef``, ``leaves``): arrays count by shape, dtype and weak type, other leaves by
-    their repr. The environment's versions, source hash, platform and x64 default to this
+    (``treedef``, ``leaves``): arrays count by shape, dtype, weak type and placement over
+    devices (``_layout``), other leaves by their repr. The environment's versions, source hash, platform and x64 default to this
     process's (the arguments are for tests). Raises ``_NotExportable`` for an unstable repr, or
     for a class among the inputs whose code the key does not cover (``_code_in_key``)."""
     import equinox as eqx
@@ -338,7 +356,7 @@ def entry_key(name, treedef, leaves, *, versions=None, source_hash=None, platfor
     for leaf in leaves:
         if eqx.is_array(leaf):
             weak = bool(getattr(leaf, "weak_type", False))
-            parts.append(f"a{tuple(leaf.shape)}{leaf.dtype}{'w' if weak else ''}")
+            parts.append(f"a{tuple(leaf.shape)}{leaf.dtype}{'w' if weak else ''}{_layout(leaf)}")
         else:
             parts.append(_stable_repr(leaf))
     return hashlib.sha256("\x1f".join(parts).encode()).hexdigest()
@@ -511,7 +529,7 @@ def _export(fn, name, key, treedef, leaves, array_index):
         specs.append(_encode(fn(*args, **kwargs), out))
         return out
 
-    shapes = [jax.ShapeDtypeStruct(leaves[i].shape, leaves[i].dtype,
+    shapes = [jax.ShapeDtypeStruct(leaves[i].shape, leaves[i].dtype, sharding=_spread(leaves[i]),
                                    weak_type=bool(getattr(leaves[i], "weak_type", False))) for i in array_index]
     exported = jax.export.export(jax.jit(flat))(*shapes)
     body = bytes(exported.serialize())

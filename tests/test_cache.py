@@ -384,11 +384,11 @@ def test_library_entries_compile_with_the_loop_emitters_but_the_recomputing_opti
 
     from optimize import objectives, solvers
 
-    for module in ("jaxstat.cli.statics", "jaxstat.dynamics", "jaxstat.linear", "jaxstat.statics", "jaxstat.vehicle",
+    for module in ("jaxstat.batch", "jaxstat.cli.statics", "jaxstat.dynamics", "jaxstat.linear", "jaxstat.statics", "jaxstat.vehicle",
                    "optimize.problem", "optimize.solvers"):
         importlib.import_module(module)
     entries = dict(cache._ENTRY_OPTIONS)
-    assert {"simulate", "trim_sweep", "sensitivities", "eigenvalue_sweep", "design_evaluation", "optimizer_step",
+    assert {"simulate", "simulate_batch", "trim_sweep", "sensitivities", "eigenvalue_sweep", "design_evaluation", "optimizer_step",
             "optimizer_step_loop_emitters"} <= set(entries)
     assert entries.pop("optimizer_step") == {}
     assert {name: options for name, options in entries.items() if options != cache.LOOP_EMITTERS} == {}
@@ -484,19 +484,34 @@ def test_compiler_options_key_the_executable_and_allow_an_outer_jit(tmp_path, sw
 
 def test_outputs_are_not_placed_on_a_device_in_a_process_with_several(tmp_path):
     """With several devices a cached program's outputs carry no placement of their own (as
-    under jit), so that they can meet an array sharded over the devices."""
+    under jit), so that they can meet an array sharded over the devices; a call with an input
+    sharded over them is its own entry (the key names the placement), lowered for that many
+    devices, and gives the numbers of the unsharded call."""
     proc = _python("""
         import jax
         jax.config.update("jax_num_cpu_devices", 2)
+        import jax.numpy as jnp
         import numpy as np
         import jaxstat
+        from jaxstat import cache
         from jaxstat.atmosphere import air_density
         rho = air_density(1000.0, 15.0)
         mesh = jax.sharding.Mesh(np.array(jax.devices()), ("b",))
         batch = jax.device_put(np.ones(2), jax.sharding.NamedSharding(mesh, jax.sharding.PartitionSpec("b")))
         print(rho.committed, float(jax.jit(lambda r, b: r * b)(rho, batch)[0]) == float(rho))
+
+        @cache.cached(name="shardprobe")
+        def f(x, t):
+            return jax.vmap(lambda a: jnp.cumsum(jnp.sin(a * t)))(x), jnp.sum(x)
+
+        t = np.linspace(0.0, 1.0, 3)
+        whole, spread = np.linspace(1.0, 2.0, 4), jax.device_put(np.linspace(1.0, 2.0, 4), batch.sharding)
+        keys = {cache.entry_key("shardprobe", *jax.tree.flatten(((x, t), {}))[::-1]) for x in (whole, spread)}
+        a, b = f(whole, t), f(spread, t)
+        print(len(keys), np.array_equal(a[0], b[0]) and float(a[1]) == float(b[1]), len(b[0].sharding.device_set))
         """, tmp_path)
-    assert proc.stdout.split() == ["False", "True"]
+    assert proc.stdout.split() == ["False", "True", "2", "True", "2"]
+    assert len(_entries(tmp_path, "shardprobe")) == 2
 
 
 # The jaxstat functions that run while JAX traces (a profiler hook; the cache's own wrapper aside).
