@@ -49,16 +49,17 @@ os.environ.setdefault("MPLBACKEND", "Agg")
 # have compiled by then (the same vehicles and problem structures: notebook 08's sizing
 # evaluation is test_sizing.py's) instead of compiling them again.
 SPREAD = {"test_notebooks.py"}
-SECONDS = {  # 2026-12-18, the warm full suite under -n 2 (--durations=0, summed per unit), rounded
-    "test_cache.py": 111, "test_study.py": 61, "test_dynamics_batch.py": 58, "test_dynamics_compile.py": 38,
-    "test_tether.py": 21, "test_optimize.py": 20, "test_sizing.py": 18, "test_architecture.py": 17,
-    "test_no_callbacks.py": 15, "test_design.py": 14, "test_linear.py": 12, "test_cli.py": 11, "test_rosenbrock.py": 11,
-    "test_reliability_statics.py": 11, "test_equilibrium.py": 9, "test_dynamics.py": 9, "test_reliability_tether.py": 8,
-    "test_foundation.py": 8, "test_cli_property.py": 7, "test_reliability_dynamics.py": 5, "test_vehicle_cli.py": 3,
-    "test_bench_plain.py": 2, "test_flight_trial.py": 1,
-    "test_notebook_runs[08_sizing]": 23, "test_notebook_runs[05_linear]": 12, "test_notebook_runs[04_tether]": 10,
-    "test_notebook_runs[06_design_optimisation]": 8, "test_notebook_runs[07_nonlinear]": 7,
-    "test_notebook_runs[01_inputs]": 6, "test_notebook_runs[03_equilibrium]": 5,
+SECONDS = {  # 2026-12-22, the warm full suite under -n 2 (--durations=0, summed per unit), rounded
+    "test_cache.py": 112, "test_study.py": 47, "test_dynamics_compile.py": 40, "test_dynamics_batch.py": 35,
+    "test_tether.py": 20, "test_optimize.py": 19, "test_no_callbacks.py": 18, "test_sizing.py": 17,
+    "test_architecture.py": 17, "test_design.py": 15, "test_cli.py": 14, "test_rosenbrock.py": 13,
+    "test_linear.py": 12, "test_equilibrium.py": 11, "test_dynamics.py": 10, "test_reliability_statics.py": 9,
+    "test_cli_property.py": 8, "test_reliability_tether.py": 8, "test_foundation.py": 8,
+    "test_reliability_dynamics.py": 2, "test_bench_plain.py": 2, "test_vehicle_cli.py": 2, "test_flight_trial.py": 2,
+    "test_notebook_runs[08_sizing]": 26, "test_notebook_runs[05_linear]": 13,
+    "test_notebook_runs[06_design_optimisation]": 12, "test_notebook_runs[04_tether]": 12,
+    "test_notebook_runs[07_nonlinear]": 7, "test_notebook_runs[01_inputs]": 7,
+    "test_notebook_runs[03_equilibrium]": 6,
 }
 
 

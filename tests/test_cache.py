@@ -157,10 +157,17 @@ def test_source_hash_covers_the_library():
 
 
 # --- whole processes ----------------------------------------------------------------------
+@pytest.fixture(scope="module")
+def uncached_trim(tmp_path_factory):
+    """TRIM's output with the cache off, and the cache directory that run was given."""
+    target = tmp_path_factory.mktemp("off") / "cache"
+    return _run(TRIM, target, JAXSTAT_CACHE="off").stdout, target
+
+
 @needs_export
-def test_cached_run_matches_uncached_and_corrupt_entries_recover(tmp_path):
+def test_cached_run_matches_uncached_and_corrupt_entries_recover(tmp_path, uncached_trim):
     cold_dir = tmp_path / "cache"
-    plain = _run(TRIM, tmp_path / "unused", JAXSTAT_CACHE="off").stdout
+    plain = uncached_trim[0]
     cold = _run(TRIM, cold_dir).stdout
     [entry] = _entries(cold_dir, "trim_sweep")
     warm = _run(TRIM, cold_dir).stdout
@@ -177,10 +184,9 @@ def test_cached_run_matches_uncached_and_corrupt_entries_recover(tmp_path):
     _assert_same(plain, _run(TRIM, cold_dir).stdout)
 
 
-def test_cache_off_writes_nothing(tmp_path):
-    target = tmp_path / "cache"
-    _run(TRIM, target, JAXSTAT_CACHE="off")
-    assert not target.exists()
+def test_cache_off_writes_nothing(uncached_trim):
+    output, target = uncached_trim
+    assert json.loads(output) and not target.exists()
 
 
 def test_import_writes_nothing(tmp_path):
@@ -196,15 +202,23 @@ def test_user_compilation_cache_dir_is_respected(tmp_path):
     assert out.strip() == str(theirs)
 
 
-def test_cache_info_and_clear(tmp_path):
+def test_cache_info_and_clear(tmp_path, monkeypatch, capsys):
+    from jaxstat.cli import main
+
     target = tmp_path / "cache"
-    info = json.loads(_run(["cache", "info", "--json"], target).stdout)
+    monkeypatch.setenv(cache.ENV_DIR, str(target))
+
+    def here(*args):  # the maintenance commands in this process (they read the directory named then)
+        assert main(list(args)) == 0
+        return capsys.readouterr().out
+
+    info = json.loads(here("cache", "info", "--json"))
     assert info == {"dir": str(target), "entries": 0, "bytes": 0}
-    _run(["atmosphere", "--height", "1000", "--json"], target)
-    info = json.loads(_run(["cache", "info", "--json"], target).stdout)
+    _run(["atmosphere", "--height", "1000", "--json"], target)  # a process of its own writes the entries
+    info = json.loads(here("cache", "info", "--json"))
     assert info["dir"] == str(target) and info["entries"] > 0 and info["bytes"] > 0
-    assert "removed" in _run(["cache", "clear"], target).stdout
-    assert json.loads(_run(["cache", "info", "--json"], target).stdout)["entries"] == 0
+    assert "removed" in here("cache", "clear")
+    assert json.loads(here("cache", "info", "--json"))["entries"] == 0
 
 
 def test_default_dir_follows_the_platform(monkeypatch, tmp_path):

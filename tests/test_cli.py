@@ -2,6 +2,7 @@
 message), library argument names mapped to flags, one line and exit status 2, no traceback,
 and ``jaxstat --help`` without diffrax or matplotlib."""
 
+import functools
 import io
 import json
 import pathlib
@@ -177,8 +178,10 @@ def test_vehicle_key_errors_print_the_key():
 
 
 # --- one package, light --help ------------------------------------------------------------
+@functools.lru_cache(maxsize=None)
 def _imported_by(*argv):
-    """The top-level modules imported by ``python -X importtime -m jaxstat.cli ARGV``."""
+    """The top-level modules imported by ``python -X importtime -m jaxstat.cli ARGV`` (one
+    process per ARGV: the tests that read the same --help share it)."""
     r = subprocess.run([sys.executable, "-X", "importtime", "-m", "jaxstat.cli", *argv], capture_output=True,
                        text=True, cwd=ROOT)
     assert r.returncode == 0, r.stderr[-2000:]

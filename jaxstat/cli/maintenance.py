@@ -19,7 +19,8 @@ from ..errors import InputError, SolveError
 from .common import emit, note
 
 # The README's commands ("Commands" section), without their --plot/--out (warm writes nothing
-# but the cache). montecarlo is left out: its batches are compiled per chunk under vmap.
+# but the cache). montecarlo runs one chunk of the README's size: its batch is compiled per chunk
+# size (and device count), and every chunk of the README's 1000 runs loads that program.
 WARM_COMMANDS = {
     "atmosphere": ["atmosphere", "--height", "1000", "--delta-t", "15", "--json"],
     "hull": ["hull", "--diameter", "11.1", "--json"],
@@ -32,11 +33,14 @@ WARM_COMMANDS = {
     "stability": ["stability", "--speed", "5,20", "--json"],
     "response": ["response", "--case", "LO1", "--speed", "5", "--duration", "100", "--json"],
     "simulate": ["simulate", "--scenario", "thesis-sim1", "--duration", "350", "--nodes", "10", "--json"],
+    "montecarlo": ["montecarlo", "--scenario", "gust", "--runs", "100", "--chunk", "100", "--json"],
     "confluence": ["confluence", "--speeds", "0:25:5", "--target-trim-deg", "3", "--bounds", "XC=5:25",
                    "--bounds", "ZC=6:15", "--json"],
     "cg": ["cg", "--speeds", "0:25:5", "--target-trim-deg", "3", "--bounds", "XG=16:20", "--json"],
 }
-OPTIMIZER_COMMANDS = ("confluence", "cg")
+# Run in a process of their own: the optimiser's command line, and montecarlo, which shares its
+# chunks over this machine's cores as JAX devices (set before a process's first computation).
+OWN_PROCESS = {"confluence": "optimize.cli", "cg": "optimize.cli", "montecarlo": "jaxstat.cli"}
 
 
 def _cache_info(args):
@@ -60,8 +64,8 @@ def _run_one(name):
     """Run one README command; returns (exit status, seconds, the last line of its stderr)."""
     argv = WARM_COMMANDS[name]
     start = time.perf_counter()
-    if name in OPTIMIZER_COMMANDS:
-        proc = subprocess.run([sys.executable, "-m", "optimize.cli", *argv], stdout=subprocess.DEVNULL,
+    if name in OWN_PROCESS:
+        proc = subprocess.run([sys.executable, "-m", OWN_PROCESS[name], *argv], stdout=subprocess.DEVNULL,
                               stderr=subprocess.PIPE, text=True)
         code, err = proc.returncode, proc.stderr
     else:
