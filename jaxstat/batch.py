@@ -117,8 +117,8 @@ def _solve_batch_body(models, winds, y0, ts, config, batch_model, batch_wind):
 
 # A batch of runs recomputes nothing (a derivative through it is the caller's, under its own
 # jit). A cached entry: a warm Monte Carlo study, or a study's worker process, loads the compiled
-# batch instead of tracing diffrax's loop again; a batch sharded over several devices runs
-# under jit (``cache.cached``).
+# batch instead of tracing diffrax's loop again; a batch sharded over several devices is its own
+# entry, exported for that many devices (``cache._layout``).
 _solve_batch = cached(_solve_batch_body, name="simulate_batch", notice="simulate_batch",
                       compiler_options=LOOP_EMITTERS)
 

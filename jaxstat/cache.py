@@ -327,9 +327,10 @@ def _layout(leaf) -> str:
 def entry_key(name, treedef, leaves, *, versions=None, source_hash=None, platform=None, x64=None) -> str:
     """The store's key (hex sha256) of a call of entry ``name`` with the flattened inputs
     (``treedef``, ``leaves``): arrays count by shape, dtype, weak type and placement over
-    devices (``_layout``), other leaves by their repr. The environment's versions, source hash, platform and x64 default to this
-    process's (the arguments are for tests). Raises ``_NotExportable`` for an unstable repr, or
-    for a class among the inputs whose code the key does not cover (``_code_in_key``)."""
+    devices (``_layout``), other leaves by their repr. The environment's versions, source
+    hash, platform and x64 default to this process's (the arguments are for tests). Raises
+    ``_NotExportable`` for an unstable repr, or for a class among the inputs whose code the key
+    does not cover (``_code_in_key``)."""
     import equinox as eqx
 
     structure = str(treedef)

@@ -398,12 +398,12 @@ def test_library_entries_compile_with_the_loop_emitters_but_the_recomputing_opti
 
     from optimize import objectives, solvers
 
-    for module in ("jaxstat.batch", "jaxstat.cli.statics", "jaxstat.dynamics", "jaxstat.linear", "jaxstat.statics", "jaxstat.vehicle",
-                   "optimize.problem", "optimize.solvers"):
+    for module in ("jaxstat.batch", "jaxstat.cli.statics", "jaxstat.dynamics", "jaxstat.linear", "jaxstat.statics",
+                   "jaxstat.study", "jaxstat.vehicle", "optimize.problem", "optimize.solvers"):
         importlib.import_module(module)
     entries = dict(cache._ENTRY_OPTIONS)
-    assert {"simulate", "simulate_batch", "trim_sweep", "sensitivities", "eigenvalue_sweep", "design_evaluation", "optimizer_step",
-            "optimizer_step_loop_emitters"} <= set(entries)
+    assert {"simulate", "simulate_batch", "sweep_evaluation", "trim_sweep", "sensitivities", "eigenvalue_sweep",
+            "design_evaluation", "optimizer_step", "optimizer_step_loop_emitters"} <= set(entries)
     assert entries.pop("optimizer_step") == {}
     assert {name: options for name, options in entries.items() if options != cache.LOOP_EMITTERS} == {}
 
@@ -428,13 +428,12 @@ def test_library_entries_compile_with_the_loop_emitters_but_the_recomputing_opti
     from jaxstat.dynamics import _linearise, equilibrium
     from jaxstat.linear import eigen, response
     from jaxstat.statics import _equilibrium
-    from jaxstat.study import _sweep
     from optimize import problem
     from optimize.sizing import _report
 
     for program in (eigen._modes, eigen._split_speed, eigen._eigenvalues_for, eigen._eigenvalue_gradients,
                     response._response, _equilibrium._trim, operating._operating_point, equilibrium.equilibrium_state,
-                    _linearise._rhs_jacobian, _sweep._evaluate, problem.term_values, _report._requirement_gradient):
+                    _linearise._rhs_jacobian, problem.term_values, _report._requirement_gradient):
         assert isinstance(program, cache.filter_jit) and dict(program.requested) == cache.LOOP_EMITTERS, program
 
     tracking = objectives.TrimTracking(target_deg=3.0)

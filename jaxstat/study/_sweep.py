@@ -19,7 +19,7 @@ import jax.numpy as jnp
 import numpy as np
 
 from .. import batch
-from ..cache import loop_emitters_jit
+from ..cache import LOOP_EMITTERS, cached
 from ..errors import InputError
 from ..linear import margin_of_points
 from ..operating import operating_point
@@ -53,7 +53,9 @@ def _margin(vehicle, speeds):
 _QUANTITY = {"stability-margin": _margin, "trim-deg": _trim_deg, "blowby-m": _blowby}
 
 
-@loop_emitters_jit
+# A cached entry (as the Monte Carlo batch): a warm sweep, or a study's worker process, loads
+# the compiled chunk instead of tracing the trim, operating-point and eigenvalue solves again.
+@cached(name="sweep_evaluation", notice="sweep", compiler_options=LOOP_EMITTERS)
 def _evaluate(vehicles, speeds, quantity):
     return eqx.filter_vmap(lambda v: _QUANTITY[quantity](v, speeds))(vehicles)
 
