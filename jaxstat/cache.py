@@ -12,11 +12,14 @@ Two stores, one directory (``cache_dir()``):
   runs it: nothing is traced, lowered or compiled. Where the executable is missing or does not
   load, the artefact is compiled again (and its executable rewritten); where that is missing
   too, the function is traced and exported. An entry is keyed by its name, the jaxstat version
-  and a hash of jaxstat's (and the optimiser's) source files, the JAX-family versions, x64, the
-  backend platform, the input structure, leaf shapes and dtypes and the static (non-array)
-  inputs: a changed program is a miss, never a stale hit. A key cannot tell the code of a class
-  defined outside jaxstat (a script's wind, a user's objective term), only its name, so a call
-  with one among its inputs is not stored and runs under jit. An executable is keyed as well by the
+  and a hash of jaxstat's (and the optimiser's) source files, the versions of numpy and the JAX
+  family, x64 and the rest of JAX's trace configuration (dtype promotion, matmul precision, ...:
+  what JAX's own jit cache keys), the backend platform, the input structure, leaf shapes and
+  dtypes and the static (non-array) inputs: a changed program is a miss, never a stale hit. A
+  key cannot tell the code of a class defined outside jaxstat (a script's wind, a user's
+  objective term), only its name, so a call with one among its inputs is not stored and runs
+  under jit; so does a call under an active mesh or other JAX context, or with JAX's
+  ``debug_nans``, ``debug_infs`` or ``disable_jit`` on. An executable is keyed as well by the
   machine it was compiled on (CPU model and instruction-set flags, device kind and count) and
   by how it was compiled (the entry's XLA compiler options, ``XLA_FLAGS``), so a cache
   directory shared by unlike machines never runs code built for another.
@@ -249,11 +252,13 @@ def _uncovered_node(treedef):
 
 @functools.lru_cache(maxsize=1)
 def _versions() -> tuple:
-    """(name, version) of jaxstat and of the JAX family (without importing what is not loaded),
-    and equinox's error mode."""
+    """(name, version) of jaxstat, numpy and the JAX family (without importing what is not
+    loaded), and equinox's error mode."""
     from importlib import metadata
 
-    out = [("jaxstat", sys.modules["jaxstat"].__version__)]
+    import numpy as np
+
+    out = [("jaxstat", sys.modules["jaxstat"].__version__), ("numpy", np.__version__)]
     for name in _FAMILY:
         module = sys.modules.get(name)
         version = getattr(module, "__version__", None)
@@ -324,13 +329,51 @@ def _layout(leaf) -> str:
             f"{dict(getattr(mesh, 'shape', {}))}")
 
 
-def entry_key(name, treedef, leaves, *, versions=None, source_hash=None, platform=None, x64=None) -> str:
+_SIMPLE = (type(None), bool, int, float, str)
+
+
+def _trace_context() -> str:
+    """The JAX configuration that changes what a trace gives, as JAX's own jit cache keys it
+    (``jax._src.config.trace_context``: dtype and rank promotion, matmul precision, the PRNG's
+    partitioning, x64, ...). Raises ``_NotExportable`` where a context without a stable repr
+    is active (a mesh, an axis environment, a user context): that call runs under jit."""
+    from enum import Enum
+
+    from jax._src import config as jax_config
+
+    values = jax_config.trace_context()
+    try:
+        names = jax_config.trace_context_names()
+    except (AttributeError, NotImplementedError):  # an older jaxlib: by position (its version is keyed)
+        names = [str(i) for i in range(len(values))]
+    parts = []
+    for name, value in zip(names, values):
+        if isinstance(value, (*_SIMPLE, Enum)) or (isinstance(value, tuple) and all(isinstance(v, _SIMPLE) for v in value)):
+            parts.append(f"{name}={value!r}")
+        elif not any(getattr(value, field, None) for field in ("axis_sizes", "spmd_axis_names",
+                                                                "explicit_mesh_axis_names")) \
+                and type(value).__name__ == "AxisEnv":  # the empty axis environment of a top-level call
+            parts.append(f"{name}=()")
+        else:
+            raise _NotExportable(f"JAX context {name} is set ({type(value).__name__}): not keyed")
+    return ";".join(parts)
+
+
+def _debugging() -> bool:
+    """Whether JAX is asked to run without jit or to check each result for NaN/inf: the store
+    would bypass both, so the call runs under ``eqx.filter_jit`` (which honours them)."""
+    return bool(jax.config.jax_disable_jit or jax.config.jax_debug_nans or jax.config.jax_debug_infs)
+
+
+def entry_key(name, treedef, leaves, *, versions=None, source_hash=None, platform=None, x64=None,
+              context=None) -> str:
     """The store's key (hex sha256) of a call of entry ``name`` with the flattened inputs
     (``treedef``, ``leaves``): arrays count by shape, dtype, weak type and placement over
     devices (``_layout``), other leaves by their repr. The environment's versions, source
-    hash, platform and x64 default to this process's (the arguments are for tests). Raises
-    ``_NotExportable`` for an unstable repr, or for a class among the inputs whose code the key
-    does not cover (``_code_in_key``)."""
+    hash, platform, x64 and JAX trace context (``_trace_context``) default to this process's
+    (the arguments are for tests). Raises ``_NotExportable`` for an unstable repr, an active
+    JAX context without one, or a class among the inputs whose code the key does not cover
+    (``_code_in_key``)."""
     import equinox as eqx
 
     structure = str(treedef)
@@ -352,6 +395,7 @@ def entry_key(name, treedef, leaves, *, versions=None, source_hash=None, platfor
         source_hash if source_hash is not None else _source_hash(),
         platform if platform is not None else jax.default_backend(),
         repr(bool(jax.config.jax_enable_x64) if x64 is None else x64),
+        _trace_context() if context is None else context,
         structure,
     ]
     for leaf in leaves:
@@ -808,7 +852,7 @@ def cached(fn=None, *, name, notice=None, compiler_options=None):
 
     @functools.wraps(fn)
     def wrapper(*args, **kwargs):
-        if not (enabled() and _can_serialize()):
+        if not (enabled() and _can_serialize()) or _debugging():
             return jitted(*args, **kwargs)
         leaves, treedef = jax.tree.flatten((args, kwargs))
         if _any_traced(leaves):

@@ -20,6 +20,7 @@ import numpy as np
 import pytest
 
 from jaxstat import cache
+from jaxstat.cache import cached
 
 TRIM = ["trim", "--speed", "0:10:5", "--delta-t", "15", "--json"]
 needs_export = pytest.mark.skipif(not cache._can_serialize(), reason="jax.export needs the flatbuffers package")
@@ -88,6 +89,41 @@ def test_key_is_stable_and_misses_on_every_change():
         _key(x64=False),
     ]
     assert len({base, *changed}) == len(changed) + 1
+
+
+def test_key_misses_under_another_jax_configuration():
+    # What JAX itself keys its jit cache by (its trace context): a program traced under
+    # strict dtype promotion or another matmul precision is another program.
+    base = _key()
+    with jax.numpy_dtype_promotion("strict"):
+        strict = _key()
+    with jax.default_matmul_precision("highest"):
+        precise = _key()
+    assert len({base, strict, precise}) == 3
+    assert base == _key()
+    with jax.set_mesh(jax.make_mesh((1,), ("b",))):  # a context without a stable repr: not stored
+        with pytest.raises(cache._NotExportable):
+            _key()
+
+
+@cached(name="debugprobe", compiler_options=cache.LOOP_EMITTERS)  # as the library entries (a test lists them)
+def _debug_probe(x):
+    return jnp.log(x)
+
+
+@needs_export
+def test_debug_nans_and_disable_jit_bypass_the_store(tmp_path, monkeypatch):
+    # The store would run a compiled executable without JAX's NaN check (or compile under
+    # disable_jit): such a call runs under jit, as the user asked, and writes nothing.
+    monkeypatch.setenv(cache.ENV_DIR, str(tmp_path))
+    with jax.debug_nans(True):
+        with pytest.raises(FloatingPointError):
+            _debug_probe(np.array([-1.0]))
+    with jax.disable_jit():
+        assert float(_debug_probe(np.array([1.0]))[0]) == 0.0
+    assert not _entries(tmp_path, "debugprobe")
+    assert float(_debug_probe(np.array([1.0]))[0]) == 0.0  # and the store is used again after
+    assert len(_entries(tmp_path, "debugprobe")) == 1
 
 
 def test_key_refuses_a_static_input_without_a_stable_repr():
