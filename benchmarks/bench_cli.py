@@ -58,9 +58,12 @@ COMMANDS = [
     ("confluence", ["jaxstat-optimize", "confluence", "--speeds", "0:25:5", "--target-trim-deg", "3",
                     "--bounds", "XC=5:25", "--bounds", "ZC=6:15", "--json"], "confluence", [("warm", "jax", 2.0)]),
     # P5's gradient through the 350 s run (benchmarks/p5_gradient.py): the whole process bounds its compile;
-    # forward mode (one input, XC) and reverse mode (recursive checkpointing), under the same bounds
+    # forward mode (one input, XC), reverse mode (recursive checkpointing) and reverse mode with every step
+    # checkpointed (compiled with the solve's options: nothing is recomputed), under the same bounds
     ("p5-gradient", ["p5_gradient.py", "--mode", "forward"], None, [("cold", "s", 20.0), ("warm", "s", 3.0)]),
     ("p5-gradient-reverse", ["p5_gradient.py", "--mode", "reverse"], None, [("cold", "s", 20.0), ("warm", "s", 3.0)]),
+    ("p5-gradient-reverse-every-step", ["p5_gradient.py", "--mode", "reverse-every-step"], None,
+     [("cold", "s", 20.0), ("warm", "s", 3.0)]),
 ]
 QUICK = ("atmosphere", "trim", "simulate")
 MODULES = {"jaxstat": "jaxstat.cli", "jaxstat-optimize": "optimize.cli"}
@@ -227,8 +230,10 @@ def table(rows, bare, repeats):
              "the statics targets are "
              "multiples of it. Commands as in the README with `--json` (no figures); montecarlo with 20 runs; "
              "`p5_gradient.py`: P5's gradient d(peak tension)/dXC through the 350 s run (benchmarks/p5_gradient.py) "
-             "in forward mode (`simulate(adjoint=\"forward\")`, `jax.jacfwd`) and in reverse mode (recursive "
-             "checkpointing, `jax.grad`), its whole process bounding the gradient's compile time.", "",
+             "in forward mode (`simulate(adjoint=\"forward\")`, `jax.jacfwd`), in reverse mode (recursive "
+             "checkpointing, `jax.grad`) and in reverse mode with a checkpoint at every step (`checkpoints` = "
+             "max_steps: nothing recomputed, compiled with the solve's options), its whole process bounding the "
+             "gradient's compile time.", "",
              "| command | cold (s) | warm (s) | plain (s) | warm/plain | cold/plain | warm/import jax | cache files | "
              "target | met? |",
              "| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |"]

@@ -3,14 +3,17 @@
 compiled through ``jaxstat.cache.cached``: the first process traces, exports and compiles it;
 a later one loads the compiled gradient from the cache.
 
-    python benchmarks/p5_gradient.py [--mode forward|reverse]
+    python benchmarks/p5_gradient.py [--mode forward|reverse|reverse-every-step]
     # prints {"mode", "peak_N", "dpeak_dXC_N_per_m", "first_call_s", "call_s"}
 
 forward (default): ``jax.jacfwd`` through the run with ``adjoint="forward"`` (diffrax's
 ForwardMode), the way to differentiate w.r.t. one or a few inputs; its program recomputes
 nothing, so it is compiled with the solve's own options (``dyn.SOLVE_COMPILER_OPTIONS``).
 reverse: ``jax.grad`` with recursive checkpointing (P5 as bench_dynamics times it), the way
-for many inputs. bench_cli.py times both, cold and warm. The entry's name carries a hash of
+for many inputs. reverse-every-step: ``jax.grad`` with a checkpoint at every step
+(``checkpoints = max_steps``, 20 000): nothing is recomputed (``SolveConfig.recomputes``), so
+it is compiled with the solve's options, at memory for 20 000 copies of the loop's state.
+bench_cli.py times each, cold and warm. The entry's name carries a hash of
 this file, so that an edit here is a cache miss (the store's key covers jaxstat's sources, not
 the benchmarks').
 """
@@ -35,11 +38,14 @@ from jaxstat.numerics import smooth_max
 CONFIG = dict(rtol=3e-4, atol=1e-6)  # P5's configuration (bench_dynamics.CONFIGS[1])
 
 
-def peak_tension(model, wind, XC, adjoint="reverse"):
+EVERY_STEP = dyn.SolveConfig(**CONFIG).steps  # checkpoints at every step (max_steps: the default)
+
+
+def peak_tension(model, wind, XC, adjoint="reverse", checkpoints=None):
     """(smooth peak tension (N), run ok) of simulation 1 with the confluence point at XC."""
     vehicle = eqx.tree_at(lambda q: q.XC, model.vehicle, XC)
     run = dyn.simulate(eqx.tree_at(lambda q: q.vehicle, model, vehicle), wind, duration=350.0, save_every=0.5,
-                       throw=False, adjoint=adjoint, **CONFIG)
+                       throw=False, adjoint=adjoint, checkpoints=checkpoints, **CONFIG)
     return smooth_max(run.outputs["tension_N"], 5.0), run.ok
 
 
@@ -52,12 +58,21 @@ def _forward(model, wind, XC):
     return aux, grad
 
 
+def _peak_every_step(model, wind, XC):
+    return peak_tension(model, wind, XC, checkpoints=EVERY_STEP)
+
+
 _NAME = "bench_p5_" + hashlib.sha256(pathlib.Path(__file__).read_bytes()).hexdigest()[:12]
 GRADIENTS = {
     "forward": cached(_forward, name=_NAME + "_fwd", notice="the P5 gradient (forward mode)",
                       compiler_options=dyn.SOLVE_COMPILER_OPTIONS),
     "reverse": cached(jax.value_and_grad(peak_tension, argnums=2, has_aux=True), name=_NAME,
                       notice="the P5 gradient (reverse mode)"),
+    "reverse-every-step": cached(
+        jax.value_and_grad(_peak_every_step, argnums=2, has_aux=True), name=_NAME + "_every_step",
+        notice="the P5 gradient (reverse mode, every step checkpointed)",
+        compiler_options=None if dyn.SolveConfig(checkpoints=EVERY_STEP, **CONFIG).recomputes
+        else dyn.SOLVE_COMPILER_OPTIONS),
 }
 
 

@@ -284,7 +284,9 @@ class SolveConfig(eqx.Module):
     LINEAR_SOLVERS. pid: (pcoeff, icoeff, dcoeff). newton: None or (rtol, atol, kappa) of the
     Kvaerno solvers' Newton iteration. throw: raise on a failed solve. save_states: keep the
     states (else only the outputs). outputs: the OUTPUT_KEYS to save. batched: tune the stage
-    solve for a vmapped batch. checkpoints: reverse-mode checkpoints (None: diffrax's default).
+    solve for a vmapped batch. checkpoints: reverse-mode checkpoints (None: diffrax's default;
+    an integer in [1, steps]; ``steps`` checkpoints every step, and then nothing is recomputed:
+    ``recomputes``).
     adjoint: how the solve is differentiated, one of ADJOINTS: "reverse" (diffrax's
     RecursiveCheckpointAdjoint) or "forward" (diffrax's ForwardMode: jax.jvp / jax.jacfwd only).
     """
@@ -323,6 +325,14 @@ class SolveConfig(eqx.Module):
             if steps is None or isinstance(self.max_steps, bool) or steps < 1:
                 raise InputError("max_steps", f"must be an integer >= 1 (or None for the default), got "
                                               f"{self.max_steps!r}")
+        if self.checkpoints is not None:
+            try:
+                count = operator.index(self.checkpoints)
+            except TypeError:
+                count = None
+            if count is None or isinstance(self.checkpoints, bool) or not 1 <= count <= self.steps:
+                raise InputError("checkpoints", f"must be an integer in [1, max_steps = {self.steps}] (or None for "
+                                                f"diffrax's default), got {self.checkpoints!r}")
         for name in ("rtol", "atol"):
             value = getattr(self, name)
             if _concrete(value) and not np.all((np.asarray(value) > 0) & (np.asarray(value) < 1)):
@@ -336,6 +346,17 @@ class SolveConfig(eqx.Module):
         if self.max_steps is not None:
             return self.max_steps
         return 20_000 if self.solver in IMPLICIT else 500_000
+
+    @property
+    def recomputes(self) -> bool:
+        """Whether a reverse-mode derivative of the run recomputes steps between checkpoints
+        (reverse mode with fewer checkpoints than ``steps``). Where it does not (forward mode, or
+        ``checkpoints == steps``: every step checkpointed), a top-level jit around the derivative
+        may be compiled with ``SOLVE_COMPILER_OPTIONS``: about half the compilation for P5's
+        reverse-mode gradient, at memory for ``steps`` copies of the loop's state. Where it does,
+        those options are unsafe (the recomputation may round unlike the forward pass and take
+        other steps; docs/findings.md)."""
+        return self.adjoint == "reverse" and (self.checkpoints is None or self.checkpoints < self.steps)
 
     def make_adjoint(self):
         """diffrax's adjoint for ``adjoint`` (imports diffrax)."""
@@ -464,8 +485,9 @@ def _inputs_checked_on_host():
 
 
 # The solve's XLA compiler options (jaxstat.cache.LOOP_EMITTERS): for a run, or a program around
-# a forward-mode derivative of one (adjoint="forward"), never for reverse mode (it recomputes
-# steps). Under an outer transformation the outer compilation decides.
+# a derivative of one that recomputes nothing (forward mode, or reverse mode with every step
+# checkpointed: SolveConfig.recomputes), never for reverse mode with recursive checkpointing
+# (it recomputes steps). Under an outer transformation the outer compilation decides.
 SOLVE_COMPILER_OPTIONS = LOOP_EMITTERS
 
 
@@ -542,7 +564,11 @@ def simulate(model: DynamicsModel, wind, *, duration=350.0, save_every=0.5, y0=N
     value). With concrete inputs this is a ``SolveError`` on the host naming the guard and the
     time; under the caller's jit/vmap an equinox runtime error. Use False under vmap and read
     ``Trajectory.check`` / ``Trajectory.ok``. checkpoints: the number of checkpoints of reverse-mode
-    differentiation (diffrax's RecursiveCheckpointAdjoint). adjoint: how a derivative of the run
+    differentiation (diffrax's RecursiveCheckpointAdjoint; None: its default, which recomputes
+    steps). ``checkpoints=max_steps`` checkpoints every step: nothing is recomputed, so a jit
+    around the gradient may take ``SOLVE_COMPILER_OPTIONS`` (``SolveConfig.recomputes``), which
+    halves the compilation of P5's reverse-mode gradient (docs/benchmarks.md), at memory for
+    max_steps copies of the loop's state. adjoint: how a derivative of the run
     is taken: "reverse" (default; reverse mode with recursive checkpointing, for gradients
     w.r.t. many inputs: ``jax.grad``) or "forward" (forward mode, ``jax.jvp`` / ``jax.jacfwd``
     only: for a few inputs it runs about 3x and compiles about 4x faster than reverse mode;
@@ -556,7 +582,8 @@ def simulate(model: DynamicsModel, wind, *, duration=350.0, save_every=0.5, y0=N
     failures (rejected steps), not by the error estimate (docs/benchmarks/dynamics.md).
 
     Refused (InputError) before the solve: duration, save_every not positive; rtol, atol
-    outside (0, 1); dt0 not positive; max_steps not an integer >= 1; y0 of the wrong shape or
+    outside (0, 1); dt0 not positive; max_steps not an integer >= 1; checkpoints not an integer
+    in [1, max_steps]; y0 of the wrong shape or
     not finite; a wind table (``TabulatedWind``, ``HorizontalWind``) that does not cover
     [0, duration] ("wind"); an explicit solver on a tether too stiff for it at the tolerances
     asked ("solver", ``check_stiffness``).
