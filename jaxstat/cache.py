@@ -360,8 +360,10 @@ def _trace_context() -> str:
 
 
 def _debugging() -> bool:
-    """Whether JAX is asked to run without jit or to check each result for NaN/inf: the store
-    would bypass both, so the call runs under ``eqx.filter_jit`` (which honours them)."""
+    """Whether JAX is asked to run without jit or to check each result for NaN/inf. The store
+    honours neither (it compiles under disable_jit; its executable, run outside jit's dispatch,
+    lets a NaN escape as JAX's internal ``InternalFloatingPointError``), so the call runs under
+    ``eqx.filter_jit``, which honours both."""
     return bool(jax.config.jax_disable_jit or jax.config.jax_debug_nans or jax.config.jax_debug_infs)
 
 

@@ -113,8 +113,10 @@ def _debug_probe(x):
 
 @needs_export
 def test_debug_nans_and_disable_jit_bypass_the_store(tmp_path, monkeypatch):
-    # The store would run a compiled executable without JAX's NaN check (or compile under
-    # disable_jit): such a call runs under jit, as the user asked, and writes nothing.
+    # The store's executable runs outside jit's dispatch: under debug_nans a NaN escaped as JAX's
+    # internal InternalFloatingPointError (not a FloatingPointError, no operation named), and
+    # under disable_jit it compiled all the same. Such a call runs under jit, as the user
+    # asked, and writes nothing.
     monkeypatch.setenv(cache.ENV_DIR, str(tmp_path))
     with jax.debug_nans(True):
         with pytest.raises(FloatingPointError):
