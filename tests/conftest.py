@@ -55,6 +55,7 @@ SECONDS = {  # 2026-12-22, the warm full suite under -n 2 (--durations=0, summed
     "test_architecture.py": 17, "test_design.py": 15, "test_cli.py": 14, "test_rosenbrock.py": 13,
     "test_linear.py": 12, "test_equilibrium.py": 11, "test_dynamics.py": 10, "test_reliability_statics.py": 9,
     "test_cli_property.py": 8, "test_reliability_tether.py": 8, "test_foundation.py": 8,
+    "test_dynamics_every_step.py": 8,
     "test_reliability_dynamics.py": 2, "test_bench_plain.py": 2, "test_vehicle_cli.py": 2, "test_flight_trial.py": 2,
     "test_notebook_runs[08_sizing]": 26, "test_notebook_runs[05_linear]": 13,
     "test_notebook_runs[06_design_optimisation]": 12, "test_notebook_runs[04_tether]": 12,

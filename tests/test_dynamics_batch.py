@@ -250,45 +250,6 @@ def test_gradients_of_responses_vs_central_fd(small_model):
     assert np.abs(jac[0, 0]) > 1.0 and np.abs(jac[2, 4]) > 0  # real sensitivities (N/m; deg/s per N s/m)
 
 
-def test_reverse_mode_with_every_step_checkpointed_takes_the_solve_options(small_model):
-    """checkpoints = max_steps: reverse mode recomputes no step (SolveConfig.recomputes is
-    False), so its gradient may be compiled with SOLVE_COMPILER_OPTIONS (about half the
-    compilation). d(smooth peak tension, final CM blow-by x) / d(XC, Ks, tether diameter)
-    through the 20 s ramp of the test above, against central finite differences (the same
-    bound). With recursive checkpointing the same options moved a gradient by 6e-4
-    (docs/findings.md): the guard there is the test above, compiled with XLA's defaults."""
-    model = small_model
-    wind = dyn.ramp(0.0, 10.0, 0.0, 10.0)
-    l0 = model.rest_length
-    p0 = jnp.array([model.vehicle.XC, model.stiffness, model.vehicle.tether.diameter])
-    steps_max = 5_000
-    assert not dyn.SolveConfig(max_steps=steps_max, checkpoints=steps_max).recomputes
-    assert dyn.SolveConfig(max_steps=steps_max, checkpoints=64).recomputes and dyn.SolveConfig().recomputes
-
-    def responses(p):
-        v = eqx.tree_at(lambda q: (q.XC, q.tether.axial_stiffness, q.tether.diameter), model.vehicle,
-                        (p[0], p[1] * l0, p[2]))
-        m = eqx.tree_at(lambda q: q.vehicle, model, v)
-        tr = dyn.simulate(m, wind, duration=20.0, save_every=0.5, rtol=1e-10, atol=1e-10, throw=False,
-                          max_steps=steps_max, checkpoints=steps_max)
-        o = tr.outputs
-        return jnp.stack([smooth_max(o["tension_N"], 5.0), o["x_m"][-1]]), tr.ok
-
-    row = jax.jit(lambda p, ct: jax.vjp(lambda q: responses(q)[0], p)[1](ct)[0],
-                  compiler_options=dyn.SOLVE_COMPILER_OPTIONS)
-    jac = np.stack([np.asarray(row(p0, ct)) for ct in jnp.eye(2)])
-    assert bool(responses(p0)[1])  # the run fits in max_steps
-    steps = np.array([1e-3, 1e-4 * float(p0[1]), 1e-4 * float(p0[2])])
-    for k in range(3):
-        e = jnp.zeros(3).at[k].set(steps[k])
-        fd = (np.asarray(responses(p0 + e)[0]) - np.asarray(responses(p0 - e)[0])) / (2 * steps[k])
-        scale = np.abs(fd) + np.abs(jac[:, k]).max() * 1e-6 + 1e-9
-        assert np.all(np.abs(jac[:, k] - fd) <= 2e-4 * scale + 1e-7), (k, jac[:, k], fd)
-    assert np.abs(jac[0, 0]) > 1.0  # a real sensitivity (N/m)
-    with pytest.raises(InputError, match="checkpoints"):
-        dyn.simulate(model, wind, duration=1.0, max_steps=100, checkpoints=101)
-
-
 def test_forward_mode_gradients_of_responses_vs_central_fd(small_model):
     """simulate(adjoint="forward"): d(smooth peak tension, final CM blow-by x) / d(XC, Ks,
     tether diameter) by forward mode (jax.jvp, diffrax's ForwardMode) through the 20 s ramp
