@@ -1,10 +1,14 @@
 """Reverse mode through the nonlinear solve with a checkpoint at every step
 (``simulate(checkpoints=max_steps)``): nothing is recomputed (``SolveConfig.recomputes``), so
 its gradient may be compiled with the solve's options (``SOLVE_COMPILER_OPTIONS``, XLA:CPU's
-loop emitters), about half the compilation. A file of its own: its compilation (about 35 s
-cold) runs beside test_dynamics_batch.py's instead of after it. The gradient's program is a
+loop emitters), about half the compilation. The gradient's program is a
 ``jaxstat.cache.cached`` entry (named by a hash of this file, as benchmarks/p5_gradient.py's),
-so that a warm run loads it instead of tracing it again (13 s)."""
+so that a warm run loads it instead of tracing it again.
+
+The run is explicit (Tsit5): the mechanism (each step linearised at its stored state) does not
+depend on the solver, and Rodas4's reverse-mode program would add about 40 s to a cold suite
+(55 s against 13 s here). Rodas4's case was checked on P5 instead (the gradient within 9e-10 of
+recursive checkpointing's; docs/findings.md)."""
 
 from __future__ import annotations
 
@@ -22,7 +26,7 @@ from jaxstat.cache import cached
 from jaxstat.errors import InputError
 from jaxstat.numerics import smooth_max
 
-STEPS = 5_000  # max_steps, and as many checkpoints: one at every step
+STEPS = 20_000  # max_steps, and as many checkpoints: one at every step
 
 
 def _responses(model, wind, p):
@@ -31,7 +35,7 @@ def _responses(model, wind, p):
     v = eqx.tree_at(lambda q: (q.XC, q.tether.axial_stiffness, q.tether.diameter), model.vehicle,
                     (p[0], p[1] * model.rest_length, p[2]))
     m = eqx.tree_at(lambda q: q.vehicle, model, v)
-    tr = dyn.simulate(m, wind, duration=20.0, save_every=0.5, rtol=1e-10, atol=1e-10, throw=False,
+    tr = dyn.simulate(m, wind, duration=20.0, save_every=0.5, rtol=1e-9, atol=1e-9, throw=False, solver="tsit5",
                       max_steps=STEPS, checkpoints=STEPS)
     o = tr.outputs
     return jnp.stack([smooth_max(o["tension_N"], 5.0), o["x_m"][-1]]), tr.ok
@@ -50,7 +54,7 @@ value_and_row = cached(_value_and_row, name=_NAME, compiler_options=dyn.SOLVE_CO
 
 def test_reverse_mode_with_every_step_checkpointed_takes_the_solve_options(test_aerostat):
     """d(smooth peak tension, final CM blow-by x) / d(XC, Ks, tether diameter) through the 20 s
-    ramp of test_dynamics_batch.py's gradient tests (Rodas4, N = 3, rtol = atol = 1e-10),
+    ramp of test_dynamics_batch.py's gradient tests (N = 3; Tsit5 at rtol = atol = 1e-9),
     reverse mode with every step checkpointed, compiled with SOLVE_COMPILER_OPTIONS, against
     central finite differences (the bound of those tests). With recursive checkpointing the
     same options moved a gradient by 6e-4 (docs/findings.md); that path's guard is
