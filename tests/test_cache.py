@@ -437,11 +437,13 @@ def test_library_entries_compile_with_the_loop_emitters_but_the_recomputing_opti
     from optimize import objectives, solvers
 
     for module in ("jaxstat.batch", "jaxstat.cli.statics", "jaxstat.dynamics", "jaxstat.linear", "jaxstat.statics",
-                   "jaxstat.study", "jaxstat.vehicle", "optimize.problem", "optimize.solvers"):
+                   "jaxstat.study", "jaxstat.vehicle", "optimize.problem", "optimize.solvers", "optimize.sizing"):
         importlib.import_module(module)
-    entries = dict(cache._ENTRY_OPTIONS)
+    # the library's entries (the tests' own, named test_*, are registered when pytest imports them)
+    entries = {name: options for name, options in cache._ENTRY_OPTIONS.items() if not name.startswith("test_")}
     assert {"simulate", "simulate_batch", "sweep_evaluation", "trim_sweep", "sensitivities", "eigenvalue_sweep",
-            "design_evaluation", "optimizer_step", "optimizer_step_loop_emitters"} <= set(entries)
+            "design_evaluation", "optimizer_step", "optimizer_step_loop_emitters", "sizing_evaluation", "sizing_built",
+            "sizing_vehicle", "sizing_design", "sizing_requirement_gradient"} <= set(entries)
     assert entries.pop("optimizer_step") == {}
     assert {name: options for name, options in entries.items() if options != cache.LOOP_EMITTERS} == {}
 
@@ -467,11 +469,10 @@ def test_library_entries_compile_with_the_loop_emitters_but_the_recomputing_opti
     from jaxstat.linear import eigen, response
     from jaxstat.statics import _equilibrium
     from optimize import problem
-    from optimize.sizing import _report
 
     for program in (eigen._modes, eigen._split_speed, eigen._eigenvalues_for, eigen._eigenvalue_gradients,
                     response._response, _equilibrium._trim, operating._operating_point, equilibrium.equilibrium_state,
-                    _linearise._rhs_jacobian, problem.term_values, _report._requirement_gradient):
+                    _linearise._rhs_jacobian, problem.term_values):
         assert isinstance(program, cache.filter_jit) and dict(program.requested) == cache.LOOP_EMITTERS, program
 
     tracking = objectives.TrimTracking(target_deg=3.0)

@@ -2,8 +2,9 @@
 
 Every test uses ONE problem structure (the CLI's defaults: ISA+0..30 K in 15 K steps, 0..25 m/s
 in 5 m/s steps, all eight variables free, volume objective), so that the pipeline is compiled
-once for the module (``optimize.sizing.step_trace_count``): the constraint gradients, the two
-starts, the derivative-free check and the CLI run share it.
+once for the module (``optimize.sizing.step_trace_count``; a stored entry of jaxstat.cache, so a
+warm run traces it not at all): the constraint gradients, the two starts, the derivative-free
+check and the CLI run share it.
 """
 
 from __future__ import annotations
@@ -69,7 +70,7 @@ def test_size_converges_to_a_feasible_design(problem, solution):
     assert any(r["active"] for r in report.values())
     # the smallest envelope is smaller than the test aerostat's 2023 m^3 hull, which lifts its own structure only
     assert 500.0 < solution.objective < 5000.0
-    assert step_trace_count() == 1
+    assert step_trace_count() <= 1  # traced once at most (not at all where the store has it)
 
 
 def test_size_from_another_start_finds_the_same_volume(problem, solution):
@@ -78,10 +79,11 @@ def test_size_from_another_start_finds_the_same_volume(problem, solution):
     x0[names.index("hull_diameter")] = 12.5
     x0[names.index("hull_fineness")] = 3.3
     x0[names.index("XC_ratio")] = 0.28
+    before = step_trace_count()
     other = size(problem, x0=x0)
     assert other.converged
     assert other.objective == pytest.approx(solution.objective, rel=1e-2)
-    assert step_trace_count() == 1
+    assert step_trace_count() == before <= 1  # no new trace (none at all where the store has the program)
 
 
 def test_optimum_is_a_minimum_of_a_derivative_free_search_in_two_variables(problem, solution):

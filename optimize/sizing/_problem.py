@@ -32,6 +32,7 @@ import numpy as np
 
 from jaxstat.arrays import as_float
 from jaxstat.atmosphere import check_condition, envelope_volume_for_payload
+from jaxstat.cache import LOOP_EMITTERS, cached
 from jaxstat.design import Design, PointMasses, derive
 from jaxstat.errors import InputError
 from jaxstat.linear import MIN_SPEED, lateral_matrix, longitudinal_matrix, margin_of_points
@@ -452,9 +453,12 @@ def _check_liftable(problem: SizingProblem):
                      "raise the size bounds or lower the payload")
 
 
-@eqx.filter_jit
-def _built(problem, x):
+def _built_body(problem, x):
     return problem.built(x)
+
+
+# stored, so that a warm run loads it (jaxstat.cache); the build recomputes nothing (LOOP_EMITTERS)
+_built = cached(_built_body, name="sizing_built", compiler_options=LOOP_EMITTERS)
 
 
 SIZE_VARIABLES = ("hull_diameter", "hull_fineness")

@@ -8,7 +8,7 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
-from jaxstat.cache import loop_emitters_jit
+from jaxstat.cache import LOOP_EMITTERS, cached
 
 from ._problem import CONSTRAINTS, SENSE, SizingProblem
 from ._solver import SizingSolution
@@ -24,9 +24,11 @@ def constraint_report(problem: SizingProblem, sol: SizingSolution, *, tol=1e-4):
     return problem.report(sol.x, tol=tol, measured=sol.measured)
 
 
-@eqx.filter_jit
-def _vehicle(problem, x):
+def _vehicle_body(problem, x):
     return problem.vehicle(x)
+
+
+_vehicle = cached(_vehicle_body, name="sizing_vehicle", compiler_options=LOOP_EMITTERS)  # stored (jaxstat.cache)
 
 
 def sized_vehicle(problem: SizingProblem, x):
@@ -47,17 +49,18 @@ def sized_design_summary(problem: SizingProblem, x):
     }
 
 
-@eqx.filter_jit
-def _design(problem, x):
+def _design_body(problem, x):
     return problem.design_at(x)
+
+
+_design = cached(_design_body, name="sizing_design", compiler_options=LOOP_EMITTERS)  # stored (jaxstat.cache)
 
 
 def _lagrangian(problem, x, lam, f_ref):
     return problem.objective(x) - f_ref * jnp.dot(lam, problem.constraint_vector(x))
 
 
-@loop_emitters_jit  # forward mode recomputes nothing (docs/findings.md)
-def _requirement_gradient(problem, x, lam, f_ref):
+def _requirement_gradient_body(problem, x, lam, f_ref):
     def at(e):
         req = problem.requirements
         top = req.speeds == jnp.max(req.speeds)
@@ -69,11 +72,16 @@ def _requirement_gradient(problem, x, lam, f_ref):
     return jax.jacfwd(at)(jnp.zeros(len(REQUIREMENTS)))
 
 
+# stored (jaxstat.cache); forward mode recomputes nothing (docs/findings.md)
+_requirement_gradient = cached(_requirement_gradient_body, name="sizing_requirement_gradient",
+                               compiler_options=LOOP_EMITTERS)
+
+
 def requirement_sensitivities(problem: SizingProblem, sol: SizingSolution):
     """{requirement: d(optimum objective)/d(requirement)} (objective units per kg, m, m/s, K):
     the partial derivative of the Lagrangian f - f_ref lam . g at the optimum (the envelope
     theorem: valid at a converged KKT point with the same active set, to first order)."""
-    d = _requirement_gradient(problem, jnp.asarray(sol.x), jnp.asarray(sol.multipliers), sol.f_ref)
+    d = _requirement_gradient(problem, jnp.asarray(sol.x), jnp.asarray(sol.multipliers), jnp.asarray(sol.f_ref, float))
     return {k: float(v) for k, v in zip(REQUIREMENTS, np.asarray(d))}
 
 

@@ -42,7 +42,7 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
-from jaxstat.cache import LOOP_EMITTERS, filter_jit
+from jaxstat.cache import LOOP_EMITTERS, cached
 from jaxstat.errors import InputError
 
 from ._problem import SizingProblem, flatten
@@ -66,8 +66,10 @@ def _evaluate_body(problem: SizingProblem, u):
     return f, g, df, dg, measured
 
 
-# forward-mode derivatives through implicit trims: nothing is recomputed (jaxstat.cache.LOOP_EMITTERS)
-_evaluate = filter_jit(_evaluate_body, compiler_options=LOOP_EMITTERS)
+# forward-mode derivatives through implicit trims: nothing is recomputed (jaxstat.cache.LOOP_EMITTERS);
+# a stored entry, so that a warm run loads it instead of tracing it again
+_evaluate = cached(_evaluate_body, name="sizing_evaluation", notice="the sizing evaluation",
+                   compiler_options=LOOP_EMITTERS)
 
 
 def step_trace_count():
