@@ -4,8 +4,10 @@ gradients through the response (jaxstat.dynamics.simulate, jaxstat.batch)."""
 
 from __future__ import annotations
 
+import hashlib
 import json
 import os
+import pathlib
 import subprocess
 import sys
 import textwrap
@@ -21,6 +23,7 @@ import jaxstat
 from jaxstat import batch
 from jaxstat import dynamics as dyn
 from jaxstat import linear
+from jaxstat.cache import cached
 from jaxstat.constants import G
 from jaxstat.errors import InputError
 from jaxstat.numerics import smooth_max
@@ -208,6 +211,39 @@ def test_cli_montecarlo_json_keys_and_progress(capsys):
 
 
 # --- gradients through the response (issue item 6) ---------------------------------------
+# The gradients' programs are jaxstat.cache.cached entries named by a hash of this file (the
+# key covers jaxstat's source, not a test's), so that a warm suite loads them instead of
+# tracing them again (the reverse-mode program's trace alone is about 14 s).
+_FILE_HASH = hashlib.sha256(pathlib.Path(__file__).read_bytes()).hexdigest()[:12]
+
+
+def _reverse_responses(model, p):
+    """(smooth peak tension, final CM blow-by x, smooth peak |pitch rate|) through the 20 s
+    ramp to 10 m/s with (XC, ZC, XG, Ks, Cv, tether diameter) = p: the default solver (Rodas4),
+    recursive checkpointing."""
+    from jaxstat.vehicle import with_combined_cg
+
+    l0 = model.rest_length
+    _, ZG0 = model.vehicle.centre_of_mass(model.rho)
+    v = with_combined_cg(model.vehicle, p[2], ZG0, rho=model.rho)
+    v = eqx.tree_at(lambda q: (q.XC, q.ZC, q.tether.axial_stiffness, q.tether.axial_damping, q.tether.diameter),
+                    v, (p[0], p[1], p[3] * l0, p[4] * l0, p[5]))
+    m = eqx.tree_at(lambda q: q.vehicle, model, v)
+    tr = dyn.simulate(m, dyn.ramp(0.0, 10.0, 0.0, 10.0), duration=20.0, save_every=0.5, rtol=1e-10, atol=1e-10,
+                      throw=False, max_steps=50_000, checkpoints=64)
+    o = tr.outputs
+    q = o["Q_degs"]
+    return jnp.stack([smooth_max(o["tension_N"], 5.0), o["x_m"][-1], smooth_max(jnp.concatenate([q, -q]), 0.05)])
+
+
+# one row of the Jacobian per call (jax.jacrev would vmap the backward pass: the same numbers,
+# a larger program to compile); XLA's default options, as recursive checkpointing needs
+def _reverse_row(model, p, ct):
+    return jax.vjp(lambda q: _reverse_responses(model, q), p)[1](ct)[0]
+
+
+reverse_row = cached(_reverse_row, name="test_reverse_row_" + _FILE_HASH)
+
 
 def test_gradients_of_responses_vs_central_fd(small_model):
     """d(smooth peak tension, final CM blow-by x, smooth peak |pitch rate|) / d(XC, ZC, XG,
@@ -215,39 +251,39 @@ def test_gradients_of_responses_vs_central_fd(small_model):
     the default solver (Rodas4 and its structured linear solve; N = 3, recursive
     checkpointing) against central finite differences at tolerances 1e-10 (Tsit5 passes the
     same kind of check in test_optimize.py, through the gust-peak-tension objective)."""
-    from jaxstat.vehicle import with_combined_cg
-
     model = small_model
-    wind = dyn.ramp(0.0, 10.0, 0.0, 10.0)
-    l0 = model.rest_length
-    XG0, ZG0 = model.vehicle.centre_of_mass(model.rho)
+    XG0, _ = model.vehicle.centre_of_mass(model.rho)
     p0 = jnp.array([model.vehicle.XC, model.vehicle.ZC, XG0, model.stiffness, model.damping,
                     model.vehicle.tether.diameter])
-
-    def responses(p):
-        v = with_combined_cg(model.vehicle, p[2], ZG0, rho=model.rho)
-        v = eqx.tree_at(lambda q: (q.XC, q.ZC, q.tether.axial_stiffness, q.tether.axial_damping, q.tether.diameter),
-                        v, (p[0], p[1], p[3] * l0, p[4] * l0, p[5]))
-        m = eqx.tree_at(lambda q: q.vehicle, model, v)
-        tr = dyn.simulate(m, wind, duration=20.0, save_every=0.5, rtol=1e-10, atol=1e-10, throw=False,
-                          max_steps=50_000, checkpoints=64)
-        o = tr.outputs
-        q = o["Q_degs"]
-        return jnp.stack([smooth_max(o["tension_N"], 5.0), o["x_m"][-1],
-                          smooth_max(jnp.concatenate([q, -q]), 0.05)])
-
-    # the Jacobian's rows by one compiled backward pass, called once per output (jax.jacrev
-    # would vmap the backward pass: the same numbers, a larger program to compile)
-    row = jax.jit(lambda p, ct: jax.vjp(responses, p)[1](ct)[0])
-    jac = np.stack([np.asarray(row(p0, ct)) for ct in jnp.eye(3)])
-    f = responses  # unjitted: the run is simulate's own cached program (compiled faster, by its options)
+    jac = np.stack([np.asarray(reverse_row(model, p0, ct)) for ct in jnp.eye(3)])
+    # unjitted: the run is simulate's own cached program (compiled faster, by its options)
     steps = np.array([1e-3, 1e-3, 1e-3, 1e-4 * float(p0[3]), 1e-3 * float(p0[4]), 1e-4 * float(p0[5])])
     for k in range(6):
         e = jnp.zeros(6).at[k].set(steps[k])
-        fd = (np.asarray(f(p0 + e)) - np.asarray(f(p0 - e))) / (2 * steps[k])
+        fd = (np.asarray(_reverse_responses(model, p0 + e)) - np.asarray(_reverse_responses(model, p0 - e))) / (
+            2 * steps[k])
         scale = np.abs(fd) + np.abs(jac[:, k]).max() * 1e-6 + 1e-9
         assert np.all(np.abs(jac[:, k] - fd) <= 2e-4 * scale + 1e-7), (k, jac[:, k], fd)
     assert np.abs(jac[0, 0]) > 1.0 and np.abs(jac[2, 4]) > 0  # real sensitivities (N/m; deg/s per N s/m)
+
+
+def _forward_responses(model, p):
+    """(smooth peak tension, final CM blow-by x) through the ramp of _reverse_responses with
+    (XC, Ks, tether diameter) = p, in forward mode (diffrax's ForwardMode)."""
+    v = eqx.tree_at(lambda q: (q.XC, q.tether.axial_stiffness, q.tether.diameter), model.vehicle,
+                    (p[0], p[1] * model.rest_length, p[2]))
+    m = eqx.tree_at(lambda q: q.vehicle, model, v)
+    o = dyn.simulate(m, dyn.ramp(0.0, 10.0, 0.0, 10.0), duration=20.0, save_every=0.5, rtol=1e-10, atol=1e-10,
+                     throw=False, max_steps=50_000, adjoint="forward").outputs
+    return jnp.stack([smooth_max(o["tension_N"], 5.0), o["x_m"][-1]])
+
+
+def _forward_jvp(model, p, dp):
+    """The values (for the differences) and the derivative along dp, from one program."""
+    return jax.jvp(lambda q: _forward_responses(model, q), (p,), (dp,))
+
+
+forward_jvp = cached(_forward_jvp, name="test_forward_jvp_" + _FILE_HASH, compiler_options=dyn.SOLVE_COMPILER_OPTIONS)
 
 
 def test_forward_mode_gradients_of_responses_vs_central_fd(small_model):
@@ -258,30 +294,19 @@ def test_forward_mode_gradients_of_responses_vs_central_fd(small_model):
     recomputes nothing. Reverse mode through a forward-mode run is refused by JAX."""
     model = small_model
     wind = dyn.ramp(0.0, 10.0, 0.0, 10.0)
-    l0 = model.rest_length
     p0 = jnp.array([model.vehicle.XC, model.stiffness, model.vehicle.tether.diameter])
-
-    def responses(p, adjoint="forward"):
-        v = eqx.tree_at(lambda q: (q.XC, q.tether.axial_stiffness, q.tether.diameter), model.vehicle,
-                        (p[0], p[1] * l0, p[2]))
-        m = eqx.tree_at(lambda q: q.vehicle, model, v)
-        o = dyn.simulate(m, wind, duration=20.0, save_every=0.5, rtol=1e-10, atol=1e-10, throw=False,
-                         max_steps=50_000, adjoint=adjoint).outputs
-        return jnp.stack([smooth_max(o["tension_N"], 5.0), o["x_m"][-1]])
-
-    # one compiled program gives the values (for the differences) and the derivative along a direction
-    jvp = jax.jit(lambda p, dp: jax.jvp(responses, (p,), (dp,)), compiler_options=dyn.SOLVE_COMPILER_OPTIONS)
-    jac = np.stack([np.asarray(jvp(p0, e)[1]) for e in jnp.eye(3)], axis=1)
+    jac = np.stack([np.asarray(forward_jvp(model, p0, e)[1]) for e in jnp.eye(3)], axis=1)
     steps = np.array([1e-3, 1e-4 * float(p0[1]), 1e-4 * float(p0[2])])
     for k in range(3):
         e = jnp.zeros(3).at[k].set(steps[k])
-        fd = (np.asarray(jvp(p0 + e, e)[0]) - np.asarray(jvp(p0 - e, e)[0])) / (2 * steps[k])
+        fd = (np.asarray(forward_jvp(model, p0 + e, e)[0]) - np.asarray(forward_jvp(model, p0 - e, e)[0])) / (
+            2 * steps[k])
         scale = np.abs(fd) + np.abs(jac[:, k]).max() * 1e-6 + 1e-9
         assert np.all(np.abs(jac[:, k] - fd) <= 2e-4 * scale + 1e-7), (k, jac[:, k], fd)
     assert np.abs(jac[0, 0]) > 1.0  # a real sensitivity (N/m)
     # refused while the gradient is traced: jitted, nothing compiles (an eager jax.grad first
     # compiles and runs the solve's primal part, 20-30 s cold, before the transpose refuses)
     with pytest.raises(ValueError, match="[Rr]everse-mode"):
-        jax.jit(jax.grad(lambda p: responses(p)[0]))(p0)
+        jax.jit(jax.grad(lambda p: _forward_responses(model, p)[0]))(p0)
     with pytest.raises(InputError, match="adjoint"):
         dyn.simulate(model, wind, duration=1.0, adjoint="backward")

@@ -10,8 +10,10 @@ nonlinear simulation (N = 5, 30 s, Tsit5) against FD.
 """
 
 import contextlib
+import hashlib
 import io
 import json
+import pathlib
 
 import equinox as eqx
 import jax
@@ -22,6 +24,7 @@ import scipy.optimize as so
 
 import jaxstat
 import optimize
+from jaxstat.cache import cached
 from jaxstat.statics import trim_sweep
 from jaxstat.vehicle import with_combined_cg
 from optimize import cli, solvers
@@ -375,6 +378,20 @@ def test_stability_margin_needs_a_speed_of_the_linear_model(vehicle):
 
 
 # --- the nonlinear model's peak tension under a gust ------------------------------------
+def _gust_peaks(problem, x):
+    """The smooth peak (the objective), with the sampled peak and T1 at trim."""
+    ev = problem.evaluate(x)
+    smooth, sampled = problem.objective.terms[0].peaks(ev)
+    return smooth[0], (sampled[0], ev.T1[0, 0])
+
+
+# a stored entry named by a hash of this file (the key covers jaxstat's and the optimiser's
+# source, not a test's): a warm suite loads it instead of tracing it again; XLA's default
+# options, as the checkpointed loop's recomputation needs (docs/findings.md)
+gust_value_and_grad = cached(jax.value_and_grad(_gust_peaks, argnums=1, has_aux=True),
+                             name="test_gust_value_and_grad_" + hashlib.sha256(pathlib.Path(__file__).read_bytes()).hexdigest()[:12])
+
+
 def test_gust_peak_tension_gradient_matches_fd(vehicle):
     """d(smooth peak tension)/d(XC, ZC) through the equilibrium (implicit function theorem)
     and the solve (reverse mode, recursive checkpointing) against central FD.
@@ -388,12 +405,9 @@ def test_gust_peak_tension_gradient_matches_fd(vehicle):
     term = optimize.GustPeakTension()
     p = optimize.design_problem(vehicle, {"XC": (5, 25), "ZC": (6, 15)}, speeds=[10.0], objective=term)
 
-    def peaks(x):  # the smooth peak (the objective), with the sampled peak and T1 at trim
-        ev = p.evaluate(x)
-        smooth, sampled = p.objective.terms[0].peaks(ev)
-        return smooth[0], (sampled[0], ev.T1[0, 0])
+    def value_and_grad(x):  # one compile for all
+        return gust_value_and_grad(p, x)
 
-    value_and_grad = jax.jit(jax.value_and_grad(peaks, has_aux=True))  # one compile for all
     x = np.array([11.2, 10.9])
     (smooth, (sampled, T1)), J = value_and_grad(jnp.asarray(x))
     for i in range(2):
