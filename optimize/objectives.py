@@ -320,11 +320,16 @@ class GustPeakTension(AbstractTerm):
     keep its speeds but shorten the gust to 10 s and start from equilibrium, so a 30 s window
     (``duration``) holds the response's peak. The tether has ``nodes`` segments (5; the
     thesis uses 10) and the solver is explicit (Tsit5, rtol = atol = ``tol``): its reverse
-    pass compiles in about 15 s here against about a minute for the default Rodas4 (measured
-    on the 350 s run of docs/benchmarks/dynamics.md, P5); the coarse tether is not stiff
-    enough to make the explicit solver slow.
+    pass compiles in a fraction of the default Rodas4's time (P5 in docs/benchmarks/dynamics.md);
+    the coarse tether is not stiff enough to make the explicit solver slow.
     Tight tolerances (1e-8) keep the adaptive step sequence from adding noise to the
     objective, which matters to the line search and to finite-difference checks.
+
+    The run may take ``max_steps`` steps (20 000; the default run takes about 600 on the test
+    aerostat), and every step is checkpointed (``simulate(checkpoints=max_steps)``): the
+    reverse pass recomputes nothing (``recomputes`` False), so the optimiser's step compiles
+    with XLA:CPU's loop emitters (docs/findings.md). The stored states grow with max_steps; a
+    run that needs more steps fails (NaN objective) instead of recomputing.
 
     The peak is ``width * logsumexp(T / width)`` over the tension sampled every
     ``save_every`` s (``jaxstat.numerics.smooth_max``): above the sampled maximum
@@ -344,9 +349,10 @@ class GustPeakTension(AbstractTerm):
     save_every: float = eqx.field(static=True, default=0.25)
     solver: str = eqx.field(static=True, default="tsit5")
     tol: float = eqx.field(static=True, default=1e-8)
+    max_steps: int = eqx.field(static=True, default=20_000)
     name: ClassVar[str] = "gust_peak_tension"
     unit: ClassVar[str] = "N"
-    recomputes: ClassVar[bool] = True  # the gust run's checkpointed solve, in reverse mode
+    recomputes: ClassVar[bool] = False  # every step of the gust run is checkpointed
 
     def __check_init__(self):
         from jaxstat.dynamics import GUST_AXES  # the nonlinear model (diffrax) loads on first use
@@ -355,6 +361,8 @@ class GustPeakTension(AbstractTerm):
             raise InputError("axis", f"{self.axis!r}: choose from {', '.join(GUST_AXES)}")
         if not (isinstance(self.nodes, int) and self.nodes >= 2):
             raise InputError("nodes", f"{self.nodes!r}: need an integer number of tether segments >= 2")
+        if isinstance(self.max_steps, bool) or not (isinstance(self.max_steps, int) and self.max_steps >= 1):
+            raise InputError("max_steps", f"{self.max_steps!r}: need an integer number of steps >= 1")
         if not (self.duration > 0 and self.save_every > 0 and self.tol > 0):
             raise InputError("duration", f"duration, save_every and tol must be positive; got {self.duration!r}, "
                              f"{self.save_every!r}, {self.tol!r}")
@@ -380,7 +388,8 @@ class GustPeakTension(AbstractTerm):
             start=self.gust_start, duration=self.gust_duration, amplitude=self.amplitude,
             axis=jnp.asarray(GUST_AXES[self.axis]))
         traj = dyn.simulate(model, wind, duration=self.duration, save_every=self.save_every, y0=y0,
-                            solver=self.solver, rtol=self.tol, atol=self.tol, throw=False)
+                            solver=self.solver, rtol=self.tol, atol=self.tol, throw=False,
+                            max_steps=self.max_steps, checkpoints=self.max_steps)
         return traj, result
 
     def peaks(self, ev):

@@ -49,18 +49,17 @@ os.environ.setdefault("MPLBACKEND", "Agg")
 # have compiled by then (the same vehicles and problem structures: notebook 08's sizing
 # evaluation is test_sizing.py's) instead of compiling them again.
 SPREAD = {"test_notebooks.py"}
-SECONDS = {  # 2026-12-22, the warm full suite under -n 2 (--durations=0, summed per unit), rounded
-    "test_cache.py": 112, "test_study.py": 47, "test_dynamics_compile.py": 40, "test_dynamics_batch.py": 35,
-    "test_tether.py": 20, "test_optimize.py": 19, "test_no_callbacks.py": 18, "test_sizing.py": 17,
-    "test_architecture.py": 17, "test_design.py": 15, "test_cli.py": 14, "test_rosenbrock.py": 13,
-    "test_linear.py": 12, "test_equilibrium.py": 11, "test_dynamics.py": 10, "test_reliability_statics.py": 9,
-    "test_cli_property.py": 8, "test_reliability_tether.py": 8, "test_foundation.py": 8,
-    "test_dynamics_every_step.py": 8,
-    "test_reliability_dynamics.py": 2, "test_bench_plain.py": 2, "test_vehicle_cli.py": 2, "test_flight_trial.py": 2,
-    "test_notebook_runs[08_sizing]": 26, "test_notebook_runs[05_linear]": 13,
-    "test_notebook_runs[06_design_optimisation]": 12, "test_notebook_runs[04_tether]": 12,
-    "test_notebook_runs[07_nonlinear]": 7, "test_notebook_runs[01_inputs]": 7,
-    "test_notebook_runs[03_equilibrium]": 6,
+SECONDS = {  # 2026-12-22 (session 13), the warm full suite under -n 2 (--durations=0, summed per unit), rounded
+    "test_cache.py": 110, "test_study.py": 48, "test_dynamics_compile.py": 43, "test_dynamics_batch.py": 30,
+    "test_tether.py": 25, "test_no_callbacks.py": 22, "test_architecture.py": 21, "test_design.py": 19,
+    "test_linear.py": 16, "test_rosenbrock.py": 16, "test_equilibrium.py": 15, "test_optimize.py": 15,
+    "test_sizing.py": 14, "test_cli.py": 14, "test_reliability_statics.py": 12, "test_dynamics.py": 12,
+    "test_reliability_tether.py": 12, "test_foundation.py": 10, "test_cli_property.py": 9,
+    "test_vehicle_cli.py": 3, "test_bench_plain.py": 3, "test_reliability_dynamics.py": 2, "test_flight_trial.py": 2,
+    "test_dynamics_every_step.py": 1,
+    "test_notebook_runs[06_design_optimisation]": 15, "test_notebook_runs[08_sizing]": 14,
+    "test_notebook_runs[05_linear]": 14, "test_notebook_runs[04_tether]": 10, "test_notebook_runs[07_nonlinear]": 8,
+    "test_notebook_runs[01_inputs]": 6, "test_notebook_runs[03_equilibrium]": 5,
 }
 
 

@@ -427,9 +427,9 @@ def test_loading_a_vehicle_file_compiles_each_of_its_host_programs_once(tmp_path
 def test_library_entries_compile_with_the_loop_emitters_but_the_recomputing_optimiser_step():
     """Every cached entry of jaxstat and the optimiser recomputes nothing and compiles with
     cache.LOOP_EMITTERS, except the optimiser's step for an objective whose reverse-mode gradient
-    recomputes (the gust objective's checkpointed loop, whose recomputation must round like the
-    forward pass: docs/findings.md; a user's term unless it says otherwise), which keeps XLA's
-    defaults; each library term says which it is. The library's top-level jitted programs that
+    recomputes (a checkpointed loop's recomputation must round like the forward pass:
+    docs/findings.md; a user's term unless it says otherwise), which keeps XLA's defaults; each
+    library term says which it is (the gust objective checkpoints every step). The library's top-level jitted programs that
     recompute nothing (eigenvalues, trim, the operating point, the settled state, ...) compile
     with LOOP_EMITTERS too."""
     import importlib
@@ -457,7 +457,7 @@ def test_library_entries_compile_with_the_loop_emitters_but_the_recomputing_opti
     terms = {cls: cls.recomputes for cls in objectives.AbstractTerm.__subclasses__()
              if cls.__module__ == objectives.__name__}
     assert terms == {objectives.TrimTracking: False, objectives.TrimBand: False, objectives.StabilitySlope: False,
-                     objectives.BlowBy: False, objectives.StabilityMargin: False, objectives.GustPeakTension: True}
+                     objectives.BlowBy: False, objectives.StabilityMargin: False, objectives.GustPeakTension: False}
 
     class Problem:  # the step's choice reads only the objective
         def __init__(self, objective):
@@ -477,7 +477,7 @@ def test_library_entries_compile_with_the_loop_emitters_but_the_recomputing_opti
 
     tracking = objectives.TrimTracking(target_deg=3.0)
     assert solvers.step_compiler_options(Problem(tracking + objectives.BlowBy())) == cache.LOOP_EMITTERS
-    assert solvers.step_compiler_options(Problem(tracking + objectives.GustPeakTension())) == {}
+    assert solvers.step_compiler_options(Problem(tracking + objectives.GustPeakTension())) == cache.LOOP_EMITTERS
     assert solvers.step_compiler_options(Problem(tracking + UsersTerm())) == {}
 
 

@@ -249,8 +249,9 @@ def test_gradients_of_responses_vs_central_fd(small_model):
     """d(smooth peak tension, final CM blow-by x, smooth peak |pitch rate|) / d(XC, ZC, XG,
     Ks, Cv, tether diameter): reverse mode (jax.vjp) through a 20 s ramp to 10 m/s with
     the default solver (Rodas4 and its structured linear solve; N = 3, recursive
-    checkpointing) against central finite differences at tolerances 1e-10 (Tsit5 passes the
-    same kind of check in test_optimize.py, through the gust-peak-tension objective)."""
+    checkpointing) against central finite differences at tolerances 1e-10 (Tsit5 with every
+    step checkpointed passes the same kind of check in test_dynamics_every_step.py and, through
+    the gust-peak-tension objective, in test_optimize.py)."""
     model = small_model
     XG0, _ = model.vehicle.centre_of_mass(model.rho)
     p0 = jnp.array([model.vehicle.XC, model.vehicle.ZC, XG0, model.stiffness, model.damping,

@@ -24,7 +24,7 @@ import scipy.optimize as so
 
 import jaxstat
 import optimize
-from jaxstat.cache import cached
+from jaxstat.cache import LOOP_EMITTERS, cached
 from jaxstat.statics import trim_sweep
 from jaxstat.vehicle import with_combined_cg
 from optimize import cli, solvers
@@ -386,24 +386,29 @@ def _gust_peaks(problem, x):
 
 
 # a stored entry named by a hash of this file (the key covers jaxstat's and the optimiser's
-# source, not a test's): a warm suite loads it instead of tracing it again; XLA's default
-# options, as the checkpointed loop's recomputation needs (docs/findings.md)
+# source, not a test's): a warm suite loads it instead of tracing it again; compiled as the
+# optimiser's step for this objective is (every step checkpointed: nothing is recomputed)
 gust_value_and_grad = cached(jax.value_and_grad(_gust_peaks, argnums=1, has_aux=True),
-                             name="test_gust_value_and_grad_" + hashlib.sha256(pathlib.Path(__file__).read_bytes()).hexdigest()[:12])
+                             name="test_gust_value_and_grad_" + hashlib.sha256(pathlib.Path(__file__).read_bytes()).hexdigest()[:12],
+                             compiler_options=LOOP_EMITTERS)
 
 
 def test_gust_peak_tension_gradient_matches_fd(vehicle):
     """d(smooth peak tension)/d(XC, ZC) through the equilibrium (implicit function theorem)
-    and the solve (reverse mode, recursive checkpointing) against central FD.
+    and the solve (reverse mode, every step checkpointed, compiled as the optimiser's step:
+    XLA:CPU's loop emitters) against central FD.
 
     Defaults of the term: N = 5 tether segments, 10 m/s steady wind, a 10 m/s 1-cosine gust
-    of 10 s along the wind from t = 2 s, 30 s simulated, explicit Tsit5 at rtol = atol = 1e-8
-    (its reverse pass compiles in about 15 s here; the default Rodas4's in about a minute)."""
+    of 10 s along the wind from t = 2 s, 30 s simulated, explicit Tsit5 at rtol = atol = 1e-8,
+    at most 20 000 steps."""
     with pytest.raises(jaxstat.InputError, match="after the simulated window"):
         optimize.design_problem(vehicle, {"XC": (5, 25)}, speeds=[10.0],
                                 objective=optimize.GustPeakTension(gust_duration=40.0))
+    with pytest.raises(jaxstat.InputError, match="max_steps"):
+        optimize.GustPeakTension(max_steps=0)
     term = optimize.GustPeakTension()
     p = optimize.design_problem(vehicle, {"XC": (5, 25), "ZC": (6, 15)}, speeds=[10.0], objective=term)
+    assert solvers.step_compiler_options(p) == LOOP_EMITTERS
 
     def value_and_grad(x):  # one compile for all
         return gust_value_and_grad(p, x)
