@@ -57,6 +57,8 @@ COMMANDS = [
     ("montecarlo", ["jaxstat", "montecarlo", "--scenario", "gust", "--runs", "20", "--chunk", "20", "--json"], None, []),
     ("confluence", ["jaxstat-optimize", "confluence", "--speeds", "0:25:5", "--target-trim-deg", "3",
                     "--bounds", "XC=5:25", "--bounds", "ZC=6:15", "--json"], "confluence", [("warm", "jax", 2.0)]),
+    ("size", ["jaxstat-optimize", "size", "--payload-kg", "300", "--height", "1000", "--delta-t", "0:30:15",
+              "--speeds", "0:25:5", "--json"], None, []),
     # P5's gradient through the 350 s run (benchmarks/p5_gradient.py): the whole process bounds its compile;
     # forward mode (one input, XC), reverse mode (recursive checkpointing) and reverse mode with every step
     # checkpointed (compiled with the solve's options: nothing is recomputed), under the same bounds
