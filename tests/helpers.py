@@ -1,6 +1,7 @@
 """Test helpers: central finite differences (step eps^(1/3) max(1, |x|) under x64) and the thesis data."""
 
 import functools
+import hashlib
 import json
 import pathlib
 import re
@@ -12,6 +13,13 @@ DATA = pathlib.Path(__file__).parent / "data"
 
 
 CBRT_EPS = float(np.cbrt(np.finfo(float).eps))
+
+
+def entry_name(prefix, test_file):
+    """A ``jaxstat.cache.cached`` entry's name for a test's program: ``prefix`` and a hash of
+    the test file, since the store's key covers jaxstat's source, not a test's (an edited test
+    is then a miss, never a stale hit)."""
+    return f"{prefix}_{hashlib.sha256(pathlib.Path(test_file).read_bytes()).hexdigest()[:12]}"
 
 
 def central_fd(f, x, rel_step=None):

@@ -429,9 +429,9 @@ def test_library_entries_compile_with_the_loop_emitters_but_the_recomputing_opti
     cache.LOOP_EMITTERS, except the optimiser's step for an objective whose reverse-mode gradient
     recomputes (a checkpointed loop's recomputation must round like the forward pass:
     docs/findings.md; a user's term unless it says otherwise), which keeps XLA's defaults; each
-    library term says which it is (the gust objective checkpoints every step). The library's top-level jitted programs that
-    recompute nothing (eigenvalues, trim, the operating point, the settled state, ...) compile
-    with LOOP_EMITTERS too."""
+    library term says which it is (the gust objective checkpoints every step). The library's
+    top-level jitted programs that recompute nothing (eigenvalues, trim, the operating point,
+    the settled state, ...) compile with LOOP_EMITTERS too."""
     import importlib
 
     from optimize import objectives, solvers

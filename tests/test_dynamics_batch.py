@@ -4,10 +4,8 @@ gradients through the response (jaxstat.dynamics.simulate, jaxstat.batch)."""
 
 from __future__ import annotations
 
-import hashlib
 import json
 import os
-import pathlib
 import subprocess
 import sys
 import textwrap
@@ -27,6 +25,8 @@ from jaxstat.cache import cached
 from jaxstat.constants import G
 from jaxstat.errors import InputError
 from jaxstat.numerics import smooth_max
+
+from .helpers import entry_name
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 
@@ -214,9 +214,6 @@ def test_cli_montecarlo_json_keys_and_progress(capsys):
 # The gradients' programs are jaxstat.cache.cached entries named by a hash of this file (the
 # key covers jaxstat's source, not a test's), so that a warm suite loads them instead of
 # tracing them again (the reverse-mode program's trace alone is about 14 s).
-_FILE_HASH = hashlib.sha256(pathlib.Path(__file__).read_bytes()).hexdigest()[:12]
-
-
 def _reverse_responses(model, p):
     """(smooth peak tension, final CM blow-by x, smooth peak |pitch rate|) through the 20 s
     ramp to 10 m/s with (XC, ZC, XG, Ks, Cv, tether diameter) = p: the default solver (Rodas4),
@@ -242,7 +239,7 @@ def _reverse_row(model, p, ct):
     return jax.vjp(lambda q: _reverse_responses(model, q), p)[1](ct)[0]
 
 
-reverse_row = cached(_reverse_row, name="test_reverse_row_" + _FILE_HASH)
+reverse_row = cached(_reverse_row, name=entry_name("test_reverse_row", __file__))
 
 
 def test_gradients_of_responses_vs_central_fd(small_model):
@@ -284,7 +281,8 @@ def _forward_jvp(model, p, dp):
     return jax.jvp(lambda q: _forward_responses(model, q), (p,), (dp,))
 
 
-forward_jvp = cached(_forward_jvp, name="test_forward_jvp_" + _FILE_HASH, compiler_options=dyn.SOLVE_COMPILER_OPTIONS)
+forward_jvp = cached(_forward_jvp, name=entry_name("test_forward_jvp", __file__),
+                     compiler_options=dyn.SOLVE_COMPILER_OPTIONS)
 
 
 def test_forward_mode_gradients_of_responses_vs_central_fd(small_model):

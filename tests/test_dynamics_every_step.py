@@ -2,7 +2,7 @@
 (``simulate(checkpoints=max_steps)``): nothing is recomputed (``SolveConfig.recomputes``), so
 its gradient may be compiled with the solve's options (``SOLVE_COMPILER_OPTIONS``, XLA:CPU's
 loop emitters), about half the compilation. The gradient's program is a
-``jaxstat.cache.cached`` entry (named by a hash of this file, as benchmarks/p5_gradient.py's),
+``jaxstat.cache.cached`` entry (named by a hash of this file, ``helpers.entry_name``),
 so that a warm run loads it instead of tracing it again.
 
 The run is explicit (Tsit5): the mechanism (each step linearised at its stored state) does not
@@ -11,9 +11,6 @@ depend on the solver, and Rodas4's reverse-mode program would add about 40 s to 
 recursive checkpointing's; docs/findings.md)."""
 
 from __future__ import annotations
-
-import hashlib
-import pathlib
 
 import equinox as eqx
 import jax
@@ -25,6 +22,8 @@ from jaxstat import dynamics as dyn
 from jaxstat.cache import cached
 from jaxstat.errors import InputError
 from jaxstat.numerics import smooth_max
+
+from .helpers import entry_name
 
 STEPS = 20_000  # max_steps, and as many checkpoints: one at every step
 
@@ -48,8 +47,8 @@ def _value_and_row(model, wind, p, ct):
     return value, ok, pullback((ct, np.zeros(ok.shape, dtype=jax.dtypes.float0)))[0]
 
 
-_NAME = "test_every_step_" + hashlib.sha256(pathlib.Path(__file__).read_bytes()).hexdigest()[:12]
-value_and_row = cached(_value_and_row, name=_NAME, compiler_options=dyn.SOLVE_COMPILER_OPTIONS)
+value_and_row = cached(_value_and_row, name=entry_name("test_every_step", __file__),
+                       compiler_options=dyn.SOLVE_COMPILER_OPTIONS)
 
 
 def test_reverse_mode_with_every_step_checkpointed_takes_the_solve_options(test_aerostat):

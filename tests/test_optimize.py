@@ -10,10 +10,8 @@ nonlinear simulation (N = 5, 30 s, Tsit5) against FD.
 """
 
 import contextlib
-import hashlib
 import io
 import json
-import pathlib
 
 import equinox as eqx
 import jax
@@ -28,6 +26,8 @@ from jaxstat.cache import LOOP_EMITTERS, cached
 from jaxstat.statics import trim_sweep
 from jaxstat.vehicle import with_combined_cg
 from optimize import cli, solvers
+
+from .helpers import entry_name
 
 SPEEDS = np.arange(0.0, 26.0, 5.0)
 TARGET = 3.0
@@ -389,7 +389,7 @@ def _gust_peaks(problem, x):
 # source, not a test's): a warm suite loads it instead of tracing it again; compiled as the
 # optimiser's step for this objective is (every step checkpointed: nothing is recomputed)
 gust_value_and_grad = cached(jax.value_and_grad(_gust_peaks, argnums=1, has_aux=True),
-                             name="test_gust_value_and_grad_" + hashlib.sha256(pathlib.Path(__file__).read_bytes()).hexdigest()[:12],
+                             name=entry_name("test_gust_value_and_grad", __file__),
                              compiler_options=LOOP_EMITTERS)
 
 
