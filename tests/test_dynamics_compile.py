@@ -39,9 +39,17 @@ def case():
     return model, wind, dyn.initial_state(model), ts
 
 
+_LOWERED = {}
+
+
 def _lowered_text(case, **config):
-    model, wind, y0, ts = case
-    return integrate.solve.lower(model, wind, y0, ts, integrate.SolveConfig(**config)).as_text()
+    """The solve's lowered StableHLO for ``config`` (one lowering per configuration and
+    module: several tests read the same one)."""
+    key = tuple(sorted(config.items()))
+    if key not in _LOWERED:
+        model, wind, y0, ts = case
+        _LOWERED[key] = integrate.solve.lower(model, wind, y0, ts, integrate.SolveConfig(**config)).as_text()
+    return _LOWERED[key]
 
 
 def _solver_cases():
@@ -72,6 +80,127 @@ def test_error_if_outside_the_solve_still_raises(case):
     check = jax.jit(lambda t: eqx.error_if(t, t[1:] < t[:-1], "saveat.ts must be increasing or decreasing."))
     with pytest.raises(Exception, match="increasing"):
         jax.block_until_ready(check(ts[::-1]))
+
+
+def test_the_clip_floor_of_t1_is_traced_as_one_step(case):
+    """diffrax's loop steps t1 down 100 ULPs one ``equinox.internal.prevbefore`` at a time, each
+    a ``next_after`` (about 25 operations once legalised: 2,600 of the 8,900 in the cold solve).
+    The solve traces that chain as one step (``integrate._clip_floor_in_one_step``), and puts
+    diffrax's ``equinox.internal`` back afterwards. Written for the diffrax that has the chain
+    (``diffrax._integrate.eqxi``): a diffrax without it fails the first assertion here."""
+    from diffrax import _integrate
+
+    assert hasattr(_integrate, "eqxi") and hasattr(_integrate.eqxi, "prevbefore")
+    before = _integrate.eqxi
+    text = _lowered_text(case, rtol=1e-5, atol=1e-5, throw=False)
+    assert _integrate.eqxi is before
+    # the chain as diffrax writes it: 100, plus the step-size controller's few per step
+    assert text.count("next_after") < 20
+
+
+@pytest.mark.parametrize("t1", [1.0, 2.0, 7.3])
+def test_the_clip_floor_in_one_step_changes_no_number(t1):
+    """A solve traced with the chain in one step gives the same numbers, bit for bit, as the
+    same solve traced with diffrax's 100 calls (t1 = 2.0: the floor crosses an exponent)."""
+    import contextlib
+
+    term = diffrax.ODETerm(lambda t, y, args: -y + jnp.sin(3.0 * t) * y**2)
+    controller = diffrax.PIDController(rtol=1e-7, atol=1e-7)
+
+    def run(t1, one_step):
+        with integrate._clip_floor_in_one_step() if one_step else contextlib.nullcontext():
+            sol = diffrax.diffeqsolve(term, diffrax.Tsit5(), 0.0, t1, 0.05, jnp.array([0.5, -1.0]),
+                                      saveat=diffrax.SaveAt(ts=jnp.linspace(0.0, t1, 7)),
+                                      stepsize_controller=controller, throw=False)
+        return sol.ts, sol.ys, sol.stats["num_steps"]
+
+    ours = jax.jit(lambda t1: run(t1, True))(t1)
+    diffrax_own = jax.jit(lambda t1: run(t1, False))(t1)
+    for a, b in zip(ours, diffrax_own):
+        np.testing.assert_array_equal(np.asarray(a), np.asarray(b))
+
+
+def test_solves_traced_in_two_threads_take_the_patches_in_turn():
+    """The solve's trace patches (equinox's error_if, diffrax's ``equinox.internal``) are held by
+    one thread at a time: a second thread waits until the first has restored them, and both
+    are the originals afterwards (made and restored out of order, the second would put the
+    first's replacement back for good)."""
+    import threading
+    import time
+
+    from diffrax import _integrate
+    from equinox import _errors
+
+    originals = (_errors.branched_error_if_impl_jit, _integrate.eqxi)
+    inside, release, order = threading.Event(), threading.Event(), []
+
+    def first():
+        with integrate._patched_for_the_solve_trace():
+            assert _integrate.eqxi is not originals[1]
+            inside.set()
+            release.wait(10)
+            order.append("first")
+
+    def second():
+        inside.wait(10)
+        with integrate._patched_for_the_solve_trace():
+            order.append("second")
+
+    threads = [threading.Thread(target=first), threading.Thread(target=second)]
+    for t in threads:
+        t.start()
+    inside.wait(10)
+    time.sleep(0.2)
+    assert order == []  # the second thread waits for the first
+    release.set()
+    for t in threads:
+        t.join(10)
+    assert order == ["first", "second"]
+    assert _errors.branched_error_if_impl_jit is originals[0] and _integrate.eqxi is originals[1]
+
+
+_EDGES = np.array([1.0, 350.0, 2.0, 1024.0, 0.5, 3.3e12, 1e-300, np.finfo(float).tiny,
+                   np.finfo(float).tiny * (1 + 50 * np.finfo(float).eps), 5e-324, 0.0, -0.0, -1.0, -2.0,
+                   -np.finfo(float).tiny, np.inf, -np.inf, np.nan, np.finfo(float).max])
+
+
+@pytest.mark.parametrize("dtype", [np.float64, np.float32])
+@pytest.mark.parametrize("k", [1, 2, 100])
+def test_before_is_k_prevbefores_bit_for_bit(k, dtype):
+    """``numerics.ulp.before(x, k, prevbefore)`` equals ``k`` applications of equinox's
+    ``prevbefore``, bit for bit, over normal, subnormal, zero, negative, infinite and NaN inputs
+    and a chain that reaches the subnormals (jitted and vmapped)."""
+    import equinox.internal as eqxi
+
+    from jaxstat.numerics.ulp import before
+
+    def chain(x):
+        for _ in range(k):
+            x = eqxi.prevbefore(x)
+        return x
+
+    with np.errstate(over="ignore"):
+        xs = _EDGES.astype(dtype)
+    bits = np.int64 if dtype == np.float64 else np.int32
+    expected = np.asarray(jax.jit(chain)(xs)).view(bits)
+    np.testing.assert_array_equal(np.asarray(jax.jit(lambda x: before(x, k, eqxi.prevbefore))(xs)).view(bits),
+                                  expected)
+    np.testing.assert_array_equal(
+        np.asarray(jax.jit(jax.vmap(lambda x: before(x, k, eqxi.prevbefore)))(xs)).view(bits), expected)
+
+
+def test_before_gradient_vs_central_fd():
+    """The derivative of ``before`` is the identity (as ``prevbefore``'s), and matches central
+    differences (h = 1e-3 at x = 3.7: 100 ULPs are 9e-14 there)."""
+    import equinox.internal as eqxi
+
+    from jaxstat.numerics.ulp import before
+
+    f = lambda x: before(x, 100, eqxi.prevbefore) ** 2  # noqa: E731
+    x, h = 3.7, 1e-3
+    fd = (f(x + h) - f(x - h)) / (2 * h)
+    np.testing.assert_allclose(jax.grad(f)(x), fd, rtol=1e-9)
+    assert jax.jvp(lambda x: before(x, 100, eqxi.prevbefore), (x,), (1.0,))[1] == 1.0
 
 
 def test_user_traced_simulate_and_equilibrium_have_no_host_callback(case):

@@ -28,6 +28,7 @@ from __future__ import annotations
 import contextlib
 import math
 import operator
+import threading
 
 import equinox as eqx
 import jax
@@ -484,6 +485,69 @@ def _inputs_checked_on_host():
         _errors.branched_error_if_impl_jit = jitted
 
 
+class _ChainedPrevbefore:
+    """``equinox.internal`` as diffrax's integration loop sees it while a solve is traced:
+    every name is equinox's, but ``prevbefore`` applied to its own result computes the whole
+    chain from the chain's first input in one step (``jaxstat.numerics.ulp.before``, the same
+    number bit for bit). The earlier links of a chain are then unused, and JAX drops them
+    when it lowers the program."""
+
+    def __init__(self, eqxi):
+        self._eqxi = eqxi
+        self._chains = {}  # id(result) -> (result, first input, links); the results are kept alive
+
+    def __getattr__(self, name):
+        return getattr(self._eqxi, name)
+
+    def prevbefore(self, x):
+        from ..numerics.ulp import before
+
+        link = self._chains.get(id(x))
+        first, k = (link[1], link[2] + 1) if link is not None and link[0] is x else (x, 1)
+        y = before(first, k, self._eqxi.prevbefore)
+        self._chains[id(y)] = (y, first, k)
+        return y
+
+
+@contextlib.contextmanager
+def _clip_floor_in_one_step():
+    """Trace diffrax's threshold for rounding a step onto t1 in a handful of operations.
+
+    diffrax's loop (``diffrax._integrate.loop``) computes t1 - 100 ULP as 100 calls of
+    ``equinox.internal.prevbefore``, 2,600 of the 8,900 operations of jaxstat's solve (0.5-1 s
+    of a cold ``jaxstat simulate``; docs/findings.md). While the solve is traced, the
+    loop's module sees ``_ChainedPrevbefore`` in place of ``equinox.internal``; it is restored
+    afterwards. The loop is the module's only user of ``prevbefore``; the step-size
+    controller's (``diffrax._step_size_controller.clip``) is left as it is. Another diffrax,
+    without that module attribute, is traced as it is (the tests see it).
+    """
+    from diffrax import _integrate
+
+    eqxi = getattr(_integrate, "eqxi", None)
+    if eqxi is None or not hasattr(eqxi, "prevbefore"):
+        yield
+        return
+    _integrate.eqxi = _ChainedPrevbefore(eqxi)
+    try:
+        yield
+    finally:
+        _integrate.eqxi = eqxi
+
+
+# The two patches above replace module attributes of equinox and diffrax while a solve is traced;
+# held by one thread at a time, so that solves traced in several threads at once restore them in
+# the order they were made (a re-entrant lock: a solve traced inside another's trace nests).
+_PATCHES_HELD = threading.RLock()
+
+
+@contextlib.contextmanager
+def _patched_for_the_solve_trace():
+    """Both patches of a solve's trace (``_inputs_checked_on_host``,
+    ``_clip_floor_in_one_step``), one thread at a time."""
+    with _PATCHES_HELD, _inputs_checked_on_host(), _clip_floor_in_one_step():
+        yield
+
+
 # The solve's XLA compiler options (jaxstat.cache.LOOP_EMITTERS): for a run, or a program around
 # a derivative of one that recomputes nothing (forward mode, or reverse mode with every step
 # checkpointed: SolveConfig.recomputes), never for reverse mode with recursive checkpointing
@@ -524,7 +588,7 @@ def solve(model: DynamicsModel, wind, y0, ts, config: SolveConfig) -> Trajectory
         return {k: values[k] for k in outputs}, (depth, strain, values["tension_N"])
 
     saveat = diffrax.SaveAt(ts=ts) if config.save_states else diffrax.SaveAt(ts=ts, fn=outputs_at)
-    with _inputs_checked_on_host():
+    with _patched_for_the_solve_trace():
         sol = diffrax.diffeqsolve(
             term, solver, t0=ts[0], t1=ts[-1], dt0=config.dt0, y0=y0, args=wind,
             saveat=saveat, stepsize_controller=controller, max_steps=config.steps,
