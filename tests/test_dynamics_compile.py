@@ -98,10 +98,30 @@ def test_the_clip_floor_of_t1_is_traced_as_one_step(case):
     assert text.count("next_after") < 20
 
 
+@pytest.mark.parametrize("t1", [1.0, 2.0, 7.3, 1e-310])
+def test_the_chained_prevbefore_gives_diffrax_own_floor(t1):
+    """The ``equinox.internal`` that diffrax's loop sees while a solve is traced, applied 100
+    times as the loop applies it, gives the floor of 100 of equinox's ``prevbefore``s bit for
+    bit (t1 = 2.0: the floor crosses an exponent; 1e-310: a subnormal, the loop's path), in a
+    program with one ``next_after`` (the loop's) instead of 100."""
+    import equinox.internal as eqxi
+
+    def floor(t, module):
+        for _ in range(100):
+            t = module.prevbefore(t)
+        return t
+
+    ours = jax.jit(lambda t: floor(t, integrate._ChainedPrevbefore(eqxi)))
+    theirs = jax.jit(lambda t: floor(t, eqxi))
+    assert np.asarray(ours(t1)).view(np.int64) == np.asarray(theirs(t1)).view(np.int64)
+    assert ours.lower(t1).as_text().count("next_after") == 1
+    assert theirs.lower(t1).as_text().count("next_after") == 100
+
+
 @pytest.mark.parametrize("t1", [1.0, 2.0, 7.3])
 def test_the_clip_floor_in_one_step_changes_no_number(t1):
     """A solve traced with the chain in one step gives the same numbers, bit for bit, as the
-    same solve traced with diffrax's 100 calls (t1 = 2.0: the floor crosses an exponent)."""
+    same solve traced with diffrax's 100 calls (the floor itself is compared above)."""
     import contextlib
 
     term = diffrax.ODETerm(lambda t, y, args: -y + jnp.sin(3.0 * t) * y**2)

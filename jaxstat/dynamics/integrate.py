@@ -39,6 +39,7 @@ from ..arrays import as_float
 from ..arrays import is_concrete as _concrete
 from ..cache import LOOP_EMITTERS, cached
 from ..errors import InputError, SolveError, succeeded
+from ..numerics.ulp import before as _ulps_before
 from .model import ENVELOPE_STATES, NODE_STATES, DynamicsModel, body_to_earth, state_size
 from .stage_solve import TetherStageSolve
 
@@ -500,11 +501,9 @@ class _ChainedPrevbefore:
         return getattr(self._eqxi, name)
 
     def prevbefore(self, x):
-        from ..numerics.ulp import before
-
         link = self._chains.get(id(x))
         first, k = (link[1], link[2] + 1) if link is not None and link[0] is x else (x, 1)
-        y = before(first, k, self._eqxi.prevbefore)
+        y = _ulps_before(first, k, self._eqxi.prevbefore)
         self._chains[id(y)] = (y, first, k)
         return y
 
