@@ -55,6 +55,11 @@ logger = logging.getLogger(__name__)
 
 ENV_DIR = "JAXSTAT_CACHE_DIR"
 ENV_SWITCH = "JAXSTAT_CACHE"
+ENV_LIMIT = "JAXSTAT_CACHE_MAX_MB"
+DEFAULT_LIMIT_MB = 4096.0
+"""The size the cache is trimmed to (both stores together), unless ``JAXSTAT_CACHE_MAX_MB`` says
+otherwise: each edit of jaxstat's source, upgrade or new configuration leaves entries that no
+key will ask for again (``trim``)."""
 _OFF = ("off", "0", "false", "no")
 _MAGIC = b"jaxstat-export-1\n"
 _EXE_MAGIC = b"jaxstat-executable-1\n"
@@ -145,6 +150,66 @@ def clear_cache():
         if sub.is_dir():
             shutil.rmtree(sub)
     return cache_info()
+
+
+def size_limit():
+    """The cache's size limit in bytes: ``JAXSTAT_CACHE_MAX_MB`` megabytes (default
+    ``DEFAULT_LIMIT_MB``), or None where that is not a positive number (the cache is then not
+    trimmed)."""
+    text = os.environ.get(ENV_LIMIT, "").strip()
+    if not text:
+        return int(DEFAULT_LIMIT_MB * 2**20)
+    try:
+        megabytes = float(text)
+    except ValueError:
+        return None
+    return max(1, int(megabytes * 2**20)) if 0.0 < megabytes < float("inf") else None
+
+
+def trim(limit, keep=()):
+    """Remove the least recently used files of both stores until they hold at most 90% of
+    ``limit`` bytes (nothing while they hold at most ``limit``); the paths in ``keep`` stay.
+    A file's last use is its modification or access time, whichever is later (``cached``
+    marks each file it loads). A removed entry is a miss: it is compiled again on its next
+    call. Returns the number of files removed; ValueError for a ``limit`` that is not a
+    positive number of bytes."""
+    if isinstance(limit, bool) or not isinstance(limit, (int, float)) or not 0 < limit < float("inf"):
+        raise ValueError(f"limit: the cache's size limit must be a positive number of bytes, got {limit!r}")
+    files = []
+    for sub in (_export_dir(), _xla_dir()):
+        for path in sub.rglob("*") if sub.is_dir() else ():
+            try:
+                st = path.stat()
+            except OSError:  # removed by another process meanwhile
+                continue
+            if path.is_file() and not path.name.startswith(".tmp-"):
+                files.append((max(st.st_mtime, st.st_atime), st.st_size, path))
+    total = sum(size for _, size, _ in files)
+    if total <= limit:
+        return 0
+    keep = {pathlib.Path(k) for k in keep}
+    removed = 0
+    for _, size, path in sorted(files, key=lambda f: f[0]):
+        if total <= 0.9 * limit:
+            break
+        if path in keep:
+            continue
+        try:
+            path.unlink()
+        except OSError:
+            continue
+        total -= size
+        removed += 1
+    return removed
+
+
+def _used(path):
+    """Mark ``path`` as used now (trim's order) and as this process's (trim keeps it)."""
+    _Prefetch.used_paths.add(pathlib.Path(path))
+    try:
+        os.utime(path)
+    except OSError:  # a read-only cache
+        pass
 
 
 # --- keys -------------------------------------------------------------------------------------
@@ -557,7 +622,9 @@ def _read(name, key):
         return None
     try:
         head, body = _unpack(path.read_bytes(), _MAGIC, key)
-        return _Entry.of_exported(jax.export.deserialize(bytearray(body)), head["spec"])
+        entry = _Entry.of_exported(jax.export.deserialize(bytearray(body)), head["spec"])
+        _used(path)
+        return entry
     except Exception as e:  # a truncated or foreign file: export again, never crash
         logger.debug("jaxstat cache: unreadable entry %s (%s); exporting again", path, e)
         return None
@@ -582,6 +649,8 @@ def _export(fn, name, key, treedef, leaves, array_index):
     body = bytes(exported.serialize())
     try:
         _write_atomic(_path(name, key, ".bin"), _pack(_MAGIC, {"key": key, "name": name, "spec": specs[-1]}, body))
+        _used(_path(name, key, ".bin"))
+        _Prefetch.wrote = True
     except OSError as e:  # a read-only cache: run uncached
         logger.debug("jaxstat cache: could not write %s (%s)", name, e)
     return _Entry.of_exported(exported, specs[-1])
@@ -671,6 +740,8 @@ class _Prefetch:
 
     LIMIT = 32
     used = 0  # executables this process took from the thread
+    used_paths: set = set()  # the store's files this process loaded or wrote (trim keeps them)
+    wrote = False  # whether this process wrote an entry (then it trims the cache at exit)
     loaded: list = []  # the executable files this process loaded from disk, or compiled and wrote
     pending: dict = {}  # path -> Future of (head, compiled)
     pool = None
@@ -705,6 +776,19 @@ class _Prefetch:
     @classmethod
     def _forget(cls):
         cls.pending, cls.pool, cls.loaded, cls.manifest = {}, None, [], None
+        cls.used_paths, cls.wrote = set(), False
+
+    @classmethod
+    def _trim(cls):
+        limit = size_limit()
+        if limit is None:
+            sys.stderr.write(f"jaxstat: {ENV_LIMIT} must be a positive number of megabytes, got "
+                             f"{os.environ.get(ENV_LIMIT)!r}; the cache was not trimmed\n")
+            return
+        try:
+            trim(limit, keep=cls.used_paths | set(cls.loaded))
+        except OSError as e:  # a cache another process is clearing: trimmed next time
+            logger.debug("jaxstat cache: trim failed (%s)", e)
 
     @classmethod
     def take(cls, path):
@@ -720,9 +804,12 @@ class _Prefetch:
 
     @classmethod
     def finish(cls):
-        """At exit: stop the thread, and record this process's executables where they changed."""
+        """At exit: stop the thread, record this process's executables where they changed, and
+        trim the cache to its size limit where this process wrote to it."""
         if cls.pool is not None:
             cls.pool.shutdown(wait=True, cancel_futures=True)
+        if cls.wrote:
+            cls._trim()
         names = list(dict.fromkeys(path.name for path in cls.loaded))
         if cls.manifest is None or not names or len(names) > cls.LIMIT:
             return
@@ -774,6 +861,7 @@ def _read_executable(name, key, options=()):
         else:
             head, compiled = _load_executable(path, key)
         _Prefetch.loaded.append(path)
+        _used(path)
         return _Entry(compiled, head["spec"], compiled=True, from_disk=True)
     except Exception as e:  # a truncated or foreign file: compile the artefact again
         logger.debug("jaxstat cache: unreadable executable %s (%s); compiling again", path, e)
@@ -801,6 +889,8 @@ def _compile(entry, name, key, arrays, options=()):
     try:
         _write_atomic(_exe_path(name, key, options), _pack(_EXE_MAGIC, head, body))
         _Prefetch.loaded.append(_exe_path(name, key, options))  # the next process loads it
+        _used(_exe_path(name, key, options))
+        _Prefetch.wrote = True
     except OSError as e:  # a read-only cache: run uncached
         logger.debug("jaxstat cache: could not write %s (%s)", name, e)
     return _Entry(compiled, entry.spec, entry.exported, compiled=True)
@@ -1022,5 +1112,6 @@ class _Program:
         return out
 
 
-__all__ = ["ENV_DIR", "ENV_SWITCH", "LOOP_EMITTERS", "cache_dir", "cache_info", "cached", "clear_cache", "configure",
-           "default_dir", "enabled", "entry_key", "filter_jit", "loop_emitters_jit"]
+__all__ = ["DEFAULT_LIMIT_MB", "ENV_DIR", "ENV_LIMIT", "ENV_SWITCH", "LOOP_EMITTERS", "cache_dir", "cache_info", "cached",
+           "clear_cache", "configure", "default_dir", "enabled", "entry_key", "filter_jit", "loop_emitters_jit",
+           "size_limit", "trim"]

@@ -259,6 +259,40 @@ def test_cache_info_and_clear(tmp_path, monkeypatch, capsys):
     assert json.loads(here("cache", "info", "--json"))["entries"] == 0
 
 
+# --- the size limit ---------------------------------------------------------------------------
+def test_size_limit_reads_its_variable(monkeypatch):
+    monkeypatch.delenv(cache.ENV_LIMIT, raising=False)
+    assert cache.size_limit() == int(cache.DEFAULT_LIMIT_MB * 2**20)
+    monkeypatch.setenv(cache.ENV_LIMIT, "1.5")
+    assert cache.size_limit() == int(1.5 * 2**20)
+    monkeypatch.setenv(cache.ENV_LIMIT, "1e-12")
+    assert cache.size_limit() == 1  # a byte at least
+    for bad in ("0", "-1", "lots", "inf", "nan"):
+        monkeypatch.setenv(cache.ENV_LIMIT, bad)
+        assert cache.size_limit() is None, bad
+
+
+def test_trim_removes_the_least_recently_used_files_first(tmp_path, monkeypatch):
+    """Over its limit, the cache loses its least recently used files (of both stores) until it
+    holds at most 90% of the limit; a kept file (one this process used) stays however old.
+    Under its limit nothing is removed."""
+    monkeypatch.setenv(cache.ENV_DIR, str(tmp_path))
+    files = {"kept": "export/kept-1.bin", "oldest": "export/a-1.bin", "older": "export/b-1-tag.exe",
+             "recent": "xla/jit_c-0123", "newest": "export/prefetch-0.json"}
+    for age, (label, rel) in enumerate(files.items()):
+        path = tmp_path / rel
+        path.parent.mkdir(parents=True, exist_ok=True)
+        path.write_bytes(b"x" * 400)
+        when = 1_000_000.0 + (0 if label == "kept" else 1000.0 * age)
+        os.utime(path, (when, when))
+    assert cache.trim(2000) == 0 and all((tmp_path / rel).exists() for rel in files.values())  # 2000 bytes: under
+    assert cache.trim(1500, keep=[tmp_path / files["kept"]]) == 2  # to at most 1350 bytes: two of 400 go
+    assert sorted(label for label, rel in files.items() if (tmp_path / rel).exists()) == ["kept", "newest", "recent"]
+    for bad in (0, -5, float("nan"), "1000", True):
+        with pytest.raises(ValueError, match="limit: the cache's size limit must be a positive number of bytes"):
+            cache.trim(bad)
+
+
 def test_default_dir_follows_the_platform(monkeypatch, tmp_path):
     monkeypatch.delenv(cache.ENV_DIR, raising=False)
     monkeypatch.setattr(sys, "platform", "linux")
@@ -384,6 +418,22 @@ def test_a_repeated_command_line_prefetches_its_executables(tmp_path):
         again = _python(_PREFETCH_PROBE, tmp_path).stdout.split("]")
         assert again[0] == runs[0][0] and again[1].strip() == expected
     assert json.loads(manifest.read_text()) == {"executables": [exe.name]}
+
+
+@needs_export
+def test_a_cache_over_its_limit_is_trimmed_at_exit_and_its_entries_compile_again(tmp_path):
+    first = _python(_PROBE, tmp_path)
+    assert _entries(tmp_path, "probe") and _executables(tmp_path, "probe")
+    # a bad limit: one line, nothing removed
+    bad = _python(_PREFETCH_PROBE, tmp_path, **{cache.ENV_LIMIT: "lots"})
+    assert bad.stderr.count(f"{cache.ENV_LIMIT} must be a positive number of megabytes, got 'lots'") == 1
+    assert _entries(tmp_path, "probe") and _entries(tmp_path, "prefetchprobe")
+    # a limit of 100 bytes: the next process that writes keeps only its own files
+    _python(_PREFETCH_PROBE.replace("prefetchprobe", "otherprobe"), tmp_path, **{cache.ENV_LIMIT: "0.0001"})
+    assert _entries(tmp_path, "probe") == _executables(tmp_path, "probe") == _entries(tmp_path, "prefetchprobe") == []
+    assert _entries(tmp_path, "otherprobe") and _executables(tmp_path, "otherprobe")
+    again = _python(_PROBE, tmp_path)  # trimmed away: compiled again, the same numbers
+    assert again.stdout == first.stdout and "compiling probe (first run" in again.stderr
 
 
 _OPTIONS_PROBE = """

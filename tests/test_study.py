@@ -254,10 +254,13 @@ def test_processes_that_do_not_join_are_one_line_within_the_timeout():
     assert r.stdout == ""
 
 
+# The study tests ask for two chunk sizes only, 5 and 1, so that their programs are compiled once
+# and loaded after that (a padded last chunk reuses its size's program): a cold suite compiled
+# batches of 5, 2 and 4 as well, and each two-process run compiled its batch in both workers.
 @pytest.mark.slow
 def test_one_and_two_processes_and_any_chunk_give_the_same_statistics(tmp_path):
     one = _cli(*SMALL, "--runs", "5", "--chunk", "5", "--devices", "1", "--table", str(tmp_path / "one.npz"))
-    two = _cli(*SMALL, "--runs", "5", "--chunk", "2", "--processes", "2", "--results", str(tmp_path / "r"),
+    two = _cli(*SMALL, "--runs", "5", "--chunk", "1", "--processes", "2", "--results", str(tmp_path / "r"),
                "--table", str(tmp_path / "two.npz"))
     assert one.returncode == 0, one.stderr[-2000:]
     assert two.returncode == 0, two.stderr[-2000:]
@@ -308,7 +311,7 @@ def test_a_killed_worker_is_reported_and_a_rerun_completes_the_study(tmp_path):
     assert rerun.returncode == 0, rerun.stderr[-2000:]
     resumed = json.loads(rerun.stdout)
     assert resumed["reused_chunks"] == finished and resumed["runs"] == 8
-    fresh = _cli(*SMALL, "--runs", "8", "--chunk", "4", "--devices", "1")
+    fresh = _cli(*SMALL, "--runs", "8", "--chunk", "5", "--devices", "1")  # chunks of 5 and 3 (padded)
     for k, v in json.loads(fresh.stdout)["peak_tension_N"].items():
         assert resumed["peak_tension_N"][k] == pytest.approx(v, rel=RTOL), k
 
