@@ -272,6 +272,18 @@ def test_size_limit_reads_its_variable(monkeypatch):
         assert cache.size_limit() is None, bad
 
 
+def test_a_bad_limit_is_one_line_at_exit_and_trims_nothing(tmp_path, monkeypatch, capsys):
+    monkeypatch.setenv(cache.ENV_DIR, str(tmp_path))
+    monkeypatch.setenv(cache.ENV_LIMIT, "lots")
+    entry = tmp_path / "export" / "a-1.bin"
+    entry.parent.mkdir(parents=True)
+    entry.write_bytes(b"x" * 400)
+    cache._Prefetch._trim()
+    assert capsys.readouterr().err == (f"jaxstat: {cache.ENV_LIMIT} must be a positive number of megabytes, got "
+                                       "'lots'; the cache was not trimmed\n")
+    assert entry.exists()
+
+
 def test_trim_removes_the_least_recently_used_files_first(tmp_path, monkeypatch):
     """Over its limit, the cache loses its least recently used files (of both stores) until it
     holds at most 90% of the limit; a kept file (one this process used) stays however old.
@@ -424,14 +436,10 @@ def test_a_repeated_command_line_prefetches_its_executables(tmp_path):
 def test_a_cache_over_its_limit_is_trimmed_at_exit_and_its_entries_compile_again(tmp_path):
     first = _python(_PROBE, tmp_path)
     assert _entries(tmp_path, "probe") and _executables(tmp_path, "probe")
-    # a bad limit: one line, nothing removed
-    bad = _python(_PREFETCH_PROBE, tmp_path, **{cache.ENV_LIMIT: "lots"})
-    assert bad.stderr.count(f"{cache.ENV_LIMIT} must be a positive number of megabytes, got 'lots'") == 1
-    assert _entries(tmp_path, "probe") and _entries(tmp_path, "prefetchprobe")
     # a limit of 100 bytes: the next process that writes keeps only its own files
-    _python(_PREFETCH_PROBE.replace("prefetchprobe", "otherprobe"), tmp_path, **{cache.ENV_LIMIT: "0.0001"})
-    assert _entries(tmp_path, "probe") == _executables(tmp_path, "probe") == _entries(tmp_path, "prefetchprobe") == []
-    assert _entries(tmp_path, "otherprobe") and _executables(tmp_path, "otherprobe")
+    _python(_PREFETCH_PROBE, tmp_path, **{cache.ENV_LIMIT: "0.0001"})
+    assert _entries(tmp_path, "probe") == _executables(tmp_path, "probe") == []
+    assert _entries(tmp_path, "prefetchprobe") and _executables(tmp_path, "prefetchprobe")
     again = _python(_PROBE, tmp_path)  # trimmed away: compiled again, the same numbers
     assert again.stdout == first.stdout and "compiling probe (first run" in again.stderr
 
