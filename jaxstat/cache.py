@@ -57,9 +57,9 @@ ENV_DIR = "JAXSTAT_CACHE_DIR"
 ENV_SWITCH = "JAXSTAT_CACHE"
 ENV_LIMIT = "JAXSTAT_CACHE_MAX_MB"
 DEFAULT_LIMIT_MB = 4096.0
-"""The size the cache is trimmed to (both stores together), unless ``JAXSTAT_CACHE_MAX_MB`` says
-otherwise: each edit of jaxstat's source, upgrade or new configuration leaves entries that no
-key will ask for again (``trim``)."""
+"""The size the cache is trimmed to (both stores together, in MB), unless ``JAXSTAT_CACHE_MAX_MB``
+says otherwise: each edit of jaxstat's source, upgrade or new configuration leaves entries that
+no key will ask for again (``trim``, at the exit of a process that compiled or wrote one)."""
 _OFF = ("off", "0", "false", "no")
 _MAGIC = b"jaxstat-export-1\n"
 _EXE_MAGIC = b"jaxstat-executable-1\n"
@@ -126,6 +126,13 @@ def configure():
     jax.config.update("jax_compilation_cache_dir", str(_xla_dir()))
     jax.config.update("jax_persistent_cache_min_compile_time_secs", 0.0)
     jax.config.update("jax_persistent_cache_min_entry_size_bytes", -1)
+    jax.monitoring.register_event_duration_secs_listener(_on_compile)
+
+
+def _on_compile(event, duration, **kwargs):
+    """A compilation may have written to JAX's cache in xla/: the process trims at exit."""
+    if event == "/jax/core/compile/backend_compile_duration":
+        _Prefetch.wrote = True
 
 
 def cache_info() -> dict:
@@ -154,36 +161,59 @@ def clear_cache():
 
 def size_limit():
     """The cache's size limit in bytes: ``JAXSTAT_CACHE_MAX_MB`` megabytes (default
-    ``DEFAULT_LIMIT_MB``), or None where that is not a positive number (the cache is then not
-    trimmed)."""
+    ``DEFAULT_LIMIT_MB``), or None where that is not a positive number of bytes a float holds
+    (the cache is then not trimmed)."""
     text = os.environ.get(ENV_LIMIT, "").strip()
-    if not text:
-        return int(DEFAULT_LIMIT_MB * 2**20)
     try:
-        megabytes = float(text)
+        megabytes = float(text) if text else DEFAULT_LIMIT_MB
     except ValueError:
         return None
-    return max(1, int(megabytes * 2**20)) if 0.0 < megabytes < float("inf") else None
+    size = megabytes * 2**20
+    return max(1, int(size)) if 0.0 < size < float("inf") else None
+
+
+_STORE_PATTERNS = ("*.bin", "*.exe", "*.jit", "prefetch-*.json")  # what export/ holds
+_STALE_TMP_S = 3600.0  # a write's temporary file older than this was left by a killed writer
+
+
+def _trimmable():
+    """(last use, size, path) of the files ``trim`` may remove: the export store's entries,
+    executables, fallback marks and prefetch records; JAX's cache files (``*-cache``) in
+    ``xla/`` unless JAX evicts them itself (``jax_compilation_cache_max_size``); and the
+    temporary files of writes that ended more than an hour ago (a killed writer's)."""
+    import time
+
+    paths = [p for pattern in _STORE_PATTERNS for p in _export_dir().glob(pattern)]
+    if jax.config.jax_compilation_cache_max_size == -1:
+        paths += list(_xla_dir().glob("*-cache"))
+    paths = [p for p in paths if not p.name.startswith(".")]  # pathlib's * matches dotfiles
+    old = time.time() - _STALE_TMP_S
+    files = []
+    for path in paths + list(_export_dir().glob(".tmp-*")):
+        try:
+            st = path.stat()
+        except OSError:  # removed by another process meanwhile
+            continue
+        used = max(st.st_mtime, st.st_atime)
+        if path.name.startswith(".tmp-"):
+            if used > old:
+                continue  # a write in progress
+            used = 0.0  # left behind: removed first
+        files.append((used, st.st_size, path))
+    return files
 
 
 def trim(limit, keep=()):
     """Remove the least recently used files of both stores until they hold at most 90% of
     ``limit`` bytes (nothing while they hold at most ``limit``); the paths in ``keep`` stay.
     A file's last use is its modification or access time, whichever is later (``cached``
-    marks each file it loads). A removed entry is a miss: it is compiled again on its next
-    call. Returns the number of files removed; ValueError for a ``limit`` that is not a
+    marks each file it loads); only the stores' own kinds of file are counted and removed
+    (``_trimmable``). A removed entry is a miss: it is compiled again on its next call.
+    Returns the number of files this call removed; ValueError for a ``limit`` that is not a
     positive number of bytes."""
     if isinstance(limit, bool) or not isinstance(limit, (int, float)) or not 0 < limit < float("inf"):
         raise ValueError(f"limit: the cache's size limit must be a positive number of bytes, got {limit!r}")
-    files = []
-    for sub in (_export_dir(), _xla_dir()):
-        for path in sub.rglob("*") if sub.is_dir() else ():
-            try:
-                st = path.stat()
-            except OSError:  # removed by another process meanwhile
-                continue
-            if path.is_file() and not path.name.startswith(".tmp-"):
-                files.append((max(st.st_mtime, st.st_atime), st.st_size, path))
+    files = _trimmable()
     total = sum(size for _, size, _ in files)
     if total <= limit:
         return 0
@@ -196,20 +226,23 @@ def trim(limit, keep=()):
             continue
         try:
             path.unlink()
+            removed += 1
+        except FileNotFoundError:  # another process trimming at the same time took it
+            pass
         except OSError:
             continue
         total -= size
-        removed += 1
     return removed
 
 
-def _used(path):
-    """Mark ``path`` as used now (trim's order) and as this process's (trim keeps it)."""
-    _Prefetch.used_paths.add(pathlib.Path(path))
-    try:
-        os.utime(path)
-    except OSError:  # a read-only cache
-        pass
+def _used(*paths):
+    """Mark each of ``paths`` as used now (trim's order) and as this process's (trim keeps it)."""
+    for path in paths:
+        _Prefetch.used_paths.add(pathlib.Path(path))
+        try:
+            os.utime(path)
+        except OSError:  # a read-only cache, or no such file (an executable whose artefact went)
+            pass
 
 
 # --- keys -------------------------------------------------------------------------------------
@@ -741,7 +774,7 @@ class _Prefetch:
     LIMIT = 32
     used = 0  # executables this process took from the thread
     used_paths: set = set()  # the store's files this process loaded or wrote (trim keeps them)
-    wrote = False  # whether this process wrote an entry (then it trims the cache at exit)
+    wrote = False  # whether this process compiled or wrote an entry (then it trims the cache at exit)
     loaded: list = []  # the executable files this process loaded from disk, or compiled and wrote
     pending: dict = {}  # path -> Future of (head, compiled)
     pool = None
@@ -787,7 +820,7 @@ class _Prefetch:
             return
         try:
             trim(limit, keep=cls.used_paths | set(cls.loaded))
-        except OSError as e:  # a cache another process is clearing: trimmed next time
+        except Exception as e:  # noqa: BLE001 - at exit: a cache another process is clearing, ...
             logger.debug("jaxstat cache: trim failed (%s)", e)
 
     @classmethod
@@ -805,7 +838,7 @@ class _Prefetch:
     @classmethod
     def finish(cls):
         """At exit: stop the thread, record this process's executables where they changed, and
-        trim the cache to its size limit where this process wrote to it."""
+        trim the cache to its size limit where this process compiled or wrote an entry."""
         if cls.pool is not None:
             cls.pool.shutdown(wait=True, cancel_futures=True)
         if cls.wrote:
@@ -861,7 +894,7 @@ def _read_executable(name, key, options=()):
         else:
             head, compiled = _load_executable(path, key)
         _Prefetch.loaded.append(path)
-        _used(path)
+        _used(path, _path(name, key, ".bin"))  # its artefact too: a recompilation needs it
         return _Entry(compiled, head["spec"], compiled=True, from_disk=True)
     except Exception as e:  # a truncated or foreign file: compile the artefact again
         logger.debug("jaxstat cache: unreadable executable %s (%s); compiling again", path, e)
@@ -899,6 +932,8 @@ def _compile(entry, name, key, arrays, options=()):
 def _mark_fallback(name, key, reason):
     try:
         _write_atomic(_path(name, key, ".jit"), reason.encode())
+        _used(_path(name, key, ".jit"))
+        _Prefetch.wrote = True
     except OSError:
         pass
 
@@ -1061,6 +1096,7 @@ class _Program:
         if self.notice:
             _announce(self.notice, fallback)
         if fallback:
+            _used(_path(name, key, ".jit"))
             return None
         try:
             return _export(self.fn, name, key, self.treedef, self.leaves, self._index())

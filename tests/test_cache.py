@@ -267,6 +267,8 @@ def test_size_limit_reads_its_variable(monkeypatch):
     assert cache.size_limit() == int(1.5 * 2**20)
     monkeypatch.setenv(cache.ENV_LIMIT, "1e-12")
     assert cache.size_limit() == 1  # a byte at least
+    monkeypatch.setenv(cache.ENV_LIMIT, "1e303")
+    assert cache.size_limit() is None  # more bytes than a float holds
     for bad in ("0", "-1", "lots", "inf", "nan"):
         monkeypatch.setenv(cache.ENV_LIMIT, bad)
         assert cache.size_limit() is None, bad
@@ -286,23 +288,47 @@ def test_a_bad_limit_is_one_line_at_exit_and_trims_nothing(tmp_path, monkeypatch
 
 def test_trim_removes_the_least_recently_used_files_first(tmp_path, monkeypatch):
     """Over its limit, the cache loses its least recently used files (of both stores) until it
-    holds at most 90% of the limit; a kept file (one this process used) stays however old.
-    Under its limit nothing is removed."""
+    holds at most 90% of the limit, a killed writer's temporary file first; a kept file (one
+    this process used) stays however old, and so do a write in progress and files that are not
+    the stores' own (a user's note, JAX's lock file). Under its limit nothing is removed."""
+    import time
+
     monkeypatch.setenv(cache.ENV_DIR, str(tmp_path))
-    files = {"kept": "export/kept-1.bin", "oldest": "export/a-1.bin", "older": "export/b-1-tag.exe",
-             "recent": "xla/jit_c-0123", "newest": "export/prefetch-0.json"}
-    for age, (label, rel) in enumerate(files.items()):
+    now = time.time()
+    files = {"kept": ("export/kept-1.bin", 0), "stale tmp": ("export/.tmp-abc.bin", 0),
+             "oldest": ("export/a-1.bin", 1), "older": ("export/b-1-tag.exe", 2), "recent": ("xla/jit_c-0123-cache", 3),
+             "newest": ("export/prefetch-0.json", 4), "writing": ("export/.tmp-def.exe", None),
+             "foreign": ("export/notes.txt", 0), "jax lock": ("xla/.lockfile", 0)}
+    for label, (rel, age) in files.items():
         path = tmp_path / rel
         path.parent.mkdir(parents=True, exist_ok=True)
         path.write_bytes(b"x" * 400)
-        when = 1_000_000.0 + (0 if label == "kept" else 1000.0 * age)
+        when = now if age is None else 1_000_000.0 + 1000.0 * age
         os.utime(path, (when, when))
-    assert cache.trim(2000) == 0 and all((tmp_path / rel).exists() for rel in files.values())  # 2000 bytes: under
-    assert cache.trim(1500, keep=[tmp_path / files["kept"]]) == 2  # to at most 1350 bytes: two of 400 go
-    assert sorted(label for label, rel in files.items() if (tmp_path / rel).exists()) == ["kept", "newest", "recent"]
+    # counted: kept, stale tmp, oldest, older, recent, newest (2400 bytes)
+    assert cache.trim(2400) == 0 and all((tmp_path / rel).exists() for rel, _ in files.values())  # not over
+    assert cache.trim(1800, keep=[tmp_path / files["kept"][0]]) == 2  # to at most 1620 bytes: two of 400 go
+    left = sorted(label for label, (rel, _) in files.items() if (tmp_path / rel).exists())
+    assert left == ["foreign", "jax lock", "kept", "newest", "older", "recent", "writing"]
     for bad in (0, -5, float("nan"), "1000", True):
         with pytest.raises(ValueError, match="limit: the cache's size limit must be a positive number of bytes"):
             cache.trim(bad)
+
+
+def test_trims_at_once_remove_no_more_than_one(tmp_path, monkeypatch):
+    """A file another process removed first still counts as gone: two processes trimming at the
+    same time (a study's workers ending together) leave what one would."""
+    monkeypatch.setenv(cache.ENV_DIR, str(tmp_path))
+    for i in range(5):
+        path = tmp_path / "export" / f"e{i}-1.bin"
+        path.parent.mkdir(parents=True, exist_ok=True)
+        path.write_bytes(b"x" * 400)
+        os.utime(path, (1_000_000.0 + i, 1_000_000.0 + i))
+    listed = cache._trimmable()
+    (tmp_path / "export" / "e0-1.bin").unlink()  # the other process was first
+    monkeypatch.setattr(cache, "_trimmable", lambda: listed)
+    cache.trim(1500)  # 2000 listed: to at most 1350, so e0 (gone already) and e1 go
+    assert sorted(p.name for p in (tmp_path / "export").iterdir()) == ["e2-1.bin", "e3-1.bin", "e4-1.bin"]
 
 
 def test_default_dir_follows_the_platform(monkeypatch, tmp_path):
