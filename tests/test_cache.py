@@ -315,6 +315,19 @@ def test_trim_removes_the_least_recently_used_files_first(tmp_path, monkeypatch)
             cache.trim(bad)
 
 
+def test_a_compiling_process_trims_at_exit(monkeypatch):
+    """A compilation may write JAX's cache (xla/): the process then trims at exit, as one that
+    wrote an entry does (the listener ``configure`` registers where jaxstat chose that directory)."""
+    import jax
+    from jax._src import monitoring  # the listeners, for the skip
+
+    if cache._on_compile not in monitoring._event_duration_secs_listeners:
+        pytest.skip("the store's directory for JAX's cache is not jaxstat's in this process")
+    monkeypatch.setattr(cache._Prefetch, "wrote", False)
+    jax.jit(lambda x: x * 3.0 + 0.25).lower(np.zeros(7)).compile()
+    assert cache._Prefetch.wrote
+
+
 def test_trims_at_once_remove_no_more_than_one(tmp_path, monkeypatch):
     """A file another process removed first still counts as gone: two processes trimming at the
     same time (a study's workers ending together) leave what one would."""
