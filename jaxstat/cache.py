@@ -42,6 +42,7 @@ import hashlib
 import importlib
 import json
 import logging
+import numbers
 import os
 import pathlib
 import platform
@@ -211,7 +212,7 @@ def trim(limit, keep=()):
     (``_trimmable``). A removed entry is a miss: it is compiled again on its next call.
     Returns the number of files this call removed; ValueError for a ``limit`` that is not a
     positive number of bytes."""
-    if isinstance(limit, bool) or not isinstance(limit, (int, float)) or not 0 < limit < float("inf"):
+    if isinstance(limit, bool) or not isinstance(limit, numbers.Real) or not 0 < limit < float("inf"):
         raise ValueError(f"limit: the cache's size limit must be a positive number of bytes, got {limit!r}")
     files = _trimmable()
     total = sum(size for _, size, _ in files)

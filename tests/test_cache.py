@@ -306,7 +306,7 @@ def test_trim_removes_the_least_recently_used_files_first(tmp_path, monkeypatch)
         when = now if age is None else 1_000_000.0 + 1000.0 * age
         os.utime(path, (when, when))
     # counted: kept, stale tmp, oldest, older, recent, newest (2400 bytes)
-    assert cache.trim(2400) == 0 and all((tmp_path / rel).exists() for rel, _ in files.values())  # not over
+    assert cache.trim(np.int64(2400)) == 0 and all((tmp_path / rel).exists() for rel, _ in files.values())  # not over
     assert cache.trim(1800, keep=[tmp_path / files["kept"][0]]) == 2  # to at most 1620 bytes: two of 400 go
     left = sorted(label for label, (rel, _) in files.items() if (tmp_path / rel).exists())
     assert left == ["foreign", "jax lock", "kept", "newest", "older", "recent", "writing"]
