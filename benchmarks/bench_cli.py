@@ -60,9 +60,12 @@ COMMANDS = [
     ("size", ["jaxstat-optimize", "size", "--payload-kg", "300", "--height", "1000", "--delta-t", "0:30:15",
               "--speeds", "0:25:5", "--json"], None, []),
     # P5's gradient through the 350 s run (benchmarks/p5_gradient.py): the whole process bounds its compile;
-    # forward mode (one input, XC), reverse mode (recursive checkpointing) and reverse mode with every step
+    # forward mode (one input, XC; jax.jacfwd), jax.grad answered from forward mode's Jacobian
+    # (adjoint="jacobian"), reverse mode (recursive checkpointing) and reverse mode with every step
     # checkpointed (compiled with the solve's options: nothing is recomputed), under the same bounds
     ("p5-gradient", ["p5_gradient.py", "--mode", "forward"], None, [("cold", "s", 20.0), ("warm", "s", 3.0)]),
+    ("p5-gradient-grad-jacobian", ["p5_gradient.py", "--mode", "grad-jacobian"], None,
+     [("cold", "s", 20.0), ("warm", "s", 3.0)]),
     ("p5-gradient-reverse", ["p5_gradient.py", "--mode", "reverse"], None, [("cold", "s", 20.0), ("warm", "s", 3.0)]),
     ("p5-gradient-reverse-every-step", ["p5_gradient.py", "--mode", "reverse-every-step"], None,
      [("cold", "s", 20.0), ("warm", "s", 3.0)]),
@@ -232,7 +235,8 @@ def table(rows, bare, repeats):
              "the statics targets are "
              "multiples of it. Commands as in the README with `--json` (no figures); montecarlo with 20 runs; "
              "`p5_gradient.py`: P5's gradient d(peak tension)/dXC through the 350 s run (benchmarks/p5_gradient.py) "
-             "in forward mode (`simulate(adjoint=\"forward\")`, `jax.jacfwd`), in reverse mode (recursive "
+             "in forward mode (`simulate(adjoint=\"forward\")`, `jax.jacfwd`), by `jax.grad` answered from "
+             "forward mode's Jacobian (`simulate(adjoint=\"jacobian\")`), in reverse mode (recursive "
              "checkpointing, `jax.grad`) and in reverse mode with a checkpoint at every step (`checkpoints` = "
              "max_steps: nothing recomputed, compiled with the solve's options), its whole process bounding the "
              "gradient's compile time.", "",

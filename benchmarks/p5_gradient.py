@@ -3,13 +3,15 @@
 compiled through ``jaxstat.cache.cached``: the first process traces, exports and compiles it;
 a later one loads the compiled gradient from the cache.
 
-    python benchmarks/p5_gradient.py [--mode forward|reverse|reverse-every-step]
+    python benchmarks/p5_gradient.py [--mode forward|grad-jacobian|reverse|reverse-every-step]
     # prints {"mode", "peak_N", "dpeak_dXC_N_per_m", "first_call_s", "call_s"}
 
 forward (default): ``jax.jacfwd`` through the run with ``adjoint="forward"`` (diffrax's
 ForwardMode), the way to differentiate w.r.t. one or a few inputs; its program recomputes
 nothing, so it is compiled with the solve's own options (``dyn.SOLVE_COMPILER_OPTIONS``).
-reverse: ``jax.grad`` with recursive checkpointing (P5 as bench_dynamics times it), the way
+grad-jacobian: ``jax.grad`` (reverse mode, as a user's optax loop asks for it) through the run
+with ``adjoint="jacobian"``: forward mode's Jacobian w.r.t. the one perturbed input answers the
+reverse-mode request, nothing recomputed (the solve's options again). reverse: ``jax.grad`` with recursive checkpointing (P5 as bench_dynamics times it), the way
 for many inputs. reverse-every-step: ``jax.grad`` with a checkpoint at every step
 (``checkpoints = max_steps``, 20 000): nothing is recomputed (``SolveConfig.recomputes``), so
 it is compiled with the solve's options, at memory for 20 000 copies of the loop's state.
@@ -58,6 +60,10 @@ def _forward(model, wind, XC):
     return aux, grad
 
 
+def _peak_by_jacobian(model, wind, XC):
+    return peak_tension(model, wind, XC, adjoint="jacobian")
+
+
 def _peak_every_step(model, wind, XC):
     return peak_tension(model, wind, XC, checkpoints=EVERY_STEP)
 
@@ -66,6 +72,9 @@ _NAME = "bench_p5_" + hashlib.sha256(pathlib.Path(__file__).read_bytes()).hexdig
 GRADIENTS = {
     "forward": cached(_forward, name=_NAME + "_fwd", notice="the P5 gradient (forward mode)",
                       compiler_options=dyn.SOLVE_COMPILER_OPTIONS),
+    "grad-jacobian": cached(jax.value_and_grad(_peak_by_jacobian, argnums=2, has_aux=True), name=_NAME + "_jacobian",
+                            notice="the P5 gradient (jax.grad, adjoint='jacobian')",
+                            compiler_options=dyn.SOLVE_COMPILER_OPTIONS),
     "reverse": cached(jax.value_and_grad(peak_tension, argnums=2, has_aux=True), name=_NAME,
                       notice="the P5 gradient (reverse mode)"),
     "reverse-every-step": cached(

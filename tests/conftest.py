@@ -45,9 +45,10 @@ os.environ.setdefault("MPLBACKEND", "Agg")
 # test. Units start longest first (longest-processing-time scheduling), so the workers finish
 # together: SECONDS holds each unit's time in seconds on the 2-core machine (``--durations``),
 # rounded; an unlisted file (a new one) counts as short. Refresh it when a file's time changes a lot.
-# The notebooks come last: in a cold run their kernels then load the programs that the tests
-# have compiled by then (the same vehicles and problem structures: notebook 08's sizing
-# evaluation is test_sizing.py's) instead of compiling them again.
+# The notebooks come last: in a cold run they then load the programs that the tests have
+# compiled by then (the same vehicles and problem structures: notebook 08's sizing evaluation
+# is test_sizing.py's) instead of compiling them again; all but one run inside the worker
+# (tests/test_notebooks.py), where the worker's own programs are already in memory.
 SPREAD = {"test_notebooks.py"}
 SECONDS = {  # 2026-12-22 (session 13), the warm full suite under -n 2 (--durations=0, summed per unit), rounded
     "test_cache.py": 110, "test_study.py": 48, "test_dynamics_compile.py": 43, "test_dynamics_batch.py": 30,
@@ -57,9 +58,10 @@ SECONDS = {  # 2026-12-22 (session 13), the warm full suite under -n 2 (--durati
     "test_reliability_tether.py": 12, "test_foundation.py": 10, "test_cli_property.py": 9,
     "test_vehicle_cli.py": 3, "test_bench_plain.py": 3, "test_reliability_dynamics.py": 2, "test_flight_trial.py": 2,
     "test_dynamics_every_step.py": 1,
-    "test_notebook_runs[06_design_optimisation]": 15, "test_notebook_runs[08_sizing]": 14,
-    "test_notebook_runs[05_linear]": 14, "test_notebook_runs[04_tether]": 10, "test_notebook_runs[07_nonlinear]": 8,
-    "test_notebook_runs[01_inputs]": 6, "test_notebook_runs[03_equilibrium]": 5,
+    # the notebooks: session 17, tests/test_notebooks.py alone, warm (all but 01_inputs in-process)
+    "test_notebook_runs[06_design_optimisation]": 8, "test_notebook_runs[05_linear]": 8,
+    "test_notebook_runs[04_tether]": 6, "test_notebook_runs[08_sizing]": 6, "test_notebook_runs[01_inputs]": 5,
+    "test_notebook_runs[07_nonlinear]": 3, "test_notebook_runs[03_equilibrium]": 2,
 }
 
 

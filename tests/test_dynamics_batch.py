@@ -265,14 +265,15 @@ def test_gradients_of_responses_vs_central_fd(small_model):
     assert np.abs(jac[0, 0]) > 1.0 and np.abs(jac[2, 4]) > 0  # real sensitivities (N/m; deg/s per N s/m)
 
 
-def _forward_responses(model, p):
+def _forward_responses(model, p, adjoint="forward"):
     """(smooth peak tension, final CM blow-by x) through the ramp of _reverse_responses with
-    (XC, Ks, tether diameter) = p, in forward mode (diffrax's ForwardMode)."""
+    (XC, Ks, tether diameter) = p, in forward mode (diffrax's ForwardMode; "jacobian": its
+    Jacobian, for reverse mode too)."""
     v = eqx.tree_at(lambda q: (q.XC, q.tether.axial_stiffness, q.tether.diameter), model.vehicle,
                     (p[0], p[1] * model.rest_length, p[2]))
     m = eqx.tree_at(lambda q: q.vehicle, model, v)
     o = dyn.simulate(m, dyn.ramp(0.0, 10.0, 0.0, 10.0), duration=20.0, save_every=0.5, rtol=1e-10, atol=1e-10,
-                     throw=False, max_steps=50_000, adjoint="forward").outputs
+                     throw=False, max_steps=50_000, adjoint=adjoint).outputs
     return jnp.stack([smooth_max(o["tension_N"], 5.0), o["x_m"][-1]])
 
 
@@ -285,6 +286,19 @@ forward_jvp = cached(_forward_jvp, name=entry_name("test_forward_jvp", __file__)
                      compiler_options=dyn.SOLVE_COMPILER_OPTIONS)
 
 
+def _assert_matches_central_differences(model, p0, jac):
+    """jac (responses x (XC, Ks, tether diameter)) against central differences of the
+    forward-mode test's responses (their values from ``forward_jvp``), at the reverse-mode
+    test's bound."""
+    steps = np.array([1e-3, 1e-4 * float(p0[1]), 1e-4 * float(p0[2])])
+    for k in range(3):
+        e = jnp.zeros(3).at[k].set(steps[k])
+        fd = (np.asarray(forward_jvp(model, p0 + e, e)[0]) - np.asarray(forward_jvp(model, p0 - e, e)[0])) / (
+            2 * steps[k])
+        scale = np.abs(fd) + np.abs(jac[:, k]).max() * 1e-6 + 1e-9
+        assert np.all(np.abs(jac[:, k] - fd) <= 2e-4 * scale + 1e-7), (k, jac[:, k], fd)
+
+
 def test_forward_mode_gradients_of_responses_vs_central_fd(small_model):
     """simulate(adjoint="forward"): d(smooth peak tension, final CM blow-by x) / d(XC, Ks,
     tether diameter) by forward mode (jax.jvp, diffrax's ForwardMode) through the 20 s ramp
@@ -295,13 +309,7 @@ def test_forward_mode_gradients_of_responses_vs_central_fd(small_model):
     wind = dyn.ramp(0.0, 10.0, 0.0, 10.0)
     p0 = jnp.array([model.vehicle.XC, model.stiffness, model.vehicle.tether.diameter])
     jac = np.stack([np.asarray(forward_jvp(model, p0, e)[1]) for e in jnp.eye(3)], axis=1)
-    steps = np.array([1e-3, 1e-4 * float(p0[1]), 1e-4 * float(p0[2])])
-    for k in range(3):
-        e = jnp.zeros(3).at[k].set(steps[k])
-        fd = (np.asarray(forward_jvp(model, p0 + e, e)[0]) - np.asarray(forward_jvp(model, p0 - e, e)[0])) / (
-            2 * steps[k])
-        scale = np.abs(fd) + np.abs(jac[:, k]).max() * 1e-6 + 1e-9
-        assert np.all(np.abs(jac[:, k] - fd) <= 2e-4 * scale + 1e-7), (k, jac[:, k], fd)
+    _assert_matches_central_differences(model, p0, jac)
     assert np.abs(jac[0, 0]) > 1.0  # a real sensitivity (N/m)
     # refused while the gradient is traced: jitted, nothing compiles (an eager jax.grad first
     # compiles and runs the solve's primal part, 20-30 s cold, before the transpose refuses)
@@ -309,3 +317,40 @@ def test_forward_mode_gradients_of_responses_vs_central_fd(small_model):
         jax.jit(jax.grad(lambda p: _forward_responses(model, p)[0]))(p0)
     with pytest.raises(InputError, match="adjoint"):
         dyn.simulate(model, wind, duration=1.0, adjoint="backward")
+
+
+def _jacobian_rows(model, p):
+    """The values and, by reverse mode (a vjp per response), the Jacobian of the forward-mode
+    test's responses, with adjoint="jacobian"."""
+    values, pullback = jax.vjp(lambda q: _forward_responses(model, q, adjoint="jacobian"), p)
+    return values, jax.vmap(pullback)(jnp.eye(values.shape[0]))[0]
+
+
+jacobian_rows = cached(_jacobian_rows, name=entry_name("test_jacobian_rows", __file__),
+                       compiler_options=dyn.SOLVE_COMPILER_OPTIONS)
+
+
+def test_jacobian_adjoint_answers_reverse_mode_from_forward_mode(small_model, test_aerostat):
+    """simulate(adjoint="jacobian"): reverse mode (jax.jacrev) through the 20 s ramp of the
+    forward-mode test, answered from forward mode's Jacobian w.r.t. the perturbed inputs,
+    against central finite differences (the same bound) and against forward mode's own
+    derivatives (1e-9 relative: the same derivative of the same discrete run, summed in
+    another order), and the values beside it against forward mode's (1e-12). More than
+    MAX_JACOBIAN_INPUTS perturbed numbers (here an initial state of 36) are refused while the
+    derivative is traced, before anything compiles."""
+    model = small_model
+    p0 = jnp.array([model.vehicle.XC, model.stiffness, model.vehicle.tether.diameter])
+    values, jac = (np.asarray(a) for a in jacobian_rows(model, p0))
+    fwd = np.stack([np.asarray(forward_jvp(model, p0, e)[1]) for e in jnp.eye(3)], axis=1)
+    np.testing.assert_allclose(jac, fwd, rtol=1e-9, atol=1e-12 * np.abs(fwd).max())
+    np.testing.assert_allclose(values, np.asarray(forward_jvp(model, p0, p0)[0]), rtol=1e-12)
+    _assert_matches_central_differences(model, p0, jac)
+    big = dyn.make_model(test_aerostat, nodes=5)
+    assert dyn.state_size(5) > dyn.MAX_JACOBIAN_INPUTS
+
+    def final_x(y0):
+        return dyn.simulate(big, dyn.ramp(0.0, 10.0, 0.0, 10.0), y0=y0, duration=1.0, throw=False,
+                            adjoint="jacobian").outputs["x_m"][-1]
+
+    with pytest.raises(InputError, match="adjoint.*36 are perturbed"):
+        jax.eval_shape(jax.grad(final_x), dyn.initial_state(big))

@@ -26,6 +26,7 @@ needs neither (issue 14: 0.4 s of a warm ``jaxstat simulate``).
 from __future__ import annotations
 
 import contextlib
+import dataclasses
 import math
 import operator
 import threading
@@ -49,7 +50,16 @@ SOLVERS = ("rodas4", "kvaerno3", "kvaerno4", "kvaerno5", "tsit5", "dopri5")
 DEFAULT_SOLVER = "rodas4"
 IMPLICIT = ("rodas4", "kvaerno3", "kvaerno4", "kvaerno5")
 LINEAR_SOLVERS = ("block", "dense")
-ADJOINTS = ("reverse", "forward")  # how a run is differentiated: diffrax's RecursiveCheckpointAdjoint, ForwardMode
+ADJOINTS = ("reverse", "forward", "jacobian")
+"""How a run is differentiated: "reverse" (diffrax's RecursiveCheckpointAdjoint), "forward"
+(diffrax's ForwardMode, jax.jvp / jax.jacfwd only), "jacobian" (``jacobian_solve``: forward
+mode's Jacobian w.r.t. the run's perturbed inputs, which answers jax.grad and jax.vjp too)."""
+
+MAX_JACOBIAN_INPUTS = 32
+"""The most perturbed input numbers ``adjoint="jacobian"`` takes: it carries one forward-mode
+tangent per perturbed number through the solve, so its cost grows with their count. A guard
+against a silently expensive derivative (a perturbed initial state alone has 6 (N - 1) + 12
+numbers), not a measured crossover: above it, use reverse mode."""
 
 DT_MIN = 1e-8  # s: far below the steps of any converging solve of this model
 
@@ -290,7 +300,9 @@ class SolveConfig(eqx.Module):
     an integer in [1, steps]; ``steps`` checkpoints every step, and then nothing is recomputed:
     ``recomputes``).
     adjoint: how the solve is differentiated, one of ADJOINTS: "reverse" (diffrax's
-    RecursiveCheckpointAdjoint) or "forward" (diffrax's ForwardMode: jax.jvp / jax.jacfwd only).
+    RecursiveCheckpointAdjoint), "forward" (diffrax's ForwardMode: jax.jvp / jax.jacfwd only) or
+    "jacobian" (``jacobian_solve``: ForwardMode's Jacobian w.r.t. the perturbed inputs, which
+    answers jax.grad / jax.vjp as well).
     """
 
     rtol: jnp.ndarray = eqx.field(converter=as_float, default=1e-6)
@@ -364,7 +376,7 @@ class SolveConfig(eqx.Module):
         """diffrax's adjoint for ``adjoint`` (imports diffrax)."""
         import diffrax
 
-        if self.adjoint == "forward":
+        if self.adjoint in ("forward", "jacobian"):
             return diffrax.ForwardMode()
         return diffrax.RecursiveCheckpointAdjoint(checkpoints=self.checkpoints)
 
@@ -556,12 +568,16 @@ SOLVE_COMPILER_OPTIONS = LOOP_EMITTERS
 
 @cached(name="simulate", notice="simulate", compiler_options=SOLVE_COMPILER_OPTIONS)
 def solve(model: DynamicsModel, wind, y0, ts, config: SolveConfig) -> Trajectory:
-    """Integrate ``model`` from ``y0`` over the save times ``ts`` in ``wind`` as ``config``
-    says (one compiled function; ``simulate`` and ``jaxstat.batch`` call it). The
+    """Integrate ``model`` from ``y0`` (None: ``initial_state(model)``) over the save times
+    ``ts`` in ``wind`` as ``config`` says (one compiled function; ``simulate`` and
+    ``jaxstat.batch`` call it, and ``jacobian_solve`` for ``adjoint="jacobian"``). The
     plausibility guards (``SimulationResults``) are evaluated here on every saved sample;
     with ``config.throw`` a failed run raises (an ``equinox`` runtime error) inside the
     compiled call."""
     import diffrax
+
+    if y0 is None:
+        y0 = initial_state(model)
 
     term = diffrax.ODETerm(ModelField(model))
     solver = config.make_solver(model)
@@ -612,6 +628,57 @@ def solve(model: DynamicsModel, wind, y0, ts, config: SolveConfig) -> Trajectory
                       check=check, check_time=when)
 
 
+@eqx.filter_custom_jvp
+def jacobian_solve(model: DynamicsModel, wind, y0, *, ts, config: SolveConfig) -> Trajectory:
+    """``solve``, differentiated through its Jacobian (``adjoint="jacobian"``): forward mode
+    (diffrax's ForwardMode) carries one tangent per perturbed input number (the floating-point
+    leaves of model, wind and y0 that a derivative reaches; at most MAX_JACOBIAN_INPUTS)
+    through one solve, and every tangent of the run is that Jacobian times the inputs' tangent.
+    A product with a fixed matrix is linear, so JAX transposes it: jax.grad and jax.vjp get
+    J^T times the cotangent from the same forward-mode solve, nothing recomputed and no
+    checkpoints; jax.jvp and jax.jacfwd work as in forward mode. For a gradient w.r.t. a few
+    inputs (P5: one) it compiles and runs like forward mode, a few times faster than reverse
+    mode (docs/benchmarks.md). With y0 None the initial state is computed inside the solve, from
+    the model, so that it adds no inputs of its own. Outside ``solve``'s compiled call, so that
+    a derivative traces the run once (inside it, a caller's derivative would trace the run for
+    the call and again for this rule; docs/findings.md). The run itself is ``solve``'s forward
+    mode (``_forward``): the same program as ``adjoint="forward"``."""
+    return solve(model, wind, y0, ts, _forward(config))
+
+
+def _forward(config: SolveConfig) -> SolveConfig:
+    return dataclasses.replace(config, adjoint="forward")
+
+
+@jacobian_solve.def_jvp
+def _jacobian_solve_jvp(primals, tangents, *, ts, config):
+    flat, treedef = jax.tree.flatten(primals, is_leaf=lambda x: x is None)
+    flat_tangents = treedef.flatten_up_to(tangents)  # None: not perturbed
+    where = [i for i, t in enumerate(flat_tangents) if t is not None]
+    config = _forward(config)
+    if not where:
+        return solve(*primals, ts, config), None
+    shapes = [jnp.shape(flat[i]) for i in where]
+    sizes = [math.prod(shape) for shape in shapes]
+    if sum(sizes) > MAX_JACOBIAN_INPUTS:
+        raise InputError("adjoint", f"'jacobian' carries one tangent per perturbed input number of the run, and "
+                                    f"{sum(sizes)} are perturbed here (at most {MAX_JACOBIAN_INPUTS}); differentiate "
+                                    f"w.r.t. fewer inputs (an initial state derived from them counts too) or use "
+                                    f"adjoint='reverse'")
+    x = jnp.concatenate([jnp.ravel(flat[i]) for i in where])
+    dx = jnp.concatenate([jnp.ravel(flat_tangents[i]) for i in where])
+
+    def run(x):
+        leaves = list(flat)
+        for i, piece, shape in zip(where, jnp.split(x, np.cumsum(sizes)[:-1]), shapes):
+            leaves[i] = jnp.reshape(piece, shape)
+        traj = solve(*jax.tree.unflatten(treedef, leaves), ts, config)
+        return eqx.filter(traj, eqx.is_inexact_array), traj
+
+    jacobian, traj = jax.jacfwd(run, has_aux=True)(x)
+    return traj, jax.tree.map(lambda J: J @ dx, jacobian)
+
+
 def simulate(model: DynamicsModel, wind, *, duration=350.0, save_every=0.5, y0=None, solver=DEFAULT_SOLVER,
              rtol=1e-6, atol=1e-6, max_steps=None, throw=True, dt0=0.01, checkpoints=None, linear_solver="block",
              pid=(0.3, 0.4, 0.0), newton=None, adjoint="reverse") -> Trajectory:
@@ -633,9 +700,11 @@ def simulate(model: DynamicsModel, wind, *, duration=350.0, save_every=0.5, y0=N
     halves the compilation of P5's reverse-mode gradient (docs/benchmarks.md), at memory for
     max_steps copies of the loop's state. adjoint: how a derivative of the run
     is taken: "reverse" (default; reverse mode with recursive checkpointing, for gradients
-    w.r.t. many inputs: ``jax.grad``) or "forward" (forward mode, ``jax.jvp`` / ``jax.jacfwd``
+    w.r.t. many inputs: ``jax.grad``), "forward" (forward mode, ``jax.jvp`` / ``jax.jacfwd``
     only: for a few inputs it runs about 3x and compiles about 4x faster than reverse mode;
-    P5, docs/benchmarks.md). linear_solver: the implicit
+    P5, docs/benchmarks.md) or "jacobian" (forward mode's Jacobian w.r.t. the perturbed inputs,
+    at most MAX_JACOBIAN_INPUTS numbers, which answers ``jax.grad`` and ``jax.vjp`` too, at
+    forward mode's cost: ``jacobian_solve``). linear_solver: the implicit
     solvers' linear solve: "block" (default; O(N): ``TetherStageSolve`` for rodas4,
     ``jaxstat.numerics.BlockTridiagonal`` for the Kvaerno solvers) or "dense" (the
     materialised Jacobian, LU).
@@ -660,11 +729,14 @@ def simulate(model: DynamicsModel, wind, *, duration=350.0, save_every=0.5, y0=N
                          checkpoints=checkpoints, adjoint=adjoint)
     check_wind_covers(wind, ts)
     check_stiffness(model, config)
-    if y0 is None:
-        y0 = _initial_state_jit(model)
-    else:
+    if y0 is not None:
         y0 = check_initial_state(model, y0)
-    traj = solve(model, wind, y0, ts, config)
+    elif adjoint != "jacobian":  # "jacobian" computes it inside, where it adds no inputs of its own
+        y0 = _initial_state_jit(model)
+    if adjoint == "jacobian":
+        traj = jacobian_solve(model, wind, y0, ts=ts, config=config)
+    else:
+        traj = solve(model, wind, y0, ts, config)
     if throw and not traced:
         traj.raise_if_failed("simulate")
     return traj
@@ -752,6 +824,7 @@ def check_stiffness(model: DynamicsModel, config: SolveConfig):
 
 
 __all__ = ["BELOW_GROUND_TOLERANCE_M", "ModelField", "MAX_STRAIN", "MAX_TENSION_RATIO", "SimulationResults",
-           "SolverResults", "solver_class", "solver_result", "EXPLICIT_STIFFNESS_LIMIT", "check_initial_state", "check_stiffness", "check_wind_covers",
+           "SolverResults", "solver_class", "solver_result", "EXPLICIT_STIFFNESS_LIMIT", "MAX_JACOBIAN_INPUTS",
+           "jacobian_solve", "check_initial_state", "check_stiffness", "check_wind_covers",
            "explicit_stiffness", "explicit_tension_noise", "plausibility_samples", "DEFAULT_SOLVER", "IMPLICIT", "LINEAR_SOLVERS", "OUTPUT_KEYS", "SOLVERS", "SolveConfig", "Trajectory",
            "initial_state", "save_times", "simulate", "solve", "state_outputs"]
