@@ -50,6 +50,7 @@ import sys
 
 import jax
 
+from .errors import InputError
 from .files import write_whole
 
 logger = logging.getLogger(__name__)
@@ -1101,6 +1102,8 @@ class _Program:
             return None
         try:
             return _export(self.fn, name, key, self.treedef, self.leaves, self._index())
+        except InputError:  # a refusal while the program is traced: the caller's, not the store's
+            raise
         except Exception as e:  # a host callback, an output that is not arrays, ...
             logger.debug("jaxstat cache: %s cannot be exported (%s); it runs under jit", name, e)
             _mark_fallback(name, key, f"{type(e).__name__}: {e}"[:2000])

@@ -21,6 +21,7 @@ import pytest
 
 from jaxstat import cache
 from jaxstat.cache import cached
+from jaxstat.errors import InputError
 
 TRIM = ["trim", "--speed", "0:10:5", "--delta-t", "15", "--json"]
 needs_export = pytest.mark.skipif(not cache._can_serialize(), reason="jax.export needs the flatbuffers package")
@@ -126,6 +127,24 @@ def test_debug_nans_and_disable_jit_bypass_the_store(tmp_path, monkeypatch):
     assert not _entries(tmp_path, "debugprobe")
     assert float(_debug_probe(np.array([1.0]))[0]) == 0.0  # and the store is used again after
     assert len(_entries(tmp_path, "debugprobe")) == 1
+
+
+@cached(name="refusalprobe", compiler_options=cache.LOOP_EMITTERS)  # as the library entries (a test lists them)
+def _refusal_probe(x):
+    if x.shape[0] > 2:  # a refusal while the program is traced (as simulate(adjoint="jacobian")'s)
+        raise InputError("x", "at most 2 numbers")
+    return 2.0 * x
+
+
+@needs_export
+def test_a_refusal_while_tracing_reaches_the_caller_and_marks_nothing(tmp_path, monkeypatch):
+    # Before, the store took any exception of the export for a program it cannot export, marked
+    # the key to run under jit from then on (a .jit file) and traced it again, which raised again.
+    monkeypatch.setenv(cache.ENV_DIR, str(tmp_path))
+    with pytest.raises(InputError, match="at most 2"):
+        _refusal_probe(np.ones(3))
+    assert not list(tmp_path.rglob("*.jit"))
+    assert float(_refusal_probe(np.ones(2))[0]) == 2.0 and len(_entries(tmp_path, "refusalprobe")) == 1
 
 
 def test_key_refuses_a_static_input_without_a_stable_repr():
@@ -365,6 +384,7 @@ import jax.numpy as jnp
 import numpy as np
 import jaxstat
 from jaxstat.cache import cached
+from jaxstat.errors import InputError
 from jaxstat.statics import TrimResults
 
 class Out(eqx.Module):
@@ -440,6 +460,7 @@ _PREFETCH_PROBE = """
 import numpy as np, jax.numpy as jnp
 from jaxstat import cache
 from jaxstat.cache import cached
+from jaxstat.errors import InputError
 
 @cached(name="prefetchprobe")
 def f(x):
@@ -488,6 +509,7 @@ import json, sys
 import jax, jax.numpy as jnp, numpy as np
 from jaxstat import cache
 from jaxstat.cache import cached
+from jaxstat.errors import InputError
 
 options = json.loads(sys.argv[1])
 

@@ -629,20 +629,22 @@ def solve(model: DynamicsModel, wind, y0, ts, config: SolveConfig) -> Trajectory
 
 
 @eqx.filter_custom_jvp
-def jacobian_solve(model: DynamicsModel, wind, y0, *, ts, config: SolveConfig) -> Trajectory:
+def jacobian_solve(model: DynamicsModel, wind, y0, config: SolveConfig, *, ts) -> Trajectory:
     """``solve``, differentiated through its Jacobian (``adjoint="jacobian"``): forward mode
-    (diffrax's ForwardMode) carries one tangent per perturbed input number (the floating-point
-    leaves of model, wind and y0 that a derivative reaches; at most MAX_JACOBIAN_INPUTS)
-    through one solve, and every tangent of the run is that Jacobian times the inputs' tangent.
-    A product with a fixed matrix is linear, so JAX transposes it: jax.grad and jax.vjp get
-    J^T times the cotangent from the same forward-mode solve, nothing recomputed and no
-    checkpoints; jax.jvp and jax.jacfwd work as in forward mode. For a gradient w.r.t. a few
-    inputs (P5: one) it compiles and runs like forward mode, a few times faster than reverse
-    mode (docs/benchmarks.md). With y0 None the initial state is computed inside the solve, from
-    the model, so that it adds no inputs of its own. Outside ``solve``'s compiled call, so that
-    a derivative traces the run once (inside it, a caller's derivative would trace the run for
-    the call and again for this rule; docs/findings.md). The run itself is ``solve``'s forward
-    mode (``_forward``): the same program as ``adjoint="forward"``."""
+    (diffrax's ForwardMode) carries one tangent per perturbed input number through one solve
+    (each floating-point leaf of model, wind, y0 and config that a derivative gives a tangent,
+    zero or not; at most MAX_JACOBIAN_INPUTS), and every tangent of the run is that Jacobian
+    times the inputs' tangent. A product with a fixed matrix is linear, so JAX transposes it:
+    jax.grad and jax.vjp get J^T times the cotangent from the same forward-mode solve, nothing
+    recomputed and no checkpoints. jax.jvp and jax.jacfwd work too, but a single jvp along a
+    direction in many inputs costs one tangent per input here, where ``adjoint="forward"``
+    carries one. For a gradient w.r.t. a few inputs (P5: one) it compiles and runs like
+    forward mode, a few times faster than reverse mode (P5 in docs/benchmarks/cli.md). With y0
+    None the initial state is computed inside the solve, from the model, so that it adds no
+    inputs of its own. Outside ``solve``'s compiled call, so that a derivative traces the run
+    once (inside it, a caller's derivative would trace the run for the call and again for
+    this rule; docs/findings.md). The run itself is ``solve`` in forward mode (``_forward``:
+    the solver, its options and its compiler options of ``adjoint="forward"``)."""
     return solve(model, wind, y0, ts, _forward(config))
 
 
@@ -651,32 +653,36 @@ def _forward(config: SolveConfig) -> SolveConfig:
 
 
 @jacobian_solve.def_jvp
-def _jacobian_solve_jvp(primals, tangents, *, ts, config):
+def _jacobian_solve_jvp(primals, tangents, *, ts):
+    def run_of(model, wind, y0, config):
+        return solve(model, wind, y0, ts, _forward(config))
+
     flat, treedef = jax.tree.flatten(primals, is_leaf=lambda x: x is None)
-    flat_tangents = treedef.flatten_up_to(tangents)  # None: not perturbed
+    flat_tangents = treedef.flatten_up_to(tangents)  # None: not perturbed (a symbolic zero)
     where = [i for i, t in enumerate(flat_tangents) if t is not None]
-    config = _forward(config)
     if not where:
-        return solve(*primals, ts, config), None
+        traj = run_of(*primals)
+        return traj, jax.tree.map(lambda _: None, traj)
     shapes = [jnp.shape(flat[i]) for i in where]
+    dtypes = [jnp.result_type(flat[i]) for i in where]
     sizes = [math.prod(shape) for shape in shapes]
     if sum(sizes) > MAX_JACOBIAN_INPUTS:
         raise InputError("adjoint", f"'jacobian' carries one tangent per perturbed input number of the run, and "
-                                    f"{sum(sizes)} are perturbed here (at most {MAX_JACOBIAN_INPUTS}); differentiate "
-                                    f"w.r.t. fewer inputs (an initial state derived from them counts too) or use "
-                                    f"adjoint='reverse'")
+                                    f"{sum(sizes)} are perturbed here (at most {MAX_JACOBIAN_INPUTS}; every number "
+                                    f"given a tangent counts, zero or not, and an initial state derived from the "
+                                    f"inputs counts too); differentiate w.r.t. fewer inputs or use adjoint='reverse'")
     x = jnp.concatenate([jnp.ravel(flat[i]) for i in where])
     dx = jnp.concatenate([jnp.ravel(flat_tangents[i]) for i in where])
 
     def run(x):
         leaves = list(flat)
-        for i, piece, shape in zip(where, jnp.split(x, np.cumsum(sizes)[:-1]), shapes):
-            leaves[i] = jnp.reshape(piece, shape)
-        traj = solve(*jax.tree.unflatten(treedef, leaves), ts, config)
+        for i, piece, shape, dtype in zip(where, jnp.split(x, np.cumsum(sizes)[:-1]), shapes, dtypes):
+            leaves[i] = jnp.reshape(piece, shape).astype(dtype)
+        traj = run_of(*jax.tree.unflatten(treedef, leaves))
         return eqx.filter(traj, eqx.is_inexact_array), traj
 
     jacobian, traj = jax.jacfwd(run, has_aux=True)(x)
-    return traj, jax.tree.map(lambda J: J @ dx, jacobian)
+    return traj, jax.tree.map(lambda J: (J @ dx).astype(J.dtype), jacobian)
 
 
 def simulate(model: DynamicsModel, wind, *, duration=350.0, save_every=0.5, y0=None, solver=DEFAULT_SOLVER,
@@ -734,7 +740,7 @@ def simulate(model: DynamicsModel, wind, *, duration=350.0, save_every=0.5, y0=N
     elif adjoint != "jacobian":  # "jacobian" computes it inside, where it adds no inputs of its own
         y0 = _initial_state_jit(model)
     if adjoint == "jacobian":
-        traj = jacobian_solve(model, wind, y0, ts=ts, config=config)
+        traj = jacobian_solve(model, wind, y0, config, ts=ts)
     else:
         traj = solve(model, wind, y0, ts, config)
     if throw and not traced:
