@@ -286,20 +286,31 @@ forward_jvp = cached(_forward_jvp, name=entry_name("test_forward_jvp", __file__)
                      compiler_options=dyn.SOLVE_COMPILER_OPTIONS)
 
 
-def _assert_matches_central_differences(model, p0, jac):
-    """jac (responses x (XC, Ks, tether diameter)) against central differences of the
-    forward-mode test's responses (their values from ``forward_jvp``), at the reverse-mode
-    test's bound."""
+@pytest.fixture(scope="module")
+def ramp_central_differences(small_model):
+    """(p0 = (XC, Ks, tether diameter), central differences of the forward-mode test's
+    responses at p0, one column per input (their values from ``forward_jvp``)): shared by the
+    forward-mode and "jacobian" tests, which check their derivatives against them."""
+    model = small_model
+    p0 = jnp.array([model.vehicle.XC, model.stiffness, model.vehicle.tether.diameter])
     steps = np.array([1e-3, 1e-4 * float(p0[1]), 1e-4 * float(p0[2])])
+    columns = []
     for k in range(3):
         e = jnp.zeros(3).at[k].set(steps[k])
-        fd = (np.asarray(forward_jvp(model, p0 + e, e)[0]) - np.asarray(forward_jvp(model, p0 - e, e)[0])) / (
-            2 * steps[k])
-        scale = np.abs(fd) + np.abs(jac[:, k]).max() * 1e-6 + 1e-9
-        assert np.all(np.abs(jac[:, k] - fd) <= 2e-4 * scale + 1e-7), (k, jac[:, k], fd)
+        columns.append((np.asarray(forward_jvp(model, p0 + e, e)[0]) - np.asarray(forward_jvp(model, p0 - e, e)[0]))
+                       / (2 * steps[k]))
+    return p0, np.stack(columns, axis=1)
 
 
-def test_forward_mode_gradients_of_responses_vs_central_fd(small_model):
+def _assert_matches_central_differences(jac, fd):
+    """jac (responses x inputs) against the central differences fd, at the reverse-mode test's
+    bound."""
+    for k in range(fd.shape[1]):
+        scale = np.abs(fd[:, k]) + np.abs(jac[:, k]).max() * 1e-6 + 1e-9
+        assert np.all(np.abs(jac[:, k] - fd[:, k]) <= 2e-4 * scale + 1e-7), (k, jac[:, k], fd[:, k])
+
+
+def test_forward_mode_gradients_of_responses_vs_central_fd(small_model, ramp_central_differences):
     """simulate(adjoint="forward"): d(smooth peak tension, final CM blow-by x) / d(XC, Ks,
     tether diameter) by forward mode (jax.jvp, diffrax's ForwardMode) through the 20 s ramp
     of the reverse-mode test above, against central finite differences (the same bound); the
@@ -307,9 +318,9 @@ def test_forward_mode_gradients_of_responses_vs_central_fd(small_model):
     recomputes nothing. Reverse mode through a forward-mode run is refused by JAX."""
     model = small_model
     wind = dyn.ramp(0.0, 10.0, 0.0, 10.0)
-    p0 = jnp.array([model.vehicle.XC, model.stiffness, model.vehicle.tether.diameter])
+    p0, fd = ramp_central_differences
     jac = np.stack([np.asarray(forward_jvp(model, p0, e)[1]) for e in jnp.eye(3)], axis=1)
-    _assert_matches_central_differences(model, p0, jac)
+    _assert_matches_central_differences(jac, fd)
     assert np.abs(jac[0, 0]) > 1.0  # a real sensitivity (N/m)
     # refused while the gradient is traced: jitted, nothing compiles (an eager jax.grad first
     # compiles and runs the solve's primal part, 20-30 s cold, before the transpose refuses)
@@ -330,7 +341,8 @@ jacobian_rows = cached(_jacobian_rows, name=entry_name("test_jacobian_rows", __f
                        compiler_options=dyn.SOLVE_COMPILER_OPTIONS)
 
 
-def test_jacobian_adjoint_answers_reverse_mode_from_forward_mode(small_model, test_aerostat):
+def test_jacobian_adjoint_answers_reverse_mode_from_forward_mode(small_model, test_aerostat,
+                                                                 ramp_central_differences):
     """simulate(adjoint="jacobian"): reverse mode (jax.jacrev) through the 20 s ramp of the
     forward-mode test, answered from forward mode's Jacobian w.r.t. the perturbed inputs,
     against central finite differences (the same bound) and against forward mode's own
@@ -339,12 +351,13 @@ def test_jacobian_adjoint_answers_reverse_mode_from_forward_mode(small_model, te
     MAX_JACOBIAN_INPUTS perturbed numbers (here an initial state of 36) are refused while the
     derivative is traced, before anything compiles."""
     model = small_model
-    p0 = jnp.array([model.vehicle.XC, model.stiffness, model.vehicle.tether.diameter])
+    p0, fd = ramp_central_differences
     values, jac = (np.asarray(a) for a in jacobian_rows(model, p0))
-    fwd = np.stack([np.asarray(forward_jvp(model, p0, e)[1]) for e in jnp.eye(3)], axis=1)
+    forward = [forward_jvp(model, p0, e) for e in jnp.eye(3)]
+    fwd = np.stack([np.asarray(d) for _, d in forward], axis=1)
     np.testing.assert_allclose(jac, fwd, rtol=1e-9, atol=1e-12 * np.abs(fwd).max())
-    np.testing.assert_allclose(values, np.asarray(forward_jvp(model, p0, p0)[0]), rtol=1e-12)
-    _assert_matches_central_differences(model, p0, jac)
+    np.testing.assert_allclose(values, np.asarray(forward[0][0]), rtol=1e-12)
+    _assert_matches_central_differences(jac, fd)
     big = dyn.make_model(test_aerostat, nodes=5)
     assert dyn.state_size(5) > dyn.MAX_JACOBIAN_INPUTS
 
