@@ -50,7 +50,6 @@ import sys
 
 import jax
 
-from .errors import InputError
 from .files import write_whole
 
 logger = logging.getLogger(__name__)
@@ -1073,6 +1072,7 @@ class _Program:
     treedef: object
     leaves: list
     options: tuple = ()  # the entry's compiler options, as sorted items
+    unexportable: str | None = None  # why this call's export failed (marked once jit has run it)
 
     @property
     def memo(self):
@@ -1088,6 +1088,18 @@ class _Program:
         args, kwargs = jax.tree.unflatten(self.treedef, self.leaves)
         return self.jitted(*args, **kwargs)
 
+    def _first_fallback(self):
+        """Run under jit a program the store has no artefact for. Only once jit has run it is
+        it remembered (and, where its export failed in this call, marked on disk: the next
+        process skips the export): an error of the trace itself, such as a refusal of the
+        inputs (``InputError``) or JAX's, reaches the caller and marks nothing."""
+        out = self._fallback()
+        _MEMO[self.memo] = _FALLBACK
+        if self.unexportable is not None:
+            _mark_fallback(self.name, self.key, self.unexportable)
+            self.unexportable = None
+        return out
+
     def _exported_entry(self):
         """The artefact's entry: from the store, else traced and exported (None: it cannot be)."""
         name, key = self.name, self.key
@@ -1102,11 +1114,9 @@ class _Program:
             return None
         try:
             return _export(self.fn, name, key, self.treedef, self.leaves, self._index())
-        except InputError:  # a refusal while the program is traced: the caller's, not the store's
-            raise
-        except Exception as e:  # a host callback, an output that is not arrays, ...
+        except Exception as e:  # a host callback, an output that is not arrays, an error of the trace, ...
             logger.debug("jaxstat cache: %s cannot be exported (%s); it runs under jit", name, e)
-            _mark_fallback(name, key, f"{type(e).__name__}: {e}"[:2000])
+            self.unexportable = f"{type(e).__name__}: {e}"[:2000]  # marked by _first_fallback
             return None
 
     def run_exported(self, arrays):
@@ -1115,8 +1125,8 @@ class _Program:
         if entry is None or (entry is not _FALLBACK and entry.exported is None):
             made = self._exported_entry()
             if made is None:
-                entry = _FALLBACK
-            elif entry is None:
+                return self._first_fallback()
+            if entry is None:
                 entry = made
             else:
                 entry.exported = made.exported
@@ -1133,7 +1143,9 @@ class _Program:
             entry = _read_executable(self.name, self.key, self.options)
             if entry is None:
                 made = self._exported_entry()
-                entry = _FALLBACK if made is None else _compile(made, self.name, self.key, arrays, self.options)
+                if made is None:
+                    return self._first_fallback()
+                entry = _compile(made, self.name, self.key, arrays, self.options)
             _MEMO[self.memo] = entry
         if entry is _FALLBACK:
             return self._fallback()
@@ -1145,9 +1157,11 @@ class _Program:
             logger.debug("jaxstat cache: executable of %s does not run (%s); compiling again", self.name, e)
             _exe_path(self.name, self.key, self.options).unlink(missing_ok=True)
             made = self._exported_entry()
-            entry = _FALLBACK if made is None else _compile(made, self.name, self.key, arrays, self.options)
+            if made is None:
+                return self._first_fallback()
+            entry = _compile(made, self.name, self.key, arrays, self.options)
             _MEMO[self.memo] = entry
-            return self._fallback() if entry is _FALLBACK else entry(arrays)
+            return entry(arrays)
         entry.proven = True
         return out
 

@@ -131,18 +131,37 @@ def test_debug_nans_and_disable_jit_bypass_the_store(tmp_path, monkeypatch):
 
 @cached(name="refusalprobe", compiler_options=cache.LOOP_EMITTERS)  # as the library entries (a test lists them)
 def _refusal_probe(x):
+    if x.shape[0] == 4:  # an error of the trace itself, not of the export
+        raise ValueError("four numbers do not trace")
     if x.shape[0] > 2:  # a refusal while the program is traced (as simulate(adjoint="jacobian")'s)
         raise InputError("x", "at most 2 numbers")
     return 2.0 * x
+
+
+@cached(name="callbackprobe", compiler_options=cache.LOOP_EMITTERS)  # as the library entries (a test lists them)
+def _callback_probe(x):
+    return jax.pure_callback(np.cos, jax.ShapeDtypeStruct(x.shape, x.dtype), x)  # jax.export refuses it
+
+
+@needs_export
+def test_a_program_that_cannot_be_exported_runs_under_jit_and_is_marked(tmp_path, monkeypatch):
+    monkeypatch.setenv(cache.ENV_DIR, str(tmp_path))
+    assert float(_callback_probe(np.zeros(2))[0]) == 1.0
+    assert len(list(tmp_path.rglob("callbackprobe-*.jit"))) == 1 and not _entries(tmp_path, "callbackprobe")
 
 
 @needs_export
 def test_a_refusal_while_tracing_reaches_the_caller_and_marks_nothing(tmp_path, monkeypatch):
     # Before, the store took any exception of the export for a program it cannot export, marked
     # the key to run under jit from then on (a .jit file) and traced it again, which raised again.
+    # A key is marked only once jit has run its program (a host callback: the test above).
     monkeypatch.setenv(cache.ENV_DIR, str(tmp_path))
     with pytest.raises(InputError, match="at most 2"):
         _refusal_probe(np.ones(3))
+    with pytest.raises(ValueError, match="do not trace"):
+        _refusal_probe(np.ones(4))
+    with pytest.raises(ValueError, match="do not trace"):  # again: nothing remembered in the process
+        _refusal_probe(np.ones(4))
     assert not list(tmp_path.rglob("*.jit"))
     assert float(_refusal_probe(np.ones(2))[0]) == 2.0 and len(_entries(tmp_path, "refusalprobe")) == 1
 
