@@ -78,6 +78,13 @@ recompute nothing (``optimize.objectives.AbstractTerm.recomputes``: the gust obj
 reverse-mode gradient runs through a simulation); ``cached`` itself defaults to XLA's options,
 for a caller's function of unknown content."""
 
+FUSION_EMITTERS = {"xla_cpu_use_fusion_emitters": True}
+"""XLA compiler options for a program whose reverse pass recomputes (recursive checkpointing):
+XLA:CPU's fusion emitters, its default, asked for by name so that a process whose ``XLA_FLAGS``
+turn the loop emitters on for every program (the test suite's do, to compile faster) still
+compiles such a program as XLA's defaults do, where its recomputation rounds like the forward
+pass (``LOOP_EMITTERS``)."""
+
 
 def enabled() -> bool:
     """False when ``JAXSTAT_CACHE`` is ``off`` (or 0/false/no): nothing is read or written."""

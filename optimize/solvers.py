@@ -29,7 +29,7 @@ import jax.numpy as jnp
 import numpy as np
 import optax
 
-from jaxstat.cache import LOOP_EMITTERS, cached
+from jaxstat.cache import FUSION_EMITTERS, LOOP_EMITTERS, cached
 from jaxstat.errors import InputError
 
 from .problem import DesignProblem
@@ -114,24 +114,27 @@ def _step_body(problem: DesignProblem, opt, method, u, state):
 
 
 # Two compilations of the one step. An objective whose reverse-mode gradient recomputes part of
-# its forward pass (GustPeakTension's checkpointed solve; a user's term, unless it says otherwise)
-# keeps XLA's default options, whose recomputation rounds like the forward pass
-# (docs/findings.md); the others (trim, stability, blow-by: Newton solves differentiated
-# implicitly, scans, eigenvalues) compile with jaxstat.cache.LOOP_EMITTERS, faster.
-_step_recomputing = cached(_step_body, name="optimizer_step", notice="the optimiser step")
+# its forward pass (a user's term, unless it says otherwise) compiles with XLA:CPU's fusion
+# emitters (jaxstat.cache.FUSION_EMITTERS: XLA's defaults, named so that a process's XLA_FLAGS
+# cannot change them), whose recomputation rounds like the forward pass (docs/findings.md); the
+# others (trim, stability, blow-by, the gust run with every step checkpointed: Newton solves
+# differentiated implicitly, scans, eigenvalues) compile with jaxstat.cache.LOOP_EMITTERS, faster.
+_step_recomputing = cached(_step_body, name="optimizer_step", notice="the optimiser step",
+                           compiler_options=FUSION_EMITTERS)
 _step_loop_emitters = cached(_step_body, name="optimizer_step_loop_emitters", notice="the optimiser step",
                              compiler_options=LOOP_EMITTERS)
 
 
 def step_compiler_options(problem: DesignProblem) -> dict:
-    """The XLA options the optimiser's step for ``problem`` compiles with: none where its
-    objective recomputes in reverse mode (``AbstractTerm.recomputes``), else LOOP_EMITTERS."""
-    return {} if problem.objective.recomputes else dict(LOOP_EMITTERS)
+    """The XLA options the optimiser's step for ``problem`` compiles with: FUSION_EMITTERS
+    where its objective recomputes in reverse mode (``AbstractTerm.recomputes``), else
+    LOOP_EMITTERS."""
+    return dict(FUSION_EMITTERS if problem.objective.recomputes else LOOP_EMITTERS)
 
 
 def _step(problem: DesignProblem, opt, method, u, state):
     """One iteration (``_step_body``), compiled as ``step_compiler_options`` says."""
-    entry = _step_loop_emitters if step_compiler_options(problem) else _step_recomputing
+    entry = _step_recomputing if problem.objective.recomputes else _step_loop_emitters
     return entry(problem, opt, method, u, state)
 
 

@@ -6,6 +6,13 @@ import pathlib
 # library code switches the store off itself (JAXSTAT_CACHE=off).
 os.environ.setdefault("JAXSTAT_CACHE_DIR", str(pathlib.Path(__file__).resolve().parents[1] / ".pytest_cache" / "jaxstat"))
 
+# XLA:CPU's loop emitters for the suite's programs (tests/helpers.py), unless the caller chose
+# the emitters itself; XLA reads them when JAX starts its backend.
+from .helpers import SUITE_XLA_FLAGS  # noqa: E402
+
+if "xla_cpu_use_fusion_emitters" not in os.environ.get("XLA_FLAGS", ""):
+    os.environ["XLA_FLAGS"] = f"{os.environ.get('XLA_FLAGS', '')} {SUITE_XLA_FLAGS}".strip()
+
 import jax  # noqa: E402
 
 jax.config.update("jax_enable_x64", True)

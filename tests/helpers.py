@@ -14,6 +14,14 @@ DATA = pathlib.Path(__file__).parent / "data"
 
 CBRT_EPS = float(np.cbrt(np.finfo(float).eps))
 
+SUITE_XLA_FLAGS = "--xla_cpu_use_fusion_emitters=false"
+"""The XLA_FLAGS the suite runs under (tests/conftest.py sets them for its workers and their
+subprocesses): XLA:CPU's loop emitters for every program, which compile 30-40% faster at the same
+run times (jaxstat.cache.LOOP_EMITTERS, docs/findings.md). The library's own programs name their
+options (LOOP_EMITTERS; FUSION_EMITTERS where a reverse pass recomputes), which override these, so
+they compile as a user's process compiles them; the suite's own programs that must compile as
+XLA's defaults do (reverse mode through recursive checkpointing) ask for FUSION_EMITTERS too."""
+
 
 def entry_name(prefix, test_file):
     """A ``jaxstat.cache.cached`` entry's name for a test's program: ``prefix`` and a hash of

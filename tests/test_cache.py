@@ -566,7 +566,8 @@ def test_library_entries_compile_with_the_loop_emitters_but_the_recomputing_opti
     """Every cached entry of jaxstat and the optimiser recomputes nothing and compiles with
     cache.LOOP_EMITTERS, except the optimiser's step for an objective whose reverse-mode gradient
     recomputes (a checkpointed loop's recomputation must round like the forward pass:
-    docs/findings.md; a user's term unless it says otherwise), which keeps XLA's defaults; each
+    docs/findings.md; a user's term unless it says otherwise), which asks for XLA's defaults by
+    name (cache.FUSION_EMITTERS: the suite's XLA_FLAGS turn the loop emitters on); each
     library term says which it is (the gust objective checkpoints every step). The library's
     top-level jitted programs that recompute nothing (eigenvalues, trim, the operating point,
     the settled state, ...) compile with LOOP_EMITTERS too."""
@@ -582,7 +583,7 @@ def test_library_entries_compile_with_the_loop_emitters_but_the_recomputing_opti
     assert {"simulate", "simulate_batch", "sweep_evaluation", "trim_sweep", "sensitivities", "eigenvalue_sweep",
             "design_evaluation", "optimizer_step", "optimizer_step_loop_emitters", "sizing_evaluation", "sizing_built",
             "sizing_vehicle", "sizing_design", "sizing_requirement_gradient"} <= set(entries)
-    assert entries.pop("optimizer_step") == {}
+    assert entries.pop("optimizer_step") == cache.FUSION_EMITTERS
     assert {name: options for name, options in entries.items() if options != cache.LOOP_EMITTERS} == {}
 
     class UsersTerm(objectives.AbstractTerm):
@@ -616,7 +617,7 @@ def test_library_entries_compile_with_the_loop_emitters_but_the_recomputing_opti
     tracking = objectives.TrimTracking(target_deg=3.0)
     assert solvers.step_compiler_options(Problem(tracking + objectives.BlowBy())) == cache.LOOP_EMITTERS
     assert solvers.step_compiler_options(Problem(tracking + objectives.GustPeakTension())) == cache.LOOP_EMITTERS
-    assert solvers.step_compiler_options(Problem(tracking + UsersTerm())) == {}
+    assert solvers.step_compiler_options(Problem(tracking + UsersTerm())) == cache.FUSION_EMITTERS
 
 
 def test_a_jit_with_compiler_options_inside_another_trace_traces_its_function_once():

@@ -21,12 +21,12 @@ import jaxstat
 from jaxstat import batch
 from jaxstat import dynamics as dyn
 from jaxstat import linear
-from jaxstat.cache import cached
+from jaxstat.cache import FUSION_EMITTERS, cached
 from jaxstat.constants import G
 from jaxstat.errors import InputError
 from jaxstat.numerics import smooth_max
 
-from .helpers import entry_name
+from .helpers import SUITE_XLA_FLAGS, entry_name
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 
@@ -184,8 +184,7 @@ def test_batch_sharded_over_two_host_devices():
     """In a fresh process whose CLI asked for two CPU devices (montecarlo --devices 2): the
     Monte Carlo runs, and a batch (3, padded to 4) is sharded over a 1-D mesh and gives the
     single-device answer."""
-    env = dict(os.environ, JAX_PLATFORMS="cpu")
-    env.pop("XLA_FLAGS", None)
+    env = dict(os.environ, JAX_PLATFORMS="cpu", XLA_FLAGS=SUITE_XLA_FLAGS)
     r = subprocess.run([sys.executable, "-c", SHARDED], capture_output=True, text=True, env=env, cwd=ROOT,
                        timeout=240)
     assert r.returncode == 0, r.stderr[-2000:]
@@ -234,12 +233,14 @@ def _reverse_responses(model, p):
 
 
 # one row of the Jacobian per call (jax.jacrev would vmap the backward pass: the same numbers,
-# a larger program to compile); XLA's default options, as recursive checkpointing needs
+# a larger program to compile); XLA's default options, as recursive checkpointing needs, by name
+# (FUSION_EMITTERS: the suite's XLA_FLAGS turn the loop emitters on, tests/helpers.py)
 def _reverse_row(model, p, ct):
     return jax.vjp(lambda q: _reverse_responses(model, q), p)[1](ct)[0]
 
 
-reverse_row = cached(_reverse_row, name=entry_name("test_reverse_row", __file__))
+reverse_row = cached(_reverse_row, name=entry_name("test_reverse_row", __file__),
+                     compiler_options=FUSION_EMITTERS)
 
 
 def test_gradients_of_responses_vs_central_fd(small_model):
