@@ -416,6 +416,7 @@ def p5_gradient(model, kw):
     import jax
 
     from jaxstat import dynamics as dyn
+    from jaxstat.cache import FUSION_EMITTERS
     from jaxstat.numerics import smooth_max
 
     N = model.nodes
@@ -430,7 +431,7 @@ def p5_gradient(model, kw):
     f = jax.jit(peak)
     XC = model.vehicle.XC
     f(XC).block_until_ready()
-    gradients = {"reverse": jax.jit(jax.grad(peak)),
+    gradients = {"reverse": jax.jit(jax.grad(peak), compiler_options=FUSION_EMITTERS),  # it recomputes
                  "forward": jax.jit(jax.jacfwd(lambda x: peak(x, "forward")), compiler_options=dyn.SOLVE_COMPILER_OPTIONS)}
     timed = {}
     for mode, g in gradients.items():

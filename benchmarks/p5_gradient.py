@@ -34,7 +34,7 @@ import numpy as np
 
 import jaxstat
 from jaxstat import dynamics as dyn
-from jaxstat.cache import cached
+from jaxstat.cache import FUSION_EMITTERS, cached
 from jaxstat.numerics import smooth_max
 
 CONFIG = dict(rtol=3e-4, atol=1e-6)  # P5's configuration (bench_dynamics.CONFIGS[1])
@@ -75,12 +75,13 @@ GRADIENTS = {
     "grad-jacobian": cached(jax.value_and_grad(_peak_by_jacobian, argnums=2, has_aux=True), name=_NAME + "_jacobian",
                             notice="the P5 gradient (jax.grad, adjoint='jacobian')",
                             compiler_options=dyn.SOLVE_COMPILER_OPTIONS),
+    # recursive checkpointing recomputes: XLA's defaults, by name (jaxstat.cache.FUSION_EMITTERS)
     "reverse": cached(jax.value_and_grad(peak_tension, argnums=2, has_aux=True), name=_NAME,
-                      notice="the P5 gradient (reverse mode)"),
+                      notice="the P5 gradient (reverse mode)", compiler_options=FUSION_EMITTERS),
     "reverse-every-step": cached(
         jax.value_and_grad(_peak_every_step, argnums=2, has_aux=True), name=_NAME + "_every_step",
         notice="the P5 gradient (reverse mode, every step checkpointed)",
-        compiler_options=None if dyn.SolveConfig(checkpoints=EVERY_STEP, **CONFIG).recomputes
+        compiler_options=FUSION_EMITTERS if dyn.SolveConfig(checkpoints=EVERY_STEP, **CONFIG).recomputes
         else dyn.SOLVE_COMPILER_OPTIONS),
 }
 

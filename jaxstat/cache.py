@@ -74,16 +74,19 @@ same numbers to rounding (docs/findings.md). Not for reverse mode through recurs
 checkpointing: its backward program recomputes steps, and under these options the
 recomputation did not round like the forward pass (a gradient 6e-4 off). Every ``cached`` entry
 of jaxstat and the optimiser passes them, the optimiser's step only where its objective's terms
-recompute nothing (``optimize.objectives.AbstractTerm.recomputes``: the gust objective's
-reverse-mode gradient runs through a simulation); ``cached`` itself defaults to XLA's options,
-for a caller's function of unknown content."""
+recompute nothing (``optimize.objectives.AbstractTerm.recomputes``; the gust objective's run
+checkpoints every step, so it recomputes nothing), else ``FUSION_EMITTERS``; ``cached`` itself
+passes none, for a caller's function of unknown content, which then compiles as the process's
+``XLA_FLAGS`` say (XLA's defaults without them)."""
 
 FUSION_EMITTERS = {"xla_cpu_use_fusion_emitters": True}
 """XLA compiler options for a program whose reverse pass recomputes (recursive checkpointing):
 XLA:CPU's fusion emitters, its default, asked for by name so that a process whose ``XLA_FLAGS``
 turn the loop emitters on for every program (the test suite's do, to compile faster) still
 compiles such a program as XLA's defaults do, where its recomputation rounds like the forward
-pass (``LOOP_EMITTERS``)."""
+pass, unlike under ``LOOP_EMITTERS``. Only a top-level program takes options: a reverse-mode
+derivative of ``simulate`` taken eagerly or inside a caller's jit compiles as that caller's
+process says."""
 
 
 def enabled() -> bool:
@@ -1173,6 +1176,6 @@ class _Program:
         return out
 
 
-__all__ = ["DEFAULT_LIMIT_MB", "ENV_DIR", "ENV_LIMIT", "ENV_SWITCH", "LOOP_EMITTERS", "cache_dir", "cache_info", "cached",
+__all__ = ["DEFAULT_LIMIT_MB", "ENV_DIR", "ENV_LIMIT", "ENV_SWITCH", "FUSION_EMITTERS", "LOOP_EMITTERS", "cache_dir", "cache_info", "cached",
            "clear_cache", "configure", "default_dir", "enabled", "entry_key", "filter_jit", "loop_emitters_jit",
            "size_limit", "trim"]

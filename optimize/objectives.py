@@ -80,9 +80,10 @@ class AbstractTerm(eqx.Module):
     name: ClassVar[str]
     unit: ClassVar[str]
     # Does the term's reverse-mode gradient recompute part of its forward pass (a simulation's
-    # checkpointed solve)? Then the optimiser's step keeps XLA's default compilation, whose
-    # recomputation rounds like the forward pass (docs/findings.md); otherwise it compiles with
-    # jaxstat.cache.LOOP_EMITTERS, faster. A term that does not say (a user's) recomputes.
+    # checkpointed solve)? Then the optimiser's step compiles with XLA's defaults, named
+    # (jaxstat.cache.FUSION_EMITTERS), whose recomputation rounds like the forward pass
+    # (docs/findings.md); otherwise with jaxstat.cache.LOOP_EMITTERS, faster. A term that does
+    # not say (a user's) recomputes.
     recomputes: ClassVar[bool] = True
 
     @abc.abstractmethod

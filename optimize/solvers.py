@@ -119,22 +119,25 @@ def _step_body(problem: DesignProblem, opt, method, u, state):
 # cannot change them), whose recomputation rounds like the forward pass (docs/findings.md); the
 # others (trim, stability, blow-by, the gust run with every step checkpointed: Newton solves
 # differentiated implicitly, scans, eigenvalues) compile with jaxstat.cache.LOOP_EMITTERS, faster.
-_step_recomputing = cached(_step_body, name="optimizer_step", notice="the optimiser step",
-                           compiler_options=FUSION_EMITTERS)
-_step_loop_emitters = cached(_step_body, name="optimizer_step_loop_emitters", notice="the optimiser step",
-                             compiler_options=LOOP_EMITTERS)
+# {objective recomputes: (entry, its compiler options)}: the one place the choice is made
+_STEPS = {
+    True: (cached(_step_body, name="optimizer_step", notice="the optimiser step", compiler_options=FUSION_EMITTERS),
+           FUSION_EMITTERS),
+    False: (cached(_step_body, name="optimizer_step_loop_emitters", notice="the optimiser step",
+                   compiler_options=LOOP_EMITTERS), LOOP_EMITTERS),
+}
 
 
 def step_compiler_options(problem: DesignProblem) -> dict:
     """The XLA options the optimiser's step for ``problem`` compiles with: FUSION_EMITTERS
     where its objective recomputes in reverse mode (``AbstractTerm.recomputes``), else
     LOOP_EMITTERS."""
-    return dict(FUSION_EMITTERS if problem.objective.recomputes else LOOP_EMITTERS)
+    return dict(_STEPS[bool(problem.objective.recomputes)][1])
 
 
 def _step(problem: DesignProblem, opt, method, u, state):
-    """One iteration (``_step_body``), compiled as ``step_compiler_options`` says."""
-    entry = _step_recomputing if problem.objective.recomputes else _step_loop_emitters
+    """One iteration (``_step_body``), by the entry compiled with ``step_compiler_options``."""
+    entry, _ = _STEPS[bool(problem.objective.recomputes)]
     return entry(problem, opt, method, u, state)
 
 

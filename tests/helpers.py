@@ -3,6 +3,7 @@
 import functools
 import hashlib
 import json
+import os
 import pathlib
 import re
 from importlib import resources
@@ -20,7 +21,17 @@ subprocesses): XLA:CPU's loop emitters for every program, which compile 30-40% f
 run times (jaxstat.cache.LOOP_EMITTERS, docs/findings.md). The library's own programs name their
 options (LOOP_EMITTERS; FUSION_EMITTERS where a reverse pass recomputes), which override these, so
 they compile as a user's process compiles them; the suite's own programs that must compile as
-XLA's defaults do (reverse mode through recursive checkpointing) ask for FUSION_EMITTERS too."""
+XLA's defaults do (reverse mode through recursive checkpointing) ask for FUSION_EMITTERS too, as
+top-level ``cached`` (or ``filter_jit``) programs: an eager derivative or a test-local
+``jax.jit`` takes the flag. A jaxlib that no longer knows the flag stops every worker at start
+("Unknown flags in XLA_FLAGS"): then drop it here."""
+
+
+def subprocess_xla_flags():
+    """The workers' XLA_FLAGS (the suite's flag, or the caller's own choice) for a subprocess
+    that chooses its own devices: without a host device count."""
+    return " ".join(f for f in os.environ.get("XLA_FLAGS", "").split()
+                    if not f.startswith("--xla_force_host_platform_device_count"))
 
 
 def entry_name(prefix, test_file):

@@ -530,17 +530,18 @@ from jaxstat import cache
 from jaxstat.cache import cached
 from jaxstat.errors import InputError
 
-options = json.loads(sys.argv[1])
-
-@cached(name="optprobe", compiler_options=options)
-def f(x):
+def probe(x):
     return jnp.cumsum(jnp.sin(x) * 2.0)
 
 x = np.linspace(0.0, 1.0, 5)
-top = np.asarray(f(x))
-nested = np.asarray(jax.jit(lambda y: f(y) + 0.0)(x))  # under an outer jit: its tracer decides
-closed = np.asarray(jax.jit(lambda: f(x))())           # concrete inputs inside an outer trace
-print(json.dumps([top.tolist(), nested.tolist(), closed.tolist()]))
+runs = []
+for options in OPTIONS:  # one entry (one artefact) per option set, as a library entry with its options
+    f = cached(probe, name="optprobe", compiler_options=options)
+    top = np.asarray(f(x))
+    nested = np.asarray(jax.jit(lambda y: f(y) + 0.0)(x))  # under an outer jit: its tracer decides
+    closed = np.asarray(jax.jit(lambda: f(x))())           # concrete inputs inside an outer trace
+    runs.append([top.tolist(), nested.tolist(), closed.tolist()])
+print(json.dumps(runs))
 """
 
 
@@ -650,14 +651,16 @@ def test_compiler_options_key_the_executable_and_allow_an_outer_jit(tmp_path, sw
     miss, never a stale hit), give the same numbers, and leave the entry usable inside an outer
     jit (JAX refuses options on a nested jit) with the store on and off; an option this XLA does
     not know is dropped."""
-    def run(options):
-        code = _OPTIONS_PROBE.replace("options = json.loads(sys.argv[1])", f"options = {options!r}")
+    def run(*options):
+        """The probe's outputs for each option set, in one fresh process."""
+        code = _OPTIONS_PROBE.replace("OPTIONS", repr(list(options)))
         extra = {} if switch == "on" else {cache.ENV_SWITCH: "off"}
         return json.loads(_python(code, tmp_path, **extra).stdout)
 
-    plain = run({})
-    fast = run({"xla_cpu_use_fusion_emitters": False})
-    unknown = run({"xla_no_such_option_in_any_xla": True})
+    # XLA's defaults (by name: the suite's XLA_FLAGS turn the loop emitters on), the loop
+    # emitters, and an option no XLA knows
+    plain, fast, unknown = run(cache.FUSION_EMITTERS, {"xla_cpu_use_fusion_emitters": False},
+                               {"xla_no_such_option_in_any_xla": True})
     for out in (plain, fast, unknown):
         for values in out:
             np.testing.assert_allclose(values, plain[0], rtol=1e-14)
@@ -666,10 +669,9 @@ def test_compiler_options_key_the_executable_and_allow_an_outer_jit(tmp_path, sw
         assert not (tmp_path / "export").exists()
         return
     assert len(exes) == 3 and len(_entries(tmp_path, "optprobe")) == 1  # one artefact, three executables
-    assert sum(cache._build_tag() in e.name for e in exes) == 1
-    tagged = cache._build_tag((("xla_cpu_use_fusion_emitters", False),))
-    assert sum(tagged in e.name for e in exes) == 1
-    again = run({"xla_cpu_use_fusion_emitters": False})  # warm: the same executable
+    for options in (cache.FUSION_EMITTERS, {"xla_cpu_use_fusion_emitters": False}):
+        assert sum(cache._build_tag(tuple(sorted(options.items()))) in e.name for e in exes) == 1
+    [again] = run({"xla_cpu_use_fusion_emitters": False})  # warm, another process: the same executable
     assert again == fast and len(_executables(tmp_path, "optprobe")) == 3
 
 

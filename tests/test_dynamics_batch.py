@@ -26,7 +26,7 @@ from jaxstat.constants import G
 from jaxstat.errors import InputError
 from jaxstat.numerics import smooth_max
 
-from .helpers import SUITE_XLA_FLAGS, entry_name
+from .helpers import entry_name, subprocess_xla_flags
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 
@@ -184,7 +184,7 @@ def test_batch_sharded_over_two_host_devices():
     """In a fresh process whose CLI asked for two CPU devices (montecarlo --devices 2): the
     Monte Carlo runs, and a batch (3, padded to 4) is sharded over a 1-D mesh and gives the
     single-device answer."""
-    env = dict(os.environ, JAX_PLATFORMS="cpu", XLA_FLAGS=SUITE_XLA_FLAGS)
+    env = dict(os.environ, JAX_PLATFORMS="cpu", XLA_FLAGS=subprocess_xla_flags())
     r = subprocess.run([sys.executable, "-c", SHARDED], capture_output=True, text=True, env=env, cwd=ROOT,
                        timeout=240)
     assert r.returncode == 0, r.stderr[-2000:]

@@ -16,7 +16,7 @@ import sys
 import numpy as np
 import pytest
 
-from tests.helpers import SUITE_XLA_FLAGS, error_lines, run_cli
+from tests.helpers import error_lines, run_cli, subprocess_xla_flags
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 
@@ -237,7 +237,7 @@ SMALL = ["montecarlo", "--scenario", "gust", "--duration", "6", "--nodes", "2", 
 
 
 def _cli(*argv, timeout=300):
-    env = dict(os.environ, JAX_PLATFORMS="cpu", XLA_FLAGS=SUITE_XLA_FLAGS)
+    env = dict(os.environ, JAX_PLATFORMS="cpu", XLA_FLAGS=subprocess_xla_flags())
     return subprocess.run([sys.executable, "-m", "jaxstat.cli", *argv], capture_output=True, text=True, cwd=ROOT,
                           env=env, timeout=timeout)
 
