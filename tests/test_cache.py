@@ -403,7 +403,6 @@ import jax.numpy as jnp
 import numpy as np
 import jaxstat
 from jaxstat.cache import cached
-from jaxstat.errors import InputError
 from jaxstat.statics import TrimResults
 
 class Out(eqx.Module):
@@ -479,7 +478,6 @@ _PREFETCH_PROBE = """
 import numpy as np, jax.numpy as jnp
 from jaxstat import cache
 from jaxstat.cache import cached
-from jaxstat.errors import InputError
 
 @cached(name="prefetchprobe")
 def f(x):
@@ -524,11 +522,10 @@ def test_a_cache_over_its_limit_is_trimmed_at_exit_and_its_entries_compile_again
 
 
 _OPTIONS_PROBE = """
-import json, sys
+import json
 import jax, jax.numpy as jnp, numpy as np
 from jaxstat import cache
 from jaxstat.cache import cached
-from jaxstat.errors import InputError
 
 def probe(x):
     return jnp.cumsum(jnp.sin(x) * 2.0)
