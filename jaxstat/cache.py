@@ -122,13 +122,21 @@ def _xla_dir() -> pathlib.Path:
     return cache_dir() / "xla"
 
 
+_JAX_DEFAULT_XLA_CACHES = "xla_gpu_per_fusion_autotune_cache_dir"
+"""JAX's default ``jax_persistent_cache_enable_xla_caches`` (its config.py)."""
+
+
 def configure():
     """Turn JAX's persistent compilation cache on in ``cache_dir()/xla`` (at import of jaxstat),
     and start loading the executables this command line loaded last time (``_Prefetch``).
 
     Every executable is written (no minimum compile time): a warm statics command then
-    compiles nothing. A ``jax_compilation_cache_dir`` the user set (config or
-    ``JAX_COMPILATION_CACHE_DIR``) is respected. Nothing happens with ``JAXSTAT_CACHE=off``."""
+    compiles nothing. The entries do not depend on where the directory is: JAX's XLA caches
+    beside its own (by default the GPU autotuning cache) are off, because JAX names their path
+    in the compile options that key every entry, so a cache copied or moved (a CI cache restored
+    elsewhere, one directory mounted at two paths) would miss each of them. A
+    ``jax_compilation_cache_dir`` the user set (config or ``JAX_COMPILATION_CACHE_DIR``) is
+    respected, and so is a choice of those XLA caches. Nothing happens with ``JAXSTAT_CACHE=off``."""
     if not enabled():
         return
     _Prefetch.start()
@@ -137,6 +145,8 @@ def configure():
     jax.config.update("jax_compilation_cache_dir", str(_xla_dir()))
     jax.config.update("jax_persistent_cache_min_compile_time_secs", 0.0)
     jax.config.update("jax_persistent_cache_min_entry_size_bytes", -1)
+    if jax.config.jax_persistent_cache_enable_xla_caches == _JAX_DEFAULT_XLA_CACHES:
+        jax.config.update("jax_persistent_cache_enable_xla_caches", "")
     jax.monitoring.register_event_duration_secs_listener(_on_compile)
 
 
@@ -1002,12 +1012,12 @@ def cached(fn=None, *, name, notice=None, compiler_options=None):
             return jitted(*args, **kwargs)
         arrays = [leaf for leaf in leaves if eqx.is_array(leaf)]
         program = _Program(fn, jitted, name, notice, key, treedef, leaves, requested)
-        if _on_default_device(arrays):
-            return program.run_executable(arrays)
-        out = program.run_exported(arrays)
+        out = program.run_executable(arrays) if _on_default_device(arrays) else program.run_exported(arrays)
         if not any(getattr(a, "committed", False) for a in arrays):
-            # several devices and no input placed on one: neither are the outputs (as under jit),
-            # so that they can meet a sharded batch later
+            # no input placed on a device: neither are the outputs, as under jit. A loaded
+            # executable's outputs are committed to its device; a jit given one of them lowers
+            # another program (a placed input) than for the same unplaced value, and compiles
+            # it again; with several devices it could not meet a sharded batch.
             out = jax.tree.map(_uncommitted, out)
         return out
 

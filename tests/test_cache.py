@@ -3,12 +3,14 @@ changed program or option misses, a corrupt entry recovers, JAXSTAT_CACHE=off wr
 `jaxstat cache info|clear`, the first-run notice, and a warm run traces no jaxstat function.
 
 The CLI runs in subprocesses, each with its own temporary JAXSTAT_CACHE_DIR; the commands are
-the cheap ones (a short trim sweep)."""
+the cheap ones (a short trim sweep). A cold run that several tests go on from is made once, by
+a module fixture, and each of those tests works on a copy of its cache."""
 
 from __future__ import annotations
 
 import json
 import os
+import shutil
 import subprocess
 import sys
 import textwrap
@@ -59,6 +61,14 @@ def _assert_same(a, b):
 def _entries(cache_dir, name):
     d = cache_dir / "export"
     return sorted(p for p in d.glob(f"{name}-*.bin")) if d.is_dir() else []
+
+
+def _copy(cache_dir, tmp_path):
+    """A copy of ``cache_dir`` (a module fixture's cold cache, its files' times kept) for a test
+    that goes on from it: the cold run is made once for the tests that start from it."""
+    target = tmp_path / "cache"
+    shutil.copytree(cache_dir, target)
+    return target
 
 
 # --- the key ----------------------------------------------------------------------------------
@@ -241,10 +251,9 @@ def uncached_trim(tmp_path_factory):
 
 
 @needs_export
-def test_cached_run_matches_uncached_and_corrupt_entries_recover(tmp_path, uncached_trim):
-    cold_dir = tmp_path / "cache"
+def test_cached_run_matches_uncached_and_corrupt_entries_recover(tmp_path, uncached_trim, cold_trim):
     plain = uncached_trim[0]
-    cold = _run(TRIM, cold_dir).stdout
+    cold, cold_dir = cold_trim[0], _copy(cold_trim[2], tmp_path)
     [entry] = _entries(cold_dir, "trim_sweep")
     warm = _run(TRIM, cold_dir).stdout
     _assert_same(plain, cold)
@@ -276,6 +285,20 @@ def test_user_compilation_cache_dir_is_respected(tmp_path):
     out = _python("import jax, jaxstat; print(jax.config.jax_compilation_cache_dir)", tmp_path / "ours",
                   JAX_COMPILATION_CACHE_DIR=str(theirs)).stdout
     assert out.strip() == str(theirs)
+
+
+def test_jax_cache_keys_do_not_name_the_directory_and_a_users_xla_caches_are_kept(tmp_path):
+    """JAX names the path of its XLA caches (the GPU autotuning cache, on by default) in the
+    compile options that key each of its entries: jaxstat turns them off where it chose the
+    directory, so a copied or moved cache still hits (the copies of the tests above load it
+    without a compilation); a user's own choice of them is kept."""
+    from jax._src import monitoring
+
+    if cache._on_compile in monitoring._event_duration_secs_listeners:  # jaxstat chose this process's directory
+        assert jax.config.jax_persistent_cache_enable_xla_caches == ""
+    out = _python("import jax, jaxstat; print(jax.config.jax_persistent_cache_enable_xla_caches)", tmp_path,
+                  JAX_PERSISTENT_CACHE_ENABLE_XLA_CACHES="all").stdout
+    assert out.strip() == "all"
 
 
 def test_cache_info_and_clear(tmp_path, monkeypatch, capsys):
@@ -422,18 +445,25 @@ print(float(out.values["twice"][1]), float(again.values["sum"]), out.label, bool
 """
 
 
+@pytest.fixture(scope="module")
+def cold_probe(tmp_path_factory):
+    """_PROBE's first run in a cache of its own: (the process, that cache directory)."""
+    target = tmp_path_factory.mktemp("probe") / "cache"
+    return _python(_PROBE, target), target
+
+
 @needs_export
-def test_first_run_notice_once_and_outputs_rebuilt(tmp_path):
+def test_first_run_notice_once_and_outputs_rebuilt(tmp_path, cold_probe):
     from jaxstat.statics import TrimResults
 
     expected = f"4.0 1.0 probe True {TrimResults[TrimResults.no_trim]}"
-    first = _python(_PROBE, tmp_path)
+    first, cache_dir = cold_probe[0], _copy(cold_probe[1], tmp_path)
     assert first.stdout.strip() == expected
     assert first.stderr.count("compiling probe (first run; cached afterwards)...") == 1
-    second = _python(_PROBE, tmp_path)
+    second = _python(_PROBE, cache_dir)
     assert second.stdout.strip() == expected
     assert "compiling" not in second.stderr
-    assert len(_entries(tmp_path, "probe")) == 1
+    assert len(_entries(cache_dir, "probe")) == 1
 
 
 def _executables(cache_dir, name):
@@ -442,18 +472,19 @@ def _executables(cache_dir, name):
 
 
 @needs_export
-def test_executable_store_is_read_warm_and_refused_from_another_machine(tmp_path):
+def test_executable_store_is_read_warm_and_refused_from_another_machine(tmp_path, cold_probe):
     """A cold run writes the artefact and this machine's executable; a warm run loads that
-    executable (it compiles nothing: the XLA cache gains no entry). An executable whose header
+    executable (it compiles nothing: the XLA cache gains no entry, here in a copy of the cold
+    run's cache, as a moved cache). An executable whose header
     names another machine (or whose body was altered) is not run: the artefact is compiled
     again and the executable rewritten, with the same numbers."""
-    first = _python(_PROBE, tmp_path)
-    [exe] = _executables(tmp_path, "probe")
+    first, cache_dir = cold_probe[0], _copy(cold_probe[1], tmp_path)
+    [exe] = _executables(cache_dir, "probe")
     assert cache._build_tag() in exe.name
-    xla_before = sorted(p.name for p in (tmp_path / "xla").rglob("*") if p.is_file())
-    second = _python(_PROBE, tmp_path)
+    xla_before = sorted(p.name for p in (cache_dir / "xla").rglob("*") if p.is_file())
+    second = _python(_PROBE, cache_dir)
     assert second.stdout == first.stdout
-    assert sorted(p.name for p in (tmp_path / "xla").rglob("*") if p.is_file()) == xla_before
+    assert sorted(p.name for p in (cache_dir / "xla").rglob("*") if p.is_file()) == xla_before
 
     data = exe.read_bytes()
     n = len(cache._EXE_MAGIC)
@@ -463,14 +494,14 @@ def test_executable_store_is_read_warm_and_refused_from_another_machine(tmp_path
     head["machine"] = "0" * 64  # compiled elsewhere
     other = json.dumps(head).encode()
     exe.write_bytes(cache._EXE_MAGIC + len(other).to_bytes(8, "little") + other + data[n + 8 + head_len:])
-    assert _python(_PROBE, tmp_path).stdout == first.stdout
+    assert _python(_PROBE, cache_dir).stdout == first.stdout
     data = exe.read_bytes()
     assert json.loads(data[n + 8:n + 8 + int.from_bytes(data[n:n + 8], "little")])["machine"] == cache._machine()
 
     body = bytearray(exe.read_bytes())
     body[-100] ^= 0xFF  # a flipped bit in the executable: its checksum fails
     exe.write_bytes(bytes(body))
-    assert _python(_PROBE, tmp_path).stdout == first.stdout
+    assert _python(_PROBE, cache_dir).stdout == first.stdout
     assert exe.read_bytes() != bytes(body)
 
 
@@ -510,14 +541,14 @@ def test_a_repeated_command_line_prefetches_its_executables(tmp_path):
 
 
 @needs_export
-def test_a_cache_over_its_limit_is_trimmed_at_exit_and_its_entries_compile_again(tmp_path):
-    first = _python(_PROBE, tmp_path)
-    assert _entries(tmp_path, "probe") and _executables(tmp_path, "probe")
+def test_a_cache_over_its_limit_is_trimmed_at_exit_and_its_entries_compile_again(tmp_path, cold_probe):
+    first, cache_dir = cold_probe[0], _copy(cold_probe[1], tmp_path)
+    assert _entries(cache_dir, "probe") and _executables(cache_dir, "probe")
     # a limit of 100 bytes: the next process that writes keeps only its own files
-    _python(_PREFETCH_PROBE, tmp_path, **{cache.ENV_LIMIT: "0.0001"})
-    assert _entries(tmp_path, "probe") == _executables(tmp_path, "probe") == []
-    assert _entries(tmp_path, "prefetchprobe") and _executables(tmp_path, "prefetchprobe")
-    again = _python(_PROBE, tmp_path)  # trimmed away: compiled again, the same numbers
+    _python(_PREFETCH_PROBE, cache_dir, **{cache.ENV_LIMIT: "0.0001"})
+    assert _entries(cache_dir, "probe") == _executables(cache_dir, "probe") == []
+    assert _entries(cache_dir, "prefetchprobe") and _executables(cache_dir, "prefetchprobe")
+    again = _python(_PROBE, cache_dir)  # trimmed away: compiled again, the same numbers
     assert again.stdout == first.stdout and "compiling probe (first run" in again.stderr
 
 
@@ -721,25 +752,40 @@ def hook(frame, event, arg):
         if path.startswith(root) and path != mine and not core.trace_state_clean():
             traced.add(frame.f_code.co_name)
 
+out = io.StringIO()
 sys.setprofile(hook)
-with contextlib.redirect_stdout(io.StringIO()):
+with contextlib.redirect_stdout(out):
     code = main(sys.argv[1:])
 sys.setprofile(None)
 assert code == 0
+print(out.getvalue().strip())
 print(sorted(traced))
 """
 
 
-@needs_export
-def test_warm_run_traces_no_jaxstat_function(tmp_path):
-    def traced(cache_dir):
-        proc = subprocess.run([sys.executable, "-c", _TRACES, *TRIM], capture_output=True, text=True,
-                              env=_env(cache_dir), timeout=600)
-        assert proc.returncode == 0, proc.stderr[-3000:]
-        return proc.stdout.strip().splitlines()[-1]
+def _traced_trim(cache_dir):
+    """TRIM's output and the jaxstat functions traced while it ran (_TRACES), in ``cache_dir``."""
+    proc = subprocess.run([sys.executable, "-c", _TRACES, *TRIM], capture_output=True, text=True,
+                          env=_env(cache_dir), timeout=600)
+    assert proc.returncode == 0, proc.stderr[-3000:]
+    output, traced = proc.stdout.strip().rsplit("\n", 1)
+    return output, traced
 
-    assert traced(tmp_path) != "[]"  # the probe sees jaxstat's functions traced on a cold run
-    assert traced(tmp_path) == "[]"
+
+@pytest.fixture(scope="module")
+def cold_trim(tmp_path_factory):
+    """TRIM's first run in a cache of its own: (its output, the jaxstat functions traced, that
+    cache directory)."""
+    target = tmp_path_factory.mktemp("trim") / "cache"
+    return (*_traced_trim(target), target)
+
+
+@needs_export
+def test_warm_run_traces_no_jaxstat_function(tmp_path, cold_trim):
+    assert cold_trim[1] != "[]"  # the probe sees jaxstat's functions traced on a cold run
+    output, traced = _traced_trim(_copy(cold_trim[2], tmp_path))
+    assert traced == "[]"
+    _assert_same(cold_trim[0], output)
 
 
 def test_warm_runs_the_named_commands_and_writes_only_the_cache(tmp_path):

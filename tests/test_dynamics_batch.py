@@ -156,41 +156,51 @@ def test_batch_turbulence_seeds_and_stacked_vehicles(small_model, test_aerostat)
 
 
 SHARDED = textwrap.dedent("""
-    import contextlib, io, json, jax, jax.numpy as jnp, numpy as np, importlib
+    import contextlib, io, json, jax, jax.numpy as jnp, numpy as np
     import jaxstat
     from jaxstat import cli, dynamics as dyn
     from jaxstat import batch
+    from jaxstat.study import SAVE_EVERY_S, MonteCarlo
     # The CLI's --devices splits the CPU into JAX devices before its first computation.
     out = io.StringIO()
     with contextlib.redirect_stdout(out):
-        rc = cli.main(["montecarlo", "--scenario", "gust", "--runs", "3", "--chunk", "3", "--duration", "6",
-                       "--nodes", "3", "--solver", "tsit5", "--devices", "2", "--json"])
+        rc = cli.main(["montecarlo", "--vehicle", "test-aerostat", "--scenario", "gust", "--runs", "3", "--chunk", "3",
+                       "--seed", "0", "--gust-amplitude", "10", "--mean-wind", "10", "--duration", "6", "--nodes", "3",
+                       "--solver", "tsit5", "--rtol", "1e-5", "--atol", "1e-5", "--devices", "2", "--json"])
     assert rc == 0
     mc = json.loads(out.getvalue())
     assert jax.device_count() == 2, jax.devices()
-    m = dyn.make_model(jaxstat.load_vehicle("test-aerostat"), nodes=3)
-    amps = jnp.array([4.0, 6.0, 8.0])
-    winds = jax.vmap(lambda a: dyn.ramp(0.0, 5.0, 0.0, a))(amps)
-    kw = dict(duration=6.0, save_every=0.5, solver="tsit5", rtol=1e-5, atol=1e-5, max_steps=20000)
-    traj, failed = batch.simulate_batch(m, winds, **kw)
-    ref, _ = batch.simulate_batch(m, winds, mesh=None, **kw)
+    # the same study's batch: sharded, it is the montecarlo's own program (loaded, not compiled
+    # again); then on one device
+    study = MonteCarlo(model=dyn.make_model(jaxstat.load_vehicle("test-aerostat"), nodes=3), scenario="gust", runs=3,
+                       seed=0, duration=6.0, mean_speed=10.0, max_gust_amplitude=10.0, chunk=3, solver="tsit5",
+                       rtol=1e-5, atol=1e-5)
+    winds = study.winds(study.keys(0, 3))
+    kw = dict(duration=6.0, save_every=SAVE_EVERY_S, solver="tsit5", rtol=1e-5, atol=1e-5, pad_to=3,
+              outputs=("tension_N",))
+    traj, failed = batch.simulate_batch(study.model, winds, **kw)
+    ref, _ = batch.simulate_batch(study.model, winds, mesh=None, **kw)
+    peaks = np.max(np.asarray(traj.outputs["tension_N"]), axis=-1)
     print(json.dumps({"n": int(traj.outputs["tension_N"].shape[0]), "failed": [bool(f) for f in failed],
                       "diff": float(jnp.max(jnp.abs(traj.outputs["tension_N"] - ref.outputs["tension_N"]))),
-                      "mesh": batch.batch_mesh().devices.size, "mc_failed": mc["failed_runs"]}))
+                      "mesh": batch.batch_mesh().devices.size, "mc_failed": mc["failed_runs"],
+                      "peak_diff": abs(float(peaks.max()) - mc["peak_tension_N"]["max"])}))
 """)
+
 
 
 def test_batch_sharded_over_two_host_devices():
     """In a fresh process whose CLI asked for two CPU devices (montecarlo --devices 2): the
-    Monte Carlo runs, and a batch (3, padded to 4) is sharded over a 1-D mesh and gives the
-    single-device answer."""
+    Monte Carlo runs, and its batch (3, padded to 4) is sharded over a 1-D mesh, gives the
+    single-device answer and the study's largest peak tension."""
     env = dict(os.environ, JAX_PLATFORMS="cpu", XLA_FLAGS=subprocess_xla_flags())
     r = subprocess.run([sys.executable, "-c", SHARDED], capture_output=True, text=True, env=env, cwd=ROOT,
                        timeout=240)
     assert r.returncode == 0, r.stderr[-2000:]
     out = json.loads(r.stdout.strip().splitlines()[-1])
-    assert out == {"n": 3, "failed": [False, False, False], "diff": out["diff"], "mesh": 2, "mc_failed": 0}
-    assert out["diff"] < 1e-6
+    assert out == {"n": 3, "failed": [False, False, False], "diff": out["diff"], "mesh": 2, "mc_failed": 0,
+                   "peak_diff": out["peak_diff"]}
+    assert out["diff"] < 1e-6 and out["peak_diff"] < 1e-6  # N
 
 
 def test_cli_montecarlo_json_keys_and_progress(capsys):

@@ -211,6 +211,46 @@ def test_no_recompilation_when_values_change(test_aerostat):
     f(other, jnp.linspace(1.0, 20.0, 11))
 
 
+def test_sweeps_of_other_lengths_share_one_program(test_aerostat, monkeypatch):
+    """Concrete sweeps are padded (jaxstat.arrays.pad_sweep): speeds to a multiple of 64 (one
+    speed stays one), temperatures to a power of two, so that the trim, sensitivity and
+    eigenvalue sweeps of 3 and 25 speeds (1 and 3 temperatures) reach one program each; the
+    padding is cut off again, and each point is the one an unpadded sweep gives. A traced
+    sweep keeps its shape."""
+    from jaxstat import arrays, linear
+    from jaxstat.statics import _equilibrium, _sensitivity
+
+    assert [arrays.sweep_length(n) for n in (1, 2, 64, 65)] == [1, 64, 64, 128]
+    assert [arrays.short_sweep_length(n) for n in (1, 2, 3, 5)] == [1, 2, 4, 8]
+    shapes = []  # (program, the shapes of its speeds and temperatures) per call
+
+    def recording(name, program):
+        def call(vehicle, speeds, *temperatures, **options):
+            shapes.append((name, np.shape(speeds), np.shape(temperatures[0]) if temperatures else None))
+            return program(vehicle, speeds, *temperatures, **options)
+        return call
+
+    for module, name in ((_equilibrium, "_trim_sweep"), (_sensitivity, "_sensitivities"), (linear.eigen, "_eigenvalue_sweep")):
+        monkeypatch.setattr(module, name, recording(name, getattr(module, name)))
+    speeds = np.linspace(1.0, 25.0, 25)
+    short = statics.trim_sweep(test_aerostat, speeds[:3], np.array([15.0]))
+    full = statics.trim_sweep(test_aerostat, speeds, np.array([0.0, 15.0, 30.0]))
+    assert short.alpha.shape == (1, 3) and full.alpha.shape == full.result._value.shape == (3, 25)
+    np.testing.assert_array_equal(np.asarray(short.alpha[0]), np.asarray(full.alpha[1, :3]))
+    ds_short, ds_full = statics.sensitivities(test_aerostat, speeds[:3]), statics.sensitivities(test_aerostat, speeds)
+    for p in ds_short.dalpha:
+        np.testing.assert_array_equal(np.asarray(ds_short.dalpha[p]), np.asarray(ds_full.dalpha[p][:3]))
+    lg_short, _, r_short = linear.eigenvalue_sweep(test_aerostat, speeds[2:5])
+    lg_full, _, _ = linear.eigenvalue_sweep(test_aerostat, speeds)
+    assert lg_short.shape == (3, 6) and r_short._value.shape == (3,)
+    np.testing.assert_array_equal(np.asarray(lg_short), np.asarray(lg_full[2:5]))
+    traced = jax.jit(lambda s: statics.trim_sweep(test_aerostat, s, jnp.array([15.0])).alpha)(jnp.asarray(speeds[:3]))
+    np.testing.assert_allclose(np.asarray(traced[0]), np.asarray(short.alpha[0]), rtol=1e-12)
+    assert shapes == [("_trim_sweep", (64,), (1,)), ("_trim_sweep", (64,), (4,)), ("_sensitivities", (64,), None),
+                      ("_sensitivities", (64,), None), ("_eigenvalue_sweep", (64,), None),
+                      ("_eigenvalue_sweep", (64,), None), ("_trim_sweep", (3,), (1,))]
+
+
 def test_vmap_over_stacked_vehicles_equals_loop():
     vehicles = [jaxstat.load_vehicle("test-aerostat", set={"XC": x}) for x in (10.5, 11.2, 12.0)]
     stacked = jax.tree.map(lambda *xs: jnp.stack(xs), *vehicles)

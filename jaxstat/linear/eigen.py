@@ -17,6 +17,7 @@ import jax.numpy as jnp
 import numpy as np
 
 from ..arrays import is_concrete as _concrete
+from ..arrays import pad_sweep, unpad_sweep
 from ..cache import LOOP_EMITTERS, cached, loop_emitters_jit
 from ..errors import InputError, checked, raise_if_failed
 from ..numerics import smooth_max
@@ -188,8 +189,11 @@ def eigenvalue_sweep(vehicle, speeds, *, delta_T=None, elements=CABLE_ELEMENTS, 
     MIN_SPEED is the result ``below_min_speed``.
     """
     _check_linear_speeds(vehicle, speeds, delta_T, "speeds")
-    lg, la, result = _eigenvalue_sweep(vehicle, jnp.asarray(speeds, dtype=float), delta_T=_array(delta_T),
-                                       elements=elements, thesis_lateral_quirk=thesis_lateral_quirk)
+    swept, n = speeds, None
+    if _concrete(vehicle, speeds, delta_T):  # padded: sweeps of other lengths share its program (pad_sweep)
+        swept, n = pad_sweep(speeds)
+    lg, la, result = unpad_sweep(_eigenvalue_sweep(vehicle, jnp.asarray(swept, dtype=float), delta_T=_array(delta_T),
+                                                   elements=elements, thesis_lateral_quirk=thesis_lateral_quirk), n)
     lg, la = checked((lg, la), result, "operating point", throw=throw, describe=_describe(speeds, delta_T))
     return lg, la, result
 

@@ -19,6 +19,7 @@ import jax.numpy as jnp
 import numpy as np
 
 from ..aero import coefficient_slopes, transfer_to_cm
+from ..arrays import pad_sweep, short_sweep_length, unpad_sweep
 from ..atmosphere import check_condition, density_and_validity
 from ..cache import LOOP_EMITTERS, cached, loop_emitters_jit
 from ..constants import ISA_RHO0
@@ -294,6 +295,9 @@ def trim_sweep(vehicle: Aerostat, speeds, delta_Ts, *, approximate=False):
         dTs = np.atleast_1d(np.asarray(delta_Ts, dtype=float))
         check_lift(vehicle, vehicle.air_density(delta_T=dTs), "delta_Ts",
                    lambda i: _condition_text(vehicle, dTs[i], None))
+    if concrete(vehicle, speeds, delta_Ts):  # padded: grids of other lengths share its program (pad_sweep)
+        (speeds, n_speeds), (delta_Ts, n_dTs) = pad_sweep(speeds), pad_sweep(delta_Ts, short_sweep_length)
+        return unpad_sweep(_trim_sweep(vehicle, speeds, delta_Ts, approximate=approximate), n_dTs, n_speeds)
     return _trim_sweep(vehicle, speeds, delta_Ts, approximate=approximate)
 
 

@@ -8,6 +8,7 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
+from ..arrays import pad_sweep, unpad_sweep
 from ..atmosphere import purity_from_gross_lift
 from ..cache import LOOP_EMITTERS, cached
 from ..errors import checked
@@ -85,7 +86,10 @@ def sensitivities(vehicle: Aerostat, speeds, *, delta_T=None, throw=True) -> Sen
     check_trim_condition(vehicle, 0.0, delta_T=delta_T)  # the atmosphere and the lift (InputError)
     # a host delta_T as an array: an input of the cached program, not a key of it
     dT = delta_T if delta_T is None or not concrete(delta_T) else np.asarray(delta_T, dtype=float)
-    out = _sensitivities(vehicle, speeds, delta_T=dT)
+    swept, n = speeds, None
+    if concrete(vehicle, speeds, delta_T):  # padded: sweeps of other lengths share its program (pad_sweep)
+        swept, n = pad_sweep(speeds)
+    out = unpad_sweep(_sensitivities(vehicle, swept, delta_T=dT), n)
 
     def describe(i):
         v = np.atleast_1d(np.asarray(speeds, dtype=float))
