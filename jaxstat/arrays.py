@@ -42,46 +42,48 @@ def first_bad(values, ok):
     return None if bad.size == 0 else float(np.asarray(values).reshape(-1)[bad[0]])
 
 
-
 SWEEP_BLOCK = 64
 """A concrete sweep of more than one point is padded to a multiple of this many points
-(``pad_sweep``), so that sweeps of different lengths share one compiled program: the
-program store (``jaxstat.cache``) keys a program by the shapes of its inputs."""
+(``pad_sweep``), so that sweeps of other lengths share one compiled program: the program
+store (``jaxstat.cache``) keys a program by the shapes of its inputs. A sweep of 2 to 64
+points costs the same 64 (microseconds for a trim); a long one at most 63 points more."""
 
 
 def sweep_length(n: int) -> int:
-    """The padded length of a concrete sweep of ``n`` points (speeds): ``n`` itself for one
-    point, else the next multiple of SWEEP_BLOCK."""
+    """The padded length of a concrete sweep of ``n`` points: ``n`` itself for one point, else
+    the next multiple of SWEEP_BLOCK."""
     return n if n <= 1 else -(-n // SWEEP_BLOCK) * SWEEP_BLOCK
 
 
-def short_sweep_length(n: int) -> int:
-    """The padded length of a concrete short sweep (temperatures, a few points, crossed with a
-    sweep of speeds): the next power of two."""
-    return 1 if n <= 1 else 1 << (n - 1).bit_length()
-
-
-def pad_sweep(values, length=sweep_length):
-    """(the concrete 1-D ``values`` as float64 host numbers, padded with their last entry to
-    ``length(len(values))`` points, their length), or (``values``, None) where they are traced
-    or not 1-D: a traced sweep keeps its caller's shape, and what is not 1-D reaches vmap as
-    before. The padding repeats a point of the caller's, so it is as valid as theirs."""
+def pad_sweep(values):
+    """(``values`` padded with their last entry to ``sweep_length`` points, as float64 host
+    numbers, and their length), or (``values``, None) where nothing is padded: traced values
+    (they keep their caller's shape), values that are not 1-D or empty (they reach vmap as
+    before), and a length that needs no padding. The padding repeats a point of the caller's,
+    so it is as valid as theirs; ``unpad_sweep`` cuts it off."""
     if not is_concrete(values):
         return values, None
     v = np.asarray(values, dtype=float)
-    if v.ndim != 1 or v.size == 0:
+    if v.ndim != 1 or v.size == 0 or sweep_length(v.size) == v.size:
         return values, None
-    return np.concatenate([v, np.full(length(v.size) - v.size, v[-1])]), v.size
+    return np.concatenate([v, np.full(sweep_length(v.size) - v.size, v[-1])]), v.size
 
 
 def unpad_sweep(tree, *lengths):
-    """The concrete ``tree`` (a program's output) with every leaf cut to ``lengths`` along its leading axes (None: that axis as it
-    is), dropping the points ``pad_sweep`` added. The cut is made on the host and put back on
-    the device, so it dispatches no JAX operation (each new shape would compile in a fresh
-    process)."""
+    """``tree`` (a program's output) with every leaf cut to ``lengths`` along its leading axes
+    (None: that axis as it is), dropping the points ``pad_sweep`` added. A concrete leaf is cut
+    on the host and put back where it was, so the cut dispatches no JAX operation (each new
+    shape would compile in a fresh process); a traced leaf (a sweep of constants inside the
+    caller's jit) is cut in the trace."""
     import jax
 
     if all(n is None for n in lengths):
         return tree
     index = tuple(slice(None) if n is None else slice(0, n) for n in lengths)
-    return jax.tree.map(lambda a: jax.device_put(np.asarray(a)[index]), tree)
+
+    def cut(a):
+        if isinstance(a, jax.core.Tracer):
+            return a[index]
+        return jax.device_put(np.asarray(a)[index], a.sharding if a.committed else None)
+
+    return jax.tree.map(cut, tree)

@@ -136,7 +136,8 @@ def configure():
     in the compile options that key every entry, so a cache copied or moved (a CI cache restored
     elsewhere, one directory mounted at two paths) would miss each of them. A
     ``jax_compilation_cache_dir`` the user set (config or ``JAX_COMPILATION_CACHE_DIR``) is
-    respected, and so is a choice of those XLA caches. Nothing happens with ``JAXSTAT_CACHE=off``."""
+    respected, and so is a choice of those XLA caches other than JAX's default (which cannot be
+    told from no choice). Nothing happens with ``JAXSTAT_CACHE=off``."""
     if not enabled():
         return
     _Prefetch.start()
@@ -1012,12 +1013,14 @@ def cached(fn=None, *, name, notice=None, compiler_options=None):
             return jitted(*args, **kwargs)
         arrays = [leaf for leaf in leaves if eqx.is_array(leaf)]
         program = _Program(fn, jitted, name, notice, key, treedef, leaves, requested)
-        out = program.run_executable(arrays) if _on_default_device(arrays) else program.run_exported(arrays)
-        if not any(getattr(a, "committed", False) for a in arrays):
+        single = _on_default_device(arrays)
+        out = program.run_executable(arrays) if single else program.run_exported(arrays)
+        if not any(getattr(a, "committed", False) for a in arrays) and (not single or _on_cpu()):
             # no input placed on a device: neither are the outputs, as under jit. A loaded
-            # executable's outputs are committed to its device; a jit given one of them lowers
-            # another program (a placed input) than for the same unplaced value, and compiles
-            # it again; with several devices it could not meet a sharded batch.
+            # executable's outputs are committed to its device; with several devices they could
+            # not meet a sharded batch, and on a CPU a jit given one of them lowers another
+            # program (a placed input) than for the same unplaced value and compiles it again.
+            # (On one accelerator they stay placed: unplacing them would copy them to the host.)
             out = jax.tree.map(_uncommitted, out)
         return out
 
@@ -1074,10 +1077,19 @@ def loop_emitters_jit(fn):
 
 
 def _uncommitted(x):
-    """x on the default device without a placement of its own (as a jit of unplaced inputs gives)."""
+    """x on the default device without a placement of its own (as a jit of unplaced inputs gives);
+    a weakly typed x stays as it is (a host round trip would make it strongly typed)."""
     import numpy as np
 
-    return jax.device_put(np.asarray(x)) if isinstance(x, jax.Array) and x.committed else x
+    if isinstance(x, jax.Array) and x.committed and not x.weak_type:
+        return jax.device_put(np.asarray(x))
+    return x
+
+
+@functools.lru_cache(maxsize=1)
+def _on_cpu() -> bool:
+    """Whether this process computes on the CPU (where a host round trip is a copy in memory)."""
+    return jax.default_backend() == "cpu"
 
 
 @dataclasses.dataclass

@@ -301,6 +301,18 @@ def test_jax_cache_keys_do_not_name_the_directory_and_a_users_xla_caches_are_kep
     assert out.strip() == "all"
 
 
+def test_a_stored_programs_outputs_are_unplaced_as_under_jit():
+    """No input placed on a device, no output placed either (as a jit gives): a loaded
+    executable's outputs are committed to its device, and a vehicle built from them (here the
+    structural CM moved for a combined CM, from the stored air density) made each library jit
+    compile a second program."""
+    import jaxstat
+
+    v = jaxstat.load_vehicle("test-aerostat", scale={"XG": 1.01})
+    assert not v.air_density().committed
+    assert not any(leaf.committed for leaf in jax.tree.leaves(v))
+
+
 def test_cache_info_and_clear(tmp_path, monkeypatch, capsys):
     from jaxstat.cli import main
 

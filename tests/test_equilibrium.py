@@ -212,16 +212,16 @@ def test_no_recompilation_when_values_change(test_aerostat):
 
 
 def test_sweeps_of_other_lengths_share_one_program(test_aerostat, monkeypatch):
-    """Concrete sweeps are padded (jaxstat.arrays.pad_sweep): speeds to a multiple of 64 (one
-    speed stays one), temperatures to a power of two, so that the trim, sensitivity and
-    eigenvalue sweeps of 3 and 25 speeds (1 and 3 temperatures) reach one program each; the
-    padding is cut off again, and each point is the one an unpadded sweep gives. A traced
-    sweep keeps its shape."""
+    """Concrete sweeps are padded (jaxstat.arrays.pad_sweep) to a multiple of 64 speeds (one
+    speed stays one), so that the trim, sensitivity and eigenvalue sweeps of 3 and 25 speeds
+    reach one program each (per number of temperatures); the padding is cut off again, and each
+    point is the one the unpadded program gives. A traced sweep keeps its shape; a sweep of
+    constants inside the caller's jit is padded and cut in the trace, with the store on or off."""
     from jaxstat import arrays, linear
+    from jaxstat.linear import eigen
     from jaxstat.statics import _equilibrium, _sensitivity
 
     assert [arrays.sweep_length(n) for n in (1, 2, 64, 65)] == [1, 64, 64, 128]
-    assert [arrays.short_sweep_length(n) for n in (1, 2, 3, 5)] == [1, 2, 4, 8]
     shapes = []  # (program, the shapes of its speeds and temperatures) per call
 
     def recording(name, program):
@@ -230,25 +230,43 @@ def test_sweeps_of_other_lengths_share_one_program(test_aerostat, monkeypatch):
             return program(vehicle, speeds, *temperatures, **options)
         return call
 
-    for module, name in ((_equilibrium, "_trim_sweep"), (_sensitivity, "_sensitivities"), (linear.eigen, "_eigenvalue_sweep")):
-        monkeypatch.setattr(module, name, recording(name, getattr(module, name)))
+    programs = {"_trim_sweep": _equilibrium._trim_sweep, "_sensitivities": _sensitivity._sensitivities,
+                "_eigenvalue_sweep": eigen._eigenvalue_sweep}
+    for module, name in ((_equilibrium, "_trim_sweep"), (_sensitivity, "_sensitivities"), (eigen, "_eigenvalue_sweep")):
+        monkeypatch.setattr(module, name, recording(name, programs[name]))
     speeds = np.linspace(1.0, 25.0, 25)
+    close = dict(rtol=1e-12, atol=1e-15)  # one program against another (a batch of other size)
     short = statics.trim_sweep(test_aerostat, speeds[:3], np.array([15.0]))
     full = statics.trim_sweep(test_aerostat, speeds, np.array([0.0, 15.0, 30.0]))
     assert short.alpha.shape == (1, 3) and full.alpha.shape == full.result._value.shape == (3, 25)
-    np.testing.assert_array_equal(np.asarray(short.alpha[0]), np.asarray(full.alpha[1, :3]))
-    ds_short, ds_full = statics.sensitivities(test_aerostat, speeds[:3]), statics.sensitivities(test_aerostat, speeds)
-    for p in ds_short.dalpha:
-        np.testing.assert_array_equal(np.asarray(ds_short.dalpha[p]), np.asarray(ds_full.dalpha[p][:3]))
-    lg_short, _, r_short = linear.eigenvalue_sweep(test_aerostat, speeds[2:5])
-    lg_full, _, _ = linear.eigenvalue_sweep(test_aerostat, speeds)
-    assert lg_short.shape == (3, 6) and r_short._value.shape == (3,)
-    np.testing.assert_array_equal(np.asarray(lg_short), np.asarray(lg_full[2:5]))
+    unpadded = programs["_trim_sweep"](test_aerostat, speeds[:3], np.array([15.0]))
+    np.testing.assert_allclose(np.asarray(short.alpha), np.asarray(unpadded.alpha), **close)
+    np.testing.assert_allclose(np.asarray(full.alpha[1, :3]), np.asarray(unpadded.alpha[0]), **close)
+    ds = statics.sensitivities(test_aerostat, speeds[:3])
+    unpadded = programs["_sensitivities"](test_aerostat, speeds[:3])
+    for p in ds.dalpha:
+        np.testing.assert_allclose(np.asarray(ds.dalpha[p]), np.asarray(unpadded.dalpha[p]), **close)
+    statics.sensitivities(test_aerostat, speeds)
+    lg, _, result = linear.eigenvalue_sweep(test_aerostat, speeds[2:5])
+    assert lg.shape == (3, 6) and result._value.shape == (3,)
+    unpadded = programs["_eigenvalue_sweep"](test_aerostat, jnp.asarray(speeds[2:5]))[0]
+    np.testing.assert_allclose(np.asarray(lg), np.asarray(unpadded), **close)
+    linear.eigenvalue_sweep(test_aerostat, speeds)
+    assert shapes == [("_trim_sweep", (64,), (1,)), ("_trim_sweep", (64,), (3,))] + [("_sensitivities", (64,), None)] * 2 \
+        + [("_eigenvalue_sweep", (64,), None)] * 2
     traced = jax.jit(lambda s: statics.trim_sweep(test_aerostat, s, jnp.array([15.0])).alpha)(jnp.asarray(speeds[:3]))
-    np.testing.assert_allclose(np.asarray(traced[0]), np.asarray(short.alpha[0]), rtol=1e-12)
-    assert shapes == [("_trim_sweep", (64,), (1,)), ("_trim_sweep", (64,), (4,)), ("_sensitivities", (64,), None),
-                      ("_sensitivities", (64,), None), ("_eigenvalue_sweep", (64,), None),
-                      ("_eigenvalue_sweep", (64,), None), ("_trim_sweep", (3,), (1,))]
+    np.testing.assert_allclose(np.asarray(traced), np.asarray(short.alpha), **close)
+    assert shapes[-1] == ("_trim_sweep", (3,), (1,))
+    for store in ("on", "off"):  # constants inside the caller's jit: outputs traced, cut in the trace
+        monkeypatch.setenv("JAXSTAT_CACHE", store)
+        alpha, dalpha, lg_in = jax.jit(lambda: (
+            statics.trim_sweep(test_aerostat, speeds[:3], np.array([15.0])).alpha,
+            statics.sensitivities(test_aerostat, speeds[:3], throw=False).dalpha,
+            linear.eigenvalue_sweep(test_aerostat, speeds[2:5], throw=False)[0]))()
+        np.testing.assert_allclose(np.asarray(alpha), np.asarray(short.alpha), **close)
+        for p in ds.dalpha:
+            np.testing.assert_allclose(np.asarray(dalpha[p]), np.asarray(ds.dalpha[p]), **close)
+        np.testing.assert_allclose(np.asarray(lg_in), np.asarray(lg), **close)
 
 
 def test_vmap_over_stacked_vehicles_equals_loop():

@@ -186,7 +186,9 @@ def eigenvalue_sweep(vehicle, speeds, *, delta_T=None, elements=CABLE_ELEMENTS, 
     operating point (no trim, no net lift) raises ``SolveError`` on the host (and inside the
     caller's jit): no eigenvalue is returned for it. With ``throw=False`` such a row carries a
     result that is not successful (and substitute eigenvalues: mask them); a traced speed below
-    MIN_SPEED is the result ``below_min_speed``.
+    MIN_SPEED is the result ``below_min_speed``. A concrete sweep runs padded to a multiple
+    of 64 speeds (``jaxstat.arrays.pad_sweep``), so that sweeps of other lengths share its
+    compiled program; the result has the caller's length.
     """
     _check_linear_speeds(vehicle, speeds, delta_T, "speeds")
     swept, n = speeds, None

@@ -19,7 +19,7 @@ import jax.numpy as jnp
 import numpy as np
 
 from ..aero import coefficient_slopes, transfer_to_cm
-from ..arrays import pad_sweep, short_sweep_length, unpad_sweep
+from ..arrays import pad_sweep, unpad_sweep
 from ..atmosphere import check_condition, density_and_validity
 from ..cache import LOOP_EMITTERS, cached, loop_emitters_jit
 from ..constants import ISA_RHO0
@@ -288,6 +288,9 @@ def trim_sweep(vehicle: Aerostat, speeds, delta_Ts, *, approximate=False):
     stopping the batch. Concrete input is checked first (``InputError``): speeds finite in
     [0, MAX_SPEED] m/s (argument ``speeds``), delta_Ts inside the atmosphere model and the
     gross lift at each above the structural weight (argument ``delta_Ts``, with the deficit).
+    A concrete sweep runs padded to a multiple of 64 speeds
+    (``jaxstat.arrays.pad_sweep``), so that sweeps of other lengths share its compiled program;
+    the result has the caller's length.
     """
     check_speed(speeds, "speeds")
     check_condition(vehicle.operating.height_m, delta_Ts, height_name="operating.height_m", delta_T_name="delta_Ts")
@@ -295,10 +298,10 @@ def trim_sweep(vehicle: Aerostat, speeds, delta_Ts, *, approximate=False):
         dTs = np.atleast_1d(np.asarray(delta_Ts, dtype=float))
         check_lift(vehicle, vehicle.air_density(delta_T=dTs), "delta_Ts",
                    lambda i: _condition_text(vehicle, dTs[i], None))
-    if concrete(vehicle, speeds, delta_Ts):  # padded: grids of other lengths share its program (pad_sweep)
-        (speeds, n_speeds), (delta_Ts, n_dTs) = pad_sweep(speeds), pad_sweep(delta_Ts, short_sweep_length)
-        return unpad_sweep(_trim_sweep(vehicle, speeds, delta_Ts, approximate=approximate), n_dTs, n_speeds)
-    return _trim_sweep(vehicle, speeds, delta_Ts, approximate=approximate)
+    swept, n = speeds, None
+    if concrete(vehicle, speeds, delta_Ts):  # padded: sweeps of other lengths share its program (pad_sweep)
+        swept, n = pad_sweep(speeds)
+    return unpad_sweep(_trim_sweep(vehicle, swept, delta_Ts, approximate=approximate), None, n)
 
 
 @cached(name="trim_sweep", compiler_options=LOOP_EMITTERS)

@@ -81,6 +81,9 @@ def sensitivities(vehicle: Aerostat, speeds, *, delta_T=None, throw=True) -> Sen
     checked as ``trim`` checks it (``InputError``: speeds, delta_T, the lift there). With
     ``throw`` (the default), a speed without trim raises ``SolveError`` on the host (with the
     speed and ISA offset) and inside jit; with ``throw=False`` read ``.trim.result``.
+    A concrete sweep runs padded to a multiple of 64 speeds
+    (``jaxstat.arrays.pad_sweep``), so that sweeps of other lengths share its compiled program;
+    the result has the caller's length.
     """
     check_speed(speeds, "speeds")
     check_trim_condition(vehicle, 0.0, delta_T=delta_T)  # the atmosphere and the lift (InputError)
