@@ -55,13 +55,14 @@ def sweep_length(n: int) -> int:
     return n if n <= 1 else -(-n // SWEEP_BLOCK) * SWEEP_BLOCK
 
 
-def pad_sweep(values):
+def pad_sweep(values, *inputs):
     """(``values`` padded with their last entry to ``sweep_length`` points, as float64 host
-    numbers, and their length), or (``values``, None) where nothing is padded: traced values
-    (they keep their caller's shape), values that are not 1-D or empty (they reach vmap as
-    before), and a length that needs no padding. The padding repeats a point of the caller's,
-    so it is as valid as theirs; ``unpad_sweep`` cuts it off."""
-    if not is_concrete(values):
+    numbers, and their length), or (``values``, None) where nothing is padded: where
+    ``values`` or any of the sweep's other ``inputs`` is traced (the caller's trace keeps its
+    shapes and its work), values that are not 1-D or empty (they reach vmap as before), and a
+    length that needs no padding. The padding repeats a point of the caller's, so it is as valid
+    as theirs; ``unpad_sweep`` cuts it off."""
+    if not is_concrete(values, *inputs):
         return values, None
     v = np.asarray(values, dtype=float)
     if v.ndim != 1 or v.size == 0 or sweep_length(v.size) == v.size:
@@ -84,6 +85,6 @@ def unpad_sweep(tree, *lengths):
     def cut(a):
         if isinstance(a, jax.core.Tracer):
             return a[index]
-        return jax.device_put(np.asarray(a)[index], a.sharding if a.committed else None)
+        return jax.device_put(np.asarray(a)[index], a.sharding if getattr(a, "committed", False) else None)
 
     return jax.tree.map(cut, tree)

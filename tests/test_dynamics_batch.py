@@ -188,7 +188,6 @@ SHARDED = textwrap.dedent("""
 """)
 
 
-
 def test_batch_sharded_over_two_host_devices():
     """In a fresh process whose CLI asked for two CPU devices (montecarlo --devices 2): the
     Monte Carlo runs, and its batch (3, padded to 4) is sharded over a 1-D mesh, gives the

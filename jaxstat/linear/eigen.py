@@ -191,9 +191,7 @@ def eigenvalue_sweep(vehicle, speeds, *, delta_T=None, elements=CABLE_ELEMENTS, 
     compiled program; the result has the caller's length.
     """
     _check_linear_speeds(vehicle, speeds, delta_T, "speeds")
-    swept, n = speeds, None
-    if _concrete(vehicle, speeds, delta_T):  # padded: sweeps of other lengths share its program (pad_sweep)
-        swept, n = pad_sweep(speeds)
+    swept, n = pad_sweep(speeds, vehicle, delta_T)  # sweeps of other lengths share its program
     lg, la, result = unpad_sweep(_eigenvalue_sweep(vehicle, jnp.asarray(swept, dtype=float), delta_T=_array(delta_T),
                                                    elements=elements, thesis_lateral_quirk=thesis_lateral_quirk), n)
     lg, la = checked((lg, la), result, "operating point", throw=throw, describe=_describe(speeds, delta_T))

@@ -298,9 +298,7 @@ def trim_sweep(vehicle: Aerostat, speeds, delta_Ts, *, approximate=False):
         dTs = np.atleast_1d(np.asarray(delta_Ts, dtype=float))
         check_lift(vehicle, vehicle.air_density(delta_T=dTs), "delta_Ts",
                    lambda i: _condition_text(vehicle, dTs[i], None))
-    swept, n = speeds, None
-    if concrete(vehicle, speeds, delta_Ts):  # padded: sweeps of other lengths share its program (pad_sweep)
-        swept, n = pad_sweep(speeds)
+    swept, n = pad_sweep(speeds, vehicle, delta_Ts)  # sweeps of other lengths share its program
     return unpad_sweep(_trim_sweep(vehicle, swept, delta_Ts, approximate=approximate), None, n)
 
 

@@ -89,9 +89,7 @@ def sensitivities(vehicle: Aerostat, speeds, *, delta_T=None, throw=True) -> Sen
     check_trim_condition(vehicle, 0.0, delta_T=delta_T)  # the atmosphere and the lift (InputError)
     # a host delta_T as an array: an input of the cached program, not a key of it
     dT = delta_T if delta_T is None or not concrete(delta_T) else np.asarray(delta_T, dtype=float)
-    swept, n = speeds, None
-    if concrete(vehicle, speeds, delta_T):  # padded: sweeps of other lengths share its program (pad_sweep)
-        swept, n = pad_sweep(speeds)
+    swept, n = pad_sweep(speeds, vehicle, delta_T)  # sweeps of other lengths share its program
     out = unpad_sweep(_sensitivities(vehicle, swept, delta_T=dT), n)
 
     def describe(i):
